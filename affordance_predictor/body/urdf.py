@@ -79,7 +79,9 @@ def human_urdf(height_m: float = DEFAULT_HEIGHT_M, name: str = "human") -> str:
         parent = child
     for i, joint in enumerate(("baseRotX", "baseRotY", "baseRotZ")):
         child = "base" if i == 2 else f"base_r{'xyz'[i]}"
-        lim = 4.0 * math.pi
+        # The heading (baseRotZ) is kept continuous (unwrapped) over a session, so its range is
+        # effectively unbounded; roll and pitch stay within +-pi.
+        lim = 1000.0 if i == 2 else math.pi
         parts += [_link(child), _joint(joint, "revolute", parent, child, _AXES["XYZ"[i]], -lim, lim)]
         parent = child
 

@@ -24,19 +24,19 @@
   <joint name="baseRotX" type="revolute">
     <parent link="base_tz"/><child link="base_rx"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-12.566371" upper="12.566371" effort="1000" velocity="100"/>
+    <limit lower="-3.141593" upper="3.141593" effort="1000" velocity="100"/>
   </joint>
   <link name="base_ry"/>
   <joint name="baseRotY" type="revolute">
     <parent link="base_rx"/><child link="base_ry"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-12.566371" upper="12.566371" effort="1000" velocity="100"/>
+    <limit lower="-3.141593" upper="3.141593" effort="1000" velocity="100"/>
   </joint>
   <link name="base"/>
   <joint name="baseRotZ" type="revolute">
     <parent link="base_ry"/><child link="base"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-12.566371" upper="12.566371" effort="1000" velocity="100"/>
+    <limit lower="-1000.000000" upper="1000.000000" effort="1000" velocity="100"/>
   </joint>
   <link name="pelvis_rx"/>
   <joint name="pelvisRotX" type="revolute">

@@ -1,0 +1,1 @@
+"""Synthetic table-setting motion capture: people walking, reaching, carrying and placing."""
