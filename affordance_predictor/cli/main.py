@@ -11,6 +11,8 @@ COMMANDS = {
     "demo": ("demo", "run the end-to-end demo on the shipped defaults"),
     "body": ("body_cmd", "write the human URDF, or print the body model's links and joints"),
     "scene": ("scene_cmd", "check a scene file and render its plane features to a PNG"),
+    "simulate": ("simulate_cmd", "generate a MoGaze-format table-setting dataset"),
+    "dataset-stats": ("stats_cmd", "counts, multi-modality and kinematics of a dataset, and a top-down PNG"),
 }
 
 

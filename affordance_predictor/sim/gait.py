@@ -16,6 +16,7 @@ from .profiles import minimum_jerk
 from .rotations import matrix_to_xyz, ry as _ry, rz, xyz_to_matrix
 
 LEFT, RIGHT = 0, 1
+MAX_FEET_SPREAD = math.radians(50)
 
 
 @dataclass
@@ -91,6 +92,12 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
             target_xy, target_yaw = p + side * lat * walk_w / 2, y
             if land + 0.5 * step_time_s >= t_end:
                 target_xy, target_yaw = final.xy[foot], final.yaw[foot]
+        # A foot turns at most 50 deg away from the other (it catches up at the next step).
+        spread = _angle_lerp(0.0, target_yaw - cur_yaw[1 - foot], 1.0)
+        if abs(spread) > MAX_FEET_SPREAD:
+            target_yaw = cur_yaw[1 - foot] + math.copysign(MAX_FEET_SPREAD, spread)
+            if done_walking:
+                extra = min(extra, 1)        # more steps are needed to finish the turn
         moved = (np.linalg.norm(target_xy - cur_xy[foot]) > 0.03
                  or abs(_angle_lerp(0.0, target_yaw - cur_yaw[foot], 1.0)) > math.radians(6))
         if moved:
@@ -100,7 +107,7 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
             extra += 1
             other_ok = (np.linalg.norm(cur_xy[1 - foot] - final.xy[1 - foot]) <= 0.03
                         and abs(_angle_lerp(0.0, cur_yaw[1 - foot] - final.yaw[1 - foot], 1.0)) <= math.radians(6))
-            if (other_ok and not moved) or extra > 3:
+            if (other_ok and not moved) or extra > 8:
                 break
             if other_ok:
                 break
@@ -155,7 +162,7 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
         ankles[:, f, 2] += lift[:, f]
     idx = np.minimum(np.arange(n), walk.frames - 1)
     pelvis_xy = walk.xy[idx].copy()
-    yaw = walk.yaw[idx].copy()
+    yaw = follow_feet(np.unwrap(walk.yaw[idx]), feet_yaw)
     speed = walk.speed[idx]
     # Gait clock: k at the k-th landing; parity tells which foot landed last.
     landings = [(int(round(s[1] * FPS)), s[2]) for s in steps]
@@ -185,6 +192,20 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
     pelvis_xy = pelvis_xy + lat * sway[:, None]
     track = GaitTrack(ankles, feet_yaw, pitch, on_ground, pelvis_xy, yaw, bob, clock, parity, envelope, landings)
     return track, FootState(cur_xy, cur_yaw)
+
+
+def follow_feet(yaw: np.ndarray, feet_yaw: np.ndarray, max_twist: float = math.radians(35)) -> np.ndarray:
+    """Keep the pelvis heading within ``max_twist`` of both feet (the hips cannot twist further):
+    in quick turns the body waits for the steps."""
+    rel = (feet_yaw - yaw[:, None] + math.pi) % (2 * math.pi) - math.pi       # (T, 2)
+    lo = rel.max(axis=1) - max_twist
+    hi = rel.min(axis=1) + max_twist
+    shift = np.where(lo <= hi, np.clip(0.0, lo, hi), 0.5 * (lo + hi))
+    # Smooth the correction, then enforce the bound again (a smooth body, legs within range).
+    kernel = np.ones(25) / 25
+    smooth = np.convolve(np.pad(shift, 12, mode="edge"), kernel, mode="valid")
+    shift = np.where(lo <= hi, np.clip(smooth, lo, hi), smooth)
+    return yaw + shift
 
 
 @dataclass(frozen=True)

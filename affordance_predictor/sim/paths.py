@@ -148,7 +148,7 @@ def _interp_angle(a: float, b: float, t: np.ndarray) -> np.ndarray:
 
 
 def time_walk(path: np.ndarray, yaw_start: float, yaw_end: float, speed_mps: float,
-              accel_mps2: float = 1.3, lateral_accel_mps2: float = 1.0, turn_rate_rps: float = 2.4) -> Walk:
+              accel_mps2: float = 1.3, lateral_accel_mps2: float = 1.0, turn_rate_rps: float = 1.9) -> Walk:
     """Time-parametrise a dense path: accelerate, slow in bends, stop; turn towards yaw_end."""
     seg = np.linalg.norm(np.diff(path, axis=0), axis=1) if len(path) > 1 else np.zeros(0)
     s = np.concatenate([[0.0], np.cumsum(seg)])

@@ -43,6 +43,7 @@ class ReachSolver:
         self.weights = np.array(list(costs.values()))
         self._crouch_col = list(costs).index(CROUCH)
         self._no_lean_back = [list(costs).index(n) for n in ("torsoRotY", "pelvisRotY")]
+        self._twist = list(costs).index("pelvisRotZ")
         self.gaze_idx = {n: (names.index(f"{n}RotY"), names.index(f"{n}RotZ")) for n in GAZE_SPLIT}
 
     def solve(self, q_start: np.ndarray, target: np.ndarray, iterations: int = 60,
@@ -53,6 +54,8 @@ class ReachSolver:
         lo, hi = body.lower[self.idx].copy(), body.upper[self.idx].copy()
         lo[self._crouch_col], hi[self._crouch_col] = z_stand - self.max_crouch, z_stand
         lo[self._no_lean_back] = np.maximum(lo[self._no_lean_back], -0.1)   # people do not lean back to reach
+        # The planted feet take the pelvis twist through the hips: keep it small.
+        lo[self._twist], hi[self._twist] = -0.25, 0.25
         w_inv = 1.0 / self.weights
         err = np.inf
         for _ in range(iterations):

@@ -405,8 +405,9 @@ def smooth_noise(rng: np.random.Generator, shape, sigma: float, corr_frames: int
 
 
 def add_mocap_noise(q: np.ndarray, rng: np.random.Generator, body: HumanBody) -> np.ndarray:
-    noise = smooth_noise(rng, q.shape, math.radians(0.12), 6)
-    noise[:, :3] = smooth_noise(rng, (len(q), 3), 0.0008, 6)
+    # Residual jitter of a marker-based skeleton fit: ~1 mm at the segments.
+    noise = smooth_noise(rng, q.shape, math.radians(0.05), 6)
+    noise[:, :3] = smooth_noise(rng, (len(q), 3), 0.0005, 6)
     return np.clip(q + noise, body.lower, body.upper)
 
 

@@ -99,7 +99,7 @@ def next_move(scene: Scene, poses, phase: str, rng) -> Move | None:
     on_table = [o for o in scene.objects if surface_under(scene, poses[o.body_name]) is table]
     off_table = [o for o in scene.objects if o not in on_table]
     if phase == "set":
-        if rng.random() < 0.25 and on_table:
+        if rng.random() < 0.35 and on_table:
             spec = on_table[rng.integers(len(on_table))]
             uv = table_target(scene, spec, poses, rng, table)
             if uv is not None:
@@ -114,7 +114,7 @@ def next_move(scene: Scene, poses, phase: str, rng) -> Move | None:
         return None
     if not on_table:
         return None
-    if rng.random() < 0.15 and off_table:
+    if rng.random() < 0.3 and off_table:
         spec = off_table[rng.integers(len(off_table))]
         source = surface_under(scene, poses[spec.body_name])
         found = random_shelf_spot(scene, spec, poses, rng,

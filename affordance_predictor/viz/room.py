@@ -83,3 +83,27 @@ def render_overview(scene: Scene, poses: Mapping[str, np.ndarray], body, poses_q
     ax3.set_title("body model (66 DoF, MoGaze layout)")
     fig.savefig(out, dpi=100)
     plt.close(fig)
+
+
+def render_session_topdown(view, stats: dict, out: str | Path) -> None:
+    """One session from above: the pelvis path, grasp points and place points."""
+    from ..data.windows import HISTORY_LINKS
+
+    session, scene = view.session, view.scene
+    fig, ax = plt.subplots(figsize=(7.5, 7.5), constrained_layout=True)
+    draw_room(ax, scene, view.poses_at(0))
+    pelvis = view.links[::4, HISTORY_LINKS.index("pelvis")]
+    ax.plot(pelvis[:, 0], pelvis[:, 1], lw=0.4, color="0.4", alpha=0.7, label="pelvis path")
+    wrist = view.links[:, HISTORY_LINKS.index("rWrist")]
+    grasps = np.array([wrist[e.frame, :2] for e in stats["events"] if e.kind == "grasp"])
+    places = np.array([p for _, _, p in stats["place_points"]])
+    if len(grasps):
+        ax.scatter(grasps[:, 0], grasps[:, 1], s=10, marker="x", color="tab:red", label="wrist at grasp")
+    if len(places):
+        ax.scatter(places[:, 0], places[:, 1], s=10, marker="o", facecolors="none", color="tab:blue",
+                   label="object at place")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"person {session.person}: {session.frames / session.fps / 60:.1f} min, "
+                 f"{len(places)} placements")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)

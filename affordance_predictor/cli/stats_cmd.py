@@ -1,0 +1,119 @@
+"""``affordance-predictor dataset-stats``: what a generated (or MoGaze) dataset holds."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("dataset", type=Path, help="folder with pN_K_*.hdf5 files")
+    p.add_argument("--scene", type=Path, default=None,
+                   help="scene file (default: DATASET/scene.yaml, else the shipped room)")
+    p.add_argument("--png", type=Path, default=None, help="top-down figure of one session (default: DATASET/session.png)")
+    p.add_argument("--person", type=int, default=None, help="person shown in the figure (default: the first)")
+
+
+def _percentiles(values, unit: str) -> str:
+    v = np.asarray(values, dtype=float)
+    if not len(v):
+        return "n/a"
+    p5, p50, p95 = np.percentile(v, [5, 50, 95])
+    return f"median {p50:.2f} {unit} (5-95 %: {p5:.2f}-{p95:.2f}), n={len(v)}"
+
+
+def session_stats(view) -> dict:
+    """Counts and kinematic figures of one session (a ``SessionView``)."""
+    from ..data.windows import HISTORY_LINKS
+
+    session, scene = view.session, view.scene
+    events = view.events()
+    wrist = view.links[:, HISTORY_LINKS.index("rWrist")]
+    pelvis = view.links[:, HISTORY_LINKS.index("pelvis")]
+    # Reach speed: the wrist relative to the pelvis, so walking does not count as reaching.
+    wrist_speed = np.linalg.norm(np.gradient(wrist - pelvis, axis=0), axis=1) * session.fps
+    pelvis_speed = np.linalg.norm(np.gradient(pelvis[:, :2], axis=0), axis=1) * session.fps
+    out = {"events": events, "place_counts": Counter(), "grasp_counts": Counter(), "place_points": [],
+           "carry_s": [], "reach_peak_mps": [], "walk_peak_mps": []}
+    for e in events:
+        track = session.objects.get(e.obj)
+        if track is None:
+            continue
+        spec_type = scene.object(e.obj).type
+        if e.kind == "place":
+            final = track[min(e.frame + 1, session.frames - 1)]
+            surface = scene.surface_of(final, z_tol=0.05)
+            name = surface.name if surface else "none"
+            out["place_counts"][(spec_type, name)] += 1
+            out["place_points"].append((spec_type, name, final[:2]))
+            out["carry_s"].append((e.segment[1] - e.segment[0]) / session.fps)
+        else:
+            before = track[max(e.frame - 1, 0)]
+            surface = scene.surface_of(before, z_tol=0.05)
+            out["grasp_counts"][(spec_type, surface.name if surface else "none")] += 1
+            # Peak wrist speed over the last second before contact (the reach).
+            a = max(0, e.frame - int(session.fps))
+            out["reach_peak_mps"].append(float(wrist_speed[a:e.frame + 1].max()))
+    # Walking bouts: maximal runs with pelvis speed above 0.3 m/s.
+    moving = pelvis_speed > 0.3
+    edges = np.flatnonzero(np.diff(moving.astype(int)))
+    bounds = np.concatenate([[0], edges + 1, [len(moving)]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if moving[a] and b - a > session.fps * 0.8:
+            out["walk_peak_mps"].append(float(pelvis_speed[a:b].max()))
+    out["wrist_speed"] = wrist_speed
+    return out
+
+
+def _modes(points: list[np.ndarray], radius: float = 0.08) -> int:
+    """Number of placement clusters: greedy leader clustering with this radius."""
+    leaders: list[np.ndarray] = []
+    for p in points:
+        if all(np.linalg.norm(p - q) > radius for q in leaders):
+            leaders.append(p)
+    return len(leaders)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..data import find_sessions, load_session
+    from ..data.windows import SessionView
+    from ..scene import load_scene
+    from ..viz.room import render_session_topdown
+
+    scene_path = args.scene or (args.dataset / "scene.yaml" if (args.dataset / "scene.yaml").is_file() else None)
+    scene = load_scene(scene_path)
+    sessions = find_sessions(args.dataset)
+    stats, minutes = [], 0.0
+    first_view = None
+    for person, take in tqdm(sessions, desc="sessions", unit="session"):
+        view = SessionView.build(load_session(args.dataset, person, take), scene)
+        minutes += view.session.frames / view.session.fps / 60
+        st = session_stats(view)
+        stats.append(st)
+        if first_view is None and (args.person is None or args.person == person):
+            first_view, first_stats = view, st
+    places = sum((s["place_counts"] for s in stats), Counter())
+    grasps = sum((s["grasp_counts"] for s in stats), Counter())
+    n = sum(places.values())
+    print(f"{args.dataset}: {len(sessions)} sessions, {minutes:.1f} min, {n} grasp-place sequences "
+          f"({n / max(minutes, 1e-9):.1f} per minute)")
+    print("\nplacements per object type and target surface:")
+    for (otype, surf), count in sorted(places.items()):
+        pts = [p for s in stats for t, sname, p in s["place_points"] if t == otype and sname == surf]
+        print(f"  {otype:6s} -> {surf:14s} {count:5d}   modes (8 cm clusters): {_modes(pts)}")
+    print("\ngrasps per object type and source surface:")
+    for (otype, surf), count in sorted(grasps.items()):
+        print(f"  {otype:6s} <- {surf:14s} {count:5d}")
+    print("\nkinematics:")
+    print("  peak wrist speed per reach (relative to the pelvis):", _percentiles([v for s in stats for v in s["reach_peak_mps"]], "m/s"))
+    print("  peak walking speed per bout:", _percentiles([v for s in stats for v in s["walk_peak_mps"]], "m/s"))
+    print("  carry duration:", _percentiles([v for s in stats for v in s["carry_s"]], "s"))
+    png = args.png or args.dataset / "session.png"
+    render_session_topdown(first_view, first_stats, png)
+    print(f"\ntop-down view of person {first_view.session.person} -> {png}")
+    return 0

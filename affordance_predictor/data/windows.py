@@ -1,0 +1,135 @@
+"""Training samples cut from sessions: placeability and graspability windows, motion at 20 Hz.
+
+All windows are 1 s of history at 20 Hz (20 steps, every 6th 120 Hz frame) ending at the
+sample time. Positions stay in the world frame here; each model expresses them in its own
+frame (surface, object or body).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..body import HumanBody, TorchFK
+from ..scene import Scene, plane_features
+from .events import Event, events_from_segments
+from .mogaze import DatasetError, RecordedSession
+
+STEP = 6                      # 120 Hz frames per 20 Hz step
+HISTORY = 20                  # steps of history (1 s)
+#: Links whose positions make up the skeleton part of a history window.
+HISTORY_LINKS = ("pelvis", "torso", "head", "eyes", "lShoulder", "rShoulder", "lElbow", "rElbow",
+                 "lWrist", "rWrist", "lKnee", "rKnee", "lAnkle", "rAnkle")
+PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.25), 2))   # 4 s ... 0.5 s before placing
+GRASP_TIME_S = 1.0
+
+
+@dataclass
+class SessionView:
+    """A session with its body (scaled from the file) and the history-link positions cached."""
+
+    session: RecordedSession
+    scene: Scene
+    body: HumanBody
+    links: np.ndarray          # (T, L, 3) positions of HISTORY_LINKS at 120 Hz
+
+    @classmethod
+    def build(cls, session: RecordedSession, scene: Scene, body: HumanBody | None = None) -> "SessionView":
+        body = body or HumanBody.from_urdf()
+        if session.scale:
+            known = {k: v for k, v in session.scale.items() if k in body.scale}
+            body.set_scale(known)
+        if session.joint_names != body.joint_names:
+            try:
+                order = [session.joint_names.index(n) for n in body.joint_names]
+            except ValueError as exc:
+                raise DatasetError(f"{session.source}: joint {exc} of the body model is not in the data") from exc
+            session.q, session.joint_names = session.q[:, order], list(body.joint_names)
+        fk = TorchFK(body, HISTORY_LINKS)
+        out = []
+        with torch.no_grad():
+            for a in range(0, session.frames, 20000):
+                out.append(fk(torch.from_numpy(session.q[a:a + 20000])).numpy())
+        return cls(session, scene, body, np.concatenate(out) if out else np.zeros((0, len(HISTORY_LINKS), 3)))
+
+    def poses_at(self, frame: int) -> dict[str, np.ndarray]:
+        return {name: track[frame] for name, track in self.session.objects.items()}
+
+    def window_frames(self, end_frame: int) -> np.ndarray | None:
+        frames = end_frame - STEP * np.arange(HISTORY - 1, -1, -1)
+        return frames if frames[0] >= 0 else None
+
+    def events(self) -> list[Event]:
+        return events_from_segments(self.session.segments)
+
+
+def place_samples(view: SessionView, times_s=PLACE_TIMES_S) -> list[dict]:
+    """One sample per placement and time before it, while the object is being carried."""
+    scene, session = view.scene, view.session
+    samples = []
+    for event in view.events():
+        if event.kind != "place" or event.obj not in session.objects:
+            continue
+        final = session.objects[event.obj][min(event.frame + 1, session.frames - 1)]
+        surface = scene.surface_of(final, z_tol=0.05)
+        if surface is None:
+            continue
+        spec = scene.object(event.obj)
+        uv = surface.to_surface(final[:2])
+        for t in times_s:
+            end = event.frame - int(round(t * 120))
+            frames = view.window_frames(end)
+            if frames is None or end < event.segment[0]:
+                continue    # not carried yet at that time
+            poses = view.poses_at(end)
+            samples.append({
+                "person": session.person, "event_frame": event.frame, "frame": end, "tte_s": float(t),
+                "object": event.obj, "object_type": spec.type, "surface": surface.index,
+                "target_uv": uv.astype(np.float32),
+                "skeleton": view.links[frames].astype(np.float32),                      # (20, L, 3)
+                "carried": session.objects[event.obj][frames, :3].astype(np.float32),   # (20, 3)
+                "plane": plane_features(scene, surface, poses, exclude=event.obj),      # (4, 24, 24)
+            })
+    return samples
+
+
+def grasp_samples(view: SessionView, times_s=(GRASP_TIME_S,)) -> list[dict]:
+    """One sample per grasp and time before it, with the right hand empty."""
+    session = view.session
+    events = view.events()
+    samples = []
+    last_place = {}
+    for event in events:
+        if event.kind == "place":
+            last_place[event.obj] = event.frame
+    prev_place = -1
+    for event in events:
+        if event.kind == "place":
+            prev_place = event.frame
+            continue
+        if event.obj not in session.objects:
+            continue
+        spec = view.scene.object(event.obj)
+        wrist = view.links[event.frame, HISTORY_LINKS.index("rWrist")]
+        for t in times_s:
+            end = event.frame - int(round(t * 120))
+            frames = view.window_frames(end)
+            if frames is None or end <= prev_place:
+                continue    # the hand still held the previous object
+            objects = {name: track[end] for name, track in session.objects.items()}
+            samples.append({
+                "person": session.person, "event_frame": event.frame, "frame": end, "tte_s": float(t),
+                "object": event.obj, "object_type": spec.type,
+                "object_pos": session.objects[event.obj][event.frame, :3].astype(np.float32),
+                "wrist_at_grasp": wrist.astype(np.float32),
+                "skeleton": view.links[frames].astype(np.float32),
+                "objects_now": {k: v[:3].astype(np.float32) for k, v in objects.items()},
+            })
+    return samples
+
+
+def motion_sequence(session: RecordedSession, step: int = STEP) -> np.ndarray:
+    """The joint trajectory at 20 Hz: (T // 6, J)."""
+    return session.q[::step].copy()
