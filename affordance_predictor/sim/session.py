@@ -203,15 +203,18 @@ class SessionBuilder:
         overlap = rng.uniform(0.25, 0.55)
         r0 = max(walk_start + int(0.3 * FPS), walk_end - int(overlap * FPS), keys[-1].frame + int(0.15 * FPS))
         contact = max(r0 + int(duration * FPS), walk_end + int(0.08 * FPS))
-        # Gaze leads: the head turns to the target 0.3-0.6 s before the hand arrives.
-        gaze = max(keys[-1].frame + 1, contact - int(rng.uniform(0.3, 0.6) * FPS))
-        gaze_upper = start_upper.copy()
-        head = self.solver.look_at(q_start, target)[self.upper_idx]
+        # Gaze leads: the eyes (here the head) settle on the target 0.5-1.2 s before the hand
+        # arrives (Land & Hayhoe 2001), turning there over about 0.3 s.
         head_cols = slice(6, 12)                 # neck and head in UPPER order
-        if gaze < r0:
-            keys.append(_Keyframe(r0 - max(1, (r0 - gaze) // 2), start_upper.copy(), keys[-1].crouch))
-        gaze_upper[head_cols] = head[head_cols]
-        keys.append(_Keyframe(r0, gaze_upper, keys[-1].crouch))
+        gaze_upper = start_upper.copy()
+        gaze_upper[head_cols] = self.solver.look_at(q_start, target)[self.upper_idx][head_cols]
+        on_target = contact - int(rng.uniform(0.5, 1.2) * FPS)
+        turn_start = on_target - int(0.3 * FPS)
+        crouch_now = keys[-1].crouch
+        if turn_start > keys[-1].frame and on_target < r0:
+            keys.append(_Keyframe(turn_start, start_upper.copy(), crouch_now))
+            keys.append(_Keyframe(on_target, gaze_upper, crouch_now))
+        keys.append(_Keyframe(r0, gaze_upper, crouch_now))
         keys.append(_Keyframe(contact, upper, res.crouch_m, accel_fraction))
         return r0, contact, res
 
