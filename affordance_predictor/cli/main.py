@@ -13,6 +13,8 @@ COMMANDS = {
     "scene": ("scene_cmd", "check a scene file and render its plane features to a PNG"),
     "simulate": ("simulate_cmd", "generate a MoGaze-format table-setting dataset"),
     "dataset-stats": ("stats_cmd", "counts, multi-modality and kinematics of a dataset, and a top-down PNG"),
+    "train": ("train_cmd", "train the placeability, graspability or motion models"),
+    "evaluate": ("evaluate_cmd", "evaluate models on the held-out people (tables and plots)"),
 }
 
 
@@ -34,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (FileNotFoundError, ValueError, KeyError) as exc:
+    except (FileNotFoundError, ValueError, KeyError, RuntimeError) as exc:
         print(f"affordance-predictor {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -22,7 +22,7 @@ HISTORY = 20                  # steps of history (1 s)
 #: Links whose positions make up the skeleton part of a history window.
 HISTORY_LINKS = ("pelvis", "torso", "head", "eyes", "lShoulder", "rShoulder", "lElbow", "rElbow",
                  "lWrist", "rWrist", "lKnee", "rKnee", "lAnkle", "rAnkle")
-PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.25), 2))   # 4 s ... 0.5 s before placing
+PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.125), 3))   # 4 s ... 0.5 s before placing
 GRASP_TIME_S = 1.0
 
 

@@ -1,0 +1,1 @@
+"""Affordance models: placeability (MDN over support surfaces) and graspability (Gaussian / vMF)."""

@@ -1,0 +1,136 @@
+"""Array datasets for the affordance models, built from MoGaze-format sessions and cached.
+
+Place samples (one per placement and time before it) and grasp samples (one per grasp and
+time before it) are turned into plain arrays in the world frame; the models move them into
+their own frames (surface or object) in torch, so every candidate surface or object can be
+scored from the same history.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..data import find_sessions, load_session
+from ..data.windows import HISTORY_LINKS, PLACE_TIMES_S, SessionView, grasp_samples, place_samples
+from ..scene import Scene, objects_on
+
+CACHE_VERSION = 3
+GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
+MAX_OTHERS = 12
+
+
+def surface_table(scene: Scene) -> np.ndarray:
+    """(S, 7): centre x, y, yaw, height, size u, size v, is_table."""
+    return np.array([[s.center[0], s.center[1], s.yaw, s.height, s.size[0], s.size[1], float(s.kind == "table")]
+                     for s in scene.surfaces], dtype=np.float32)
+
+
+def object_types(scene: Scene) -> list[str]:
+    return scene.object_types
+
+
+@dataclass
+class Arrays:
+    """A dict of equally long numpy arrays with a few helpers."""
+
+    data: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(next(iter(self.data.values())))
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.data[key]
+
+    def subset(self, mask: np.ndarray) -> "Arrays":
+        return Arrays({k: v[mask] for k, v in self.data.items()})
+
+    def people(self, people) -> "Arrays":
+        return self.subset(np.isin(self.data["person"], list(people)))
+
+
+def _place_arrays(view: SessionView) -> dict[str, list]:
+    scene = view.scene
+    types = object_types(scene)
+    out: dict[str, list] = {k: [] for k in ("hist", "otype", "surface", "target", "plane", "others", "radius",
+                                            "tte", "person", "event", "object")}
+    names = [o.body_name for o in scene.objects]
+    for s in place_samples(view):
+        surface = scene.surfaces[s["surface"]]
+        hist = np.concatenate([s["skeleton"], s["carried"][:, None]], 1)            # (20, 15, 3)
+        others = np.zeros((MAX_OTHERS, 3), dtype=np.float32)
+        placed = objects_on(scene, surface, view.poses_at(s["frame"]), exclude=s["object"])
+        for k, fp in enumerate(placed[:MAX_OTHERS]):
+            others[k] = (fp.uv[0], fp.uv[1], fp.spec.footprint.bounding_radius)
+        out["hist"].append(hist)
+        out["otype"].append(types.index(s["object_type"]))
+        out["surface"].append(s["surface"])
+        out["target"].append(s["target_uv"])
+        out["plane"].append(s["plane"])
+        out["others"].append(others)
+        out["radius"].append(scene.object(s["object"]).footprint.bounding_radius)
+        out["tte"].append(s["tte_s"])
+        out["person"].append(s["person"])
+        out["event"].append(s["event_frame"])
+        out["object"].append(names.index(s["object"]))
+    return out
+
+
+def _grasp_arrays(view: SessionView) -> dict[str, list]:
+    scene = view.scene
+    types = object_types(scene)
+    names = [o.body_name for o in scene.objects]
+    obj_types = np.array([types.index(o.type) for o in scene.objects])
+    out: dict[str, list] = {k: [] for k in ("hist", "target_object", "objects", "object_surface", "wrist",
+                                            "object_pos", "otype", "tte", "person", "event")}
+    for s in grasp_samples(view, GRASP_TIMES_S):
+        objs = np.stack([s["objects_now"][n] for n in names])                         # (O, 3)
+        surf = np.array([(lambda sf: -1 if sf is None else sf.index)(scene.surface_of(p, z_tol=0.05))
+                         for p in objs])
+        out["hist"].append(s["skeleton"])
+        out["target_object"].append(names.index(s["object"]))
+        out["objects"].append(objs)
+        out["object_surface"].append(surf)
+        out["wrist"].append(s["wrist_at_grasp"])
+        out["object_pos"].append(s["object_pos"])
+        out["otype"].append(obj_types)
+        out["tte"].append(s["tte_s"])
+        out["person"].append(s["person"])
+        out["event"].append(s["event_frame"])
+    return out
+
+
+def _key(folder: Path, scene: Scene) -> str:
+    files = sorted((p.name, p.stat().st_size, int(p.stat().st_mtime)) for p in folder.glob("p*_*_*.hdf5"))
+    blob = json.dumps([CACHE_VERSION, files, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TIMES_S),
+                       list(GRASP_TIMES_S)])
+    return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+
+def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = True) -> Arrays:
+    """Place or grasp arrays of every session in a folder (cached in FOLDER/cache/)."""
+    from tqdm import tqdm
+
+    folder = Path(folder)
+    if kind not in ("place", "grasp"):
+        raise ValueError(f"kind must be 'place' or 'grasp', not {kind!r}")
+    cache = folder / "cache" / f"{kind}_{_key(folder, scene)}.npz"
+    if cache.is_file():
+        with np.load(cache) as f:
+            return Arrays({k: f[k] for k in f.files})
+    merged: dict[str, list] = {}
+    for person, take in tqdm(find_sessions(folder), desc=f"{kind} samples", unit="session", disable=not progress):
+        view = SessionView.build(load_session(folder, person, take), scene)
+        part = _place_arrays(view) if kind == "place" else _grasp_arrays(view)
+        for k, v in part.items():
+            merged.setdefault(k, []).extend(v)
+    arrays = {k: np.asarray(v, dtype=np.float32 if k not in ("otype", "surface", "person", "event", "object",
+                                                              "target_object", "object_surface") else np.int64)
+              for k, v in merged.items()}
+    cache.parent.mkdir(exist_ok=True)
+    np.savez(cache, **arrays)
+    return Arrays(arrays)

@@ -1,0 +1,193 @@
+"""Evaluation of the affordance models on the held-out people: Tables I and II and figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from .dataset import load_arrays, surface_table  # noqa: E402
+from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset, squared_error  # noqa: E402
+from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
+from .place import VARIANTS, heuristic_baseline, place_tensors, predict, valid  # noqa: E402
+from .report import write_table  # noqa: E402
+
+LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
+          "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty"}
+
+
+def _by_tte(values: torch.Tensor, tte: torch.Tensor):
+    times = sorted(set(tte.tolist()))
+    return np.array(times), np.array([float(values[tte == t].float().mean()) for t in times])
+
+
+def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
+    scene = dataset_scene(data)
+    arrays = load_arrays(data, scene, "place")
+    train_people, test_people = people_of(arrays)
+    sets = {"train": place_tensors(arrays.people(train_people), scene),
+            "test": place_tensors(arrays.people(test_people), scene)}
+    out.mkdir(parents=True, exist_ok=True)
+    rows, curves, results = [], {}, {}
+    base = {k: heuristic_baseline(v, scene) for k, v in sets.items()}
+    rows.append({"model": "heuristic baseline", "NLL train": None, "NLL test": None,
+                 **{f"MSE {k}": float(((base[k] - v["target"]) ** 2).sum(-1).mean()) for k, v in sets.items()},
+                 "MSE test (mixture mean)": None,
+                 "valid test": float(valid(base["test"], sets["test"]).float().mean())})
+    for name in VARIANTS:
+        path = models / f"place_{name}.pt"
+        if not path.is_file():
+            log(f"  (no {path.name}; skipped)")
+            continue
+        model = load_model(path)
+        preds = {k: predict(model, v) for k, v in sets.items()}
+        results[name] = preds
+        test = sets["test"]
+        ok = valid(preds["test"]["mode"], test)
+        curves[name] = _by_tte(ok, test["tte"])
+        rows.append({"model": LABELS[name],
+                     **{f"NLL {k}": float(p["nll"].mean()) for k, p in preds.items()},
+                     **{f"MSE {k}": float(((p["mode"] - sets[k]["target"]) ** 2).sum(-1).mean())
+                        for k, p in preds.items()},
+                     "MSE test (mixture mean)": float(((preds["test"]["mean"] - test["target"]) ** 2).sum(-1).mean()),
+                     "valid test": float(ok.float().mean())})
+    cols = ["model", "NLL train", "NLL test", "MSE train", "MSE test", "MSE test (mixture mean)", "valid test"]
+    md = write_table(rows, cols, out / "table1_placeability",
+                     "Table I: placeability on the held-out people (MSE in m^2 of the most likely kernel's mean)")
+    log(md)
+    # Valid-placement rate over time before placement.
+    fig, ax = plt.subplots(figsize=(6.5, 4), constrained_layout=True)
+    for name, (t, v) in curves.items():
+        ax.plot(t, v, marker="o", ms=3, label=LABELS[name])
+    ax.invert_xaxis()
+    ax.set_xlabel("time before placement (s)")
+    ax.set_ylabel("valid-placement rate")
+    ax.axhline(0.95, color="k", lw=0.6, ls="--")
+    ax.legend(fontsize=7)
+    fig.savefig(out / "valid_rate_over_time.png", dpi=120)
+    plt.close(fig)
+    valid_rows = [{"time before placement (s)": float(t), **{LABELS[n]: float(curves[n][1][i]) for n in curves}}
+                  for i, t in enumerate(next(iter(curves.values()))[0])] if curves else []
+    write_table(valid_rows, ["time before placement (s)"] + [LABELS[n] for n in curves], out / "valid_rate_over_time")
+    # Which surface.
+    surface_rows = []
+    if (models / "place_surface.pt").is_file():
+        scorer = load_model(models / "place_surface.pt")
+        surfaces = torch.from_numpy(surface_table(scene))
+        test = sets["test"]
+        with torch.no_grad():
+            logits = scorer(test["hist"], test["otype"], surfaces)
+        correct = logits.argmax(-1) == test["surface_idx"]
+        t, acc = _by_tte(correct, test["tte"])
+        surface_rows = [{"time before placement (s)": float(a), "surface accuracy": float(b)} for a, b in zip(t, acc)]
+        write_table(surface_rows, ["time before placement (s)", "surface accuracy"], out / "surface_accuracy",
+                    "Which surface: accuracy of the surface head on the held-out people")
+        at1 = float(acc[np.argmin(np.abs(t - 1.0))])
+        log(f"surface accuracy at 1.0 s before placement: {at1:.3f} (overall {float(correct.float().mean()):.3f})")
+        fig, ax = plt.subplots(figsize=(5.5, 3.5), constrained_layout=True)
+        ax.plot(t, acc, marker="o", ms=3)
+        ax.invert_xaxis()
+        ax.set_xlabel("time before placement (s)")
+        ax.set_ylabel("surface accuracy")
+        fig.savefig(out / "surface_accuracy.png", dpi=120)
+        plt.close(fig)
+    best = min((r for r in rows[1:]), key=lambda r: r["MSE test"], default=None)
+    if results:
+        best_name = next(n for n in results if LABELS[n] == best["model"]) if best else next(iter(results))
+        density_figure(scene, sets["test"], load_model(models / f"place_{best_name}.pt"), out / "mdn_densities.png")
+    return {"rows": rows, "surface": surface_rows}
+
+
+def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) -> None:
+    """MDN density on the table at several times before one placement, with its kernels."""
+    from ..scene import cell_centres
+
+    table = next(s for s in scene.surfaces if s.kind == "table")
+    on_table = (test["surface_idx"] == table.index)
+    # The first test event on the table that has all the times.
+    tte = test["tte"]
+    event_ids = torch.unique(test["target"][on_table], dim=0)
+    chosen = None
+    for target in event_ids:
+        rows = [int(i) for i in torch.nonzero(on_table & (test["target"] == target).all(-1))[:, 0]]
+        have = {round(float(tte[r]), 3): r for r in rows}
+        if all(t in have for t in times):
+            chosen = [have[t] for t in times]
+            break
+    if chosen is None:
+        return
+    grid = cell_centres(table, 96)
+    fig, axes = plt.subplots(1, len(times), figsize=(5 * len(times), 3.6), constrained_layout=True)
+    su, sv = table.size
+    for ax, r, t in zip(axes, chosen, times):
+        batch = {k: v[r:r + 1] for k, v in test.items()}
+        with torch.no_grad():
+            logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"])
+        from .densities import mdn_log_prob
+
+        pts = torch.from_numpy(grid.reshape(-1, 2)).float()
+        dens = torch.exp(mdn_log_prob(pts, logits.expand(len(pts), -1), mu.expand(len(pts), -1, -1),
+                                      log_sigma.expand(len(pts), -1, -1))).view(96, 96)
+        ax.imshow(dens.numpy(), origin="lower", extent=(-su / 2, su / 2, -sv / 2, sv / 2), cmap="magma")
+        ax.contour(batch["plane"][0, 0].numpy(), levels=[0.5], origin="lower", extent=(-su / 2, su / 2, -sv / 2, sv / 2),
+                   colors="w", linewidths=0.8)
+        w = torch.softmax(logits, -1)[0]
+        for k in range(mu.shape[1]):
+            if w[k] < 0.02:
+                continue
+            m, s = mu[0, k].numpy(), torch.exp(log_sigma[0, k]).numpy()
+            ax.add_patch(matplotlib.patches.Ellipse(m, 2 * s[0], 2 * s[1], fill=False, color="cyan",
+                                                    lw=0.5 + 2 * float(w[k])))
+        tgt = batch["target"][0].numpy()
+        ax.plot(*tgt, marker="x", color="lime", ms=10, mew=2)
+        ax.set_title(f"{t:.1f} s before placement")
+        ax.set_xlabel("u (m)")
+        ax.set_ylabel("v (m)")
+    fig.suptitle("placeability density on the table (white: occupied, cyan: kernels, green x: true place)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log=print) -> dict:
+    scene = dataset_scene(data)
+    arrays = load_arrays(data, scene, "grasp")
+    train_people, test_people = people_of(arrays)
+    sets = {"train": grasp_tensors(arrays.people(train_people), scene),
+            "test": grasp_tensors(arrays.people(test_people), scene)}
+    at = {k: v["tte"] == time_s for k, v in sets.items()}
+    out.mkdir(parents=True, exist_ok=True)
+    baseline = GraspBaseline(sets["train"])
+    rows = [{"model": "baseline (mean distance per type and surface)",
+             **{f"MSE {k}": float(squared_error(baseline.predict(v)[at[k]], v["offset"][at[k]]).mean())
+                for k, v in sets.items()}, "NLL train": None, "NLL test": None}]
+    for head in ("gaussian", "vmf"):
+        path = models / f"grasp_{head}.pt"
+        if not path.is_file():
+            continue
+        model = load_model(path)
+        row = {"model": {"gaussian": "Gaussian", "vmf": "von Mises-Fisher"}[head]}
+        for k, v in sets.items():
+            pred, _ = predict_offset(model, v)
+            row[f"MSE {k}"] = float(squared_error(pred[at[k]], v["offset"][at[k]]).mean())
+            row[f"NLL {k}"] = float(grasp_nll(model, v)[at[k]].mean())
+        rows.append(row)
+    md = write_table(rows, ["model", "MSE train", "MSE test", "NLL train", "NLL test"], out / "table2_graspability",
+                     f"Table II: graspability {time_s:.1f} s before the grasp (MSE in m^2 of the wrist position)")
+    log(md)
+    object_rows = []
+    if (models / "grasp_object.pt").is_file():
+        scorer = load_model(models / "grasp_object.pt")
+        test = sets["test"]
+        with torch.no_grad():
+            correct = scorer(test["hist"], test["objects"], test["otypes"]).argmax(-1) == test["target_object"]
+        t, acc = _by_tte(correct, test["tte"])
+        object_rows = [{"time before grasp (s)": float(a), "object accuracy": float(b)} for a, b in zip(t, acc)]
+        write_table(object_rows, ["time before grasp (s)", "object accuracy"], out / "object_accuracy",
+                    "Which object: accuracy of the object head on the held-out people")
+        log(f"next-object accuracy at {time_s:.1f} s before the grasp: {float(acc[np.argmin(np.abs(t - time_s))]):.3f}")
+    return {"rows": rows, "object": object_rows}

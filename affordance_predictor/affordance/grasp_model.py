@@ -1,0 +1,96 @@
+"""Graspability: where the right wrist will be at the grasp, around each object.
+
+A shared base over the history seen from the object (positions relative to it), with a
+``gaussian`` head (3-D mean offset and diagonal log-std) or a ``vmf`` head (unit direction
+from the object centre, concentration kappa, and a distance). ``ObjectScorer`` gives the
+probability that each object is grasped next.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .frames import history_dim, history_features
+
+HEADS = ("gaussian", "vmf")
+
+
+@dataclass
+class GraspConfig:
+    n_types: int = 4
+    steps: int = 10
+    points: int = 5
+    hidden: int = 128
+    head: str = "gaussian"
+    dropout: float = 0.1
+
+    def __post_init__(self):
+        if self.head not in HEADS:
+            raise ValueError(f"head must be one of {HEADS}, not {self.head!r}")
+
+
+def object_frame(hist_world: torch.Tensor, object_pos: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) - (B, 3): the history seen from the object (world-aligned axes)."""
+    return hist_world - object_pos[:, None, None, :]
+
+
+class GraspNet(nn.Module):
+    def __init__(self, config: GraspConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.base = nn.Sequential(
+            nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1, h), nn.ReLU(),
+            nn.Dropout(config.dropout), nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout))
+        self.out = nn.Linear(h, 6 if config.head == "gaussian" else 5)
+
+    def forward(self, hist_world: torch.Tensor, object_pos: torch.Tensor, otype_onehot: torch.Tensor) -> dict:
+        """-> gaussian: mu (B, 3) offset from the object, log_sigma (B, 3);
+        vmf: direction (B, 3) unit, kappa (B,), distance (B,)."""
+        x = torch.cat([history_features(object_frame(hist_world, object_pos)), otype_onehot,
+                       object_pos[:, 2:3]], 1)
+        y = self.out(self.base(x))
+        if self.config.head == "gaussian":
+            return {"mu": y[:, :3] * 0.2, "log_sigma": y[:, 3:6].clamp(-5.0, 1.0) - 2.5}
+        return {"direction": F.normalize(y[:, :3], dim=-1), "kappa": F.softplus(y[:, 3]) + 1e-3,
+                "distance": F.softplus(y[:, 4]) * 0.15}
+
+    @staticmethod
+    def point(out: dict) -> torch.Tensor:
+        """Predicted wrist offset from the object centre: (B, 3)."""
+        if "mu" in out:
+            return out["mu"]
+        return out["direction"] * out["distance"][:, None]
+
+
+@dataclass
+class ObjectConfig:
+    n_types: int = 4
+    steps: int = 10
+    points: int = 5
+    hidden: int = 128
+    dropout: float = 0.1
+
+
+class ObjectScorer(nn.Module):
+    """A logit per candidate object from the history seen from that object."""
+
+    def __init__(self, config: ObjectConfig):
+        super().__init__()
+        self.config = config
+        self.net = nn.Sequential(
+            nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1, config.hidden), nn.ReLU(),
+            nn.Dropout(config.dropout), nn.Linear(config.hidden, config.hidden), nn.ReLU(),
+            nn.Linear(config.hidden, 1))
+
+    def forward(self, hist_world: torch.Tensor, objects: torch.Tensor, otype_onehot: torch.Tensor) -> torch.Tensor:
+        """hist_world (B, T, P, 3), objects (B, O, 3), otype (B, O, n) -> logits (B, O)."""
+        b, o = objects.shape[:2]
+        hist = hist_world[:, None].expand(b, o, *hist_world.shape[1:]).reshape(b * o, *hist_world.shape[1:])
+        pos = objects.reshape(b * o, 3)
+        x = torch.cat([history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]], 1)
+        return self.net(x).view(b, o)

@@ -1,0 +1,150 @@
+"""Training and evaluation of the affordance models on a dataset folder.
+
+Checkpoints go to one folder: ``place_<variant>.pt``, ``place_autoencoder.pt``,
+``place_surface.pt``, ``grasp_<head>.pt``, ``grasp_object.pt``. Validation (early stopping)
+uses held-out events of the training people; the test people are only used by ``evaluate``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..data.events import split_people
+from ..scene import load_scene
+from ..training import TrainConfig, fit, load_checkpoint
+from .dataset import Arrays, load_arrays, surface_table
+from .grasp import build_grasp_model, grasp_loss, grasp_tensors, object_loss
+from .grasp_model import GraspConfig, ObjectConfig
+from .place import (VARIANTS, ae_loss, build_place_model, mdn_loss, place_tensors, surface_loss_fn,
+                    variant_config)
+from .place_model import AutoencoderConfig, SurfaceConfig
+
+PLACE_EPOCHS = 20
+AE_EPOCHS = 80
+GRASP_EPOCHS = 60
+
+
+def dataset_scene(data: Path):
+    path = data / "scene.yaml"
+    return load_scene(path if path.is_file() else None)
+
+
+def split_events(arrays: Arrays, people, val_fraction: float = 0.15, seed: int = 0) -> tuple[Arrays, Arrays]:
+    """Training people's samples split by event (all times of one event on one side)."""
+    arrays = arrays.people(people)
+    keys = arrays["person"] * 10_000_000 + arrays["event"]
+    events = np.unique(keys)
+    rng = np.random.default_rng(seed)
+    held = rng.choice(events, size=max(1, int(len(events) * val_fraction)), replace=False)
+    is_val = np.isin(keys, held)
+    return arrays.subset(~is_val), arrays.subset(is_val)
+
+
+def _one_per_event(tensors: dict, arrays: Arrays) -> dict:
+    keys = arrays["person"] * 10_000_000 + arrays["event"]
+    _, first = np.unique(keys, return_index=True)
+    idx = torch.from_numpy(np.sort(first))
+    return {k: v[idx] for k, v in tensors.items()}
+
+
+def people_of(arrays: Arrays, n_train: int = 3):
+    return split_people(sorted(set(arrays["person"].tolist())), n_train)
+
+
+def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, config, resume, log, batch_size=256,
+               lr=1e-3):
+    cfg = TrainConfig(epochs=epochs, batch_size=batch_size, lr=lr, weight_decay=1e-4, seed=seed, device=device)
+    state = path.with_name(path.stem + ".state.pt")       # resumable training state
+    result = fit(model, loss_fn, train, val, cfg, checkpoint=state, kind=kind, model_config=config, resume=resume)
+    # Ship the best weights under the final name (the running checkpoint holds the optimizer too).
+    torch.save({"format": 1, "kind": kind, "config": config, "state_dict": model.state_dict(),
+                "train_config": asdict(cfg), "best_val": result["best_val"], "history": result["history"]},
+               path)
+    log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s")
+    return result
+
+
+def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
+                resume: bool = False, log=print) -> dict:
+    scene = dataset_scene(data)
+    arrays = load_arrays(data, scene, "place")
+    train_people, _ = people_of(arrays)
+    tr_a, va_a = split_events(arrays, train_people, seed=seed)
+    train, val = place_tensors(tr_a, scene), place_tensors(va_a, scene)
+    n_types = len(scene.object_types)
+    out.mkdir(parents=True, exist_ok=True)
+    timings = {}
+    log(f"placeability: {len(tr_a)} training / {len(va_a)} validation samples (people {train_people})")
+    autoencoder = None
+    if any(VARIANTS[v].plane == "transfer" for v in variants):
+        cfg = AutoencoderConfig(n_types=n_types)
+        autoencoder = build_place_model("place_autoencoder", asdict(cfg))
+        torch.manual_seed(seed)
+        # The maps do not change while one object is carried: one sample per placement event.
+        timings["autoencoder"] = _train_one(autoencoder, ae_loss, _one_per_event(train, tr_a),
+                                            _one_per_event(val, va_a), AE_EPOCHS, seed, device,
+                                            out / "place_autoencoder.pt", "place_autoencoder", asdict(cfg), resume,
+                                            log, batch_size=64)["seconds"]
+    for name in variants:
+        cfg = variant_config(name, n_types)
+        torch.manual_seed(seed)
+        model = build_place_model("place_mdn", asdict(cfg))
+        if cfg.plane == "transfer":
+            model.load_encoder(autoencoder)
+        timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
+                                   "place_mdn", asdict(cfg), resume, log)["seconds"]
+    cfg = SurfaceConfig(n_types=n_types)
+    torch.manual_seed(seed)
+    surfaces = torch.from_numpy(surface_table(scene))
+    timings["surface"] = _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces),
+                                    train, val, epochs, seed, device, out / "place_surface.pt", "place_surface",
+                                    asdict(cfg), resume, log)["seconds"]
+    (out / "place_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
+    return timings
+
+
+def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
+                device: str = "cpu", resume: bool = False, log=print) -> dict:
+    scene = dataset_scene(data)
+    arrays = load_arrays(data, scene, "grasp")
+    train_people, _ = people_of(arrays)
+    tr_a, va_a = split_events(arrays, train_people, seed=seed)
+    train, val = grasp_tensors(tr_a, scene), grasp_tensors(va_a, scene)
+    n_types = len(scene.object_types)
+    out.mkdir(parents=True, exist_ok=True)
+    log(f"graspability: {len(tr_a)} training / {len(va_a)} validation samples (people {train_people})")
+    timings = {}
+    for head in heads:
+        cfg = GraspConfig(n_types=n_types, head=head)
+        torch.manual_seed(seed)
+        timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, train, val, epochs,
+                                   seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
+                                   batch_size=128)["seconds"]
+    cfg = ObjectConfig(n_types=n_types)
+    torch.manual_seed(seed)
+    timings["object"] = _train_one(build_grasp_model("grasp_object", asdict(cfg)), object_loss, train, val, epochs,
+                                   seed, device, out / "grasp_object.pt", "grasp_object", asdict(cfg), resume, log,
+                                   batch_size=128)["seconds"]
+    (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
+    return timings
+
+
+def load_model(path: Path):
+    """Rebuild a model from a checkpoint's kind and config."""
+    ckpt = load_checkpoint(path)
+    kind = ckpt["kind"]
+    builder = build_place_model if kind.startswith("place") else build_grasp_model
+    model = builder(kind, ckpt["config"])
+    model.load_state_dict(ckpt["state_dict"])
+    model.eval()
+    return model
+
+
+def elapsed(t0: float) -> str:
+    return f"{time.perf_counter() - t0:.0f} s"

@@ -1,0 +1,174 @@
+"""Placeability task: tensors, losses, the heuristic baseline, validity and predictions."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..scene import Scene, cell_centres
+from .dataset import Arrays, surface_table
+from .densities import bilinear_sample, mdn_log_prob, mdn_mean, mdn_mode_kernel
+from .place_model import AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer
+
+PENALTY_WEIGHT = 20.0
+VALID_MARGIN_M = 0.0
+VARIANTS = {
+    "mlp": PlaceConfig(plane="none"),
+    "conv": PlaceConfig(plane="conv"),
+    "conv_penalty": PlaceConfig(plane="conv", penalty=PENALTY_WEIGHT),
+    "transfer": PlaceConfig(plane="transfer"),
+    "transfer_penalty": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT),
+}
+
+
+def variant_config(name: str, n_types: int) -> PlaceConfig:
+    if name not in VARIANTS:
+        raise ValueError(f"unknown placeability variant {name!r}; choose from {list(VARIANTS)}")
+    return replace(VARIANTS[name], n_types=n_types)
+
+
+# History used by the models: 10 steps (every 0.1 s over 1 s) of pelvis, head, eyes, right
+# shoulder, right wrist and (place only) the carried object, out of the window's 20 x 15.
+POINTS = (0, 2, 3, 5, 9)
+CARRIED = 14
+STRIDE = 2
+
+
+def select_history(hist: torch.Tensor, carried: bool) -> torch.Tensor:
+    """(B, 20, P, 3) window -> (B, 10, 5 or 6, 3) model input."""
+    points = list(POINTS) + ([CARRIED] if carried else [])
+    return hist[:, STRIDE - 1::STRIDE][:, :, points].contiguous()
+
+
+def place_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
+    surfaces = torch.from_numpy(surface_table(scene))
+    n_types = len(scene.object_types)
+    idx = torch.from_numpy(arrays["surface"])
+    return {
+        "hist": select_history(torch.from_numpy(arrays["hist"]), carried=True),
+        "otype": F.one_hot(torch.from_numpy(arrays["otype"]), n_types).float(),
+        "surface": surfaces[idx],
+        "surface_idx": idx,
+        "plane": torch.from_numpy(arrays["plane"]),
+        "target": torch.from_numpy(arrays["target"]),
+        "radius": torch.from_numpy(arrays["radius"]),
+        "others": torch.from_numpy(arrays["others"]),
+        "tte": torch.from_numpy(arrays["tte"]),
+    }
+
+
+def valid(uv: torch.Tensor, batch: dict, margin: float = VALID_MARGIN_M) -> torch.Tensor:
+    """Whether the object fits at surface points uv (B, 2) or (B, K, 2): inside, clear of others."""
+    squeeze = uv.dim() == 2
+    uv = uv[:, None] if squeeze else uv
+    r = batch["radius"][:, None]
+    half = batch["surface"][:, None, 4:6] / 2.0
+    inside = ((uv.abs() <= half - r[..., None]).all(-1))
+    others = batch["others"]                                                  # (B, M, 3)
+    d = torch.linalg.norm(uv[:, :, None, :] - others[:, None, :, :2], dim=-1)  # (B, K, M)
+    clear = ((d >= r[..., None] + others[:, None, :, 2] + margin) | (others[:, None, :, 2] <= 0)).all(-1)
+    ok = inside & clear
+    return ok[:, 0] if squeeze else ok
+
+
+def sdf_penalty(logits, mu, batch) -> torch.Tensor:
+    """Sum over kernels of weight x how far the kernel mean lies inside an invalid region (m)."""
+    sdf = bilinear_sample(batch["plane"][:, 3], mu, batch["surface"][:, 4:6])          # (B, K)
+    violation = F.relu(batch["radius"][:, None] - sdf)
+    return (torch.softmax(logits, -1) * violation).sum(-1)
+
+
+def mdn_loss(model: PlaceMDN, batch: dict):
+    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"])
+    nll = -mdn_log_prob(batch["target"], logits, mu, log_sigma)
+    loss = nll.mean()
+    if model.config.penalty > 0:
+        loss = loss + model.config.penalty * sdf_penalty(logits, mu, batch).mean()
+    return loss, {"nll": float(nll.detach().mean())}
+
+
+def occupancy_after(batch: dict, grid: int = 24) -> torch.Tensor:
+    """Occupancy map with the object added at its true place: (B, H, W)."""
+    b = len(batch["target"])
+    su, sv = batch["surface"][:, 4], batch["surface"][:, 5]
+    t = (torch.arange(grid, dtype=torch.float32) + 0.5) / grid - 0.5
+    u = t[None, None, :] * su[:, None, None]
+    v = t[None, :, None] * sv[:, None, None]
+    d2 = (u - batch["target"][:, 0, None, None]) ** 2 + (v - batch["target"][:, 1, None, None]) ** 2
+    disk = (d2 < batch["radius"][:, None, None] ** 2).float()
+    return torch.maximum(batch["plane"][:, 0], disk.expand(b, grid, grid))
+
+
+def ae_loss(model: MapAutoencoder, batch: dict):
+    pred = model(batch["plane"], batch["otype"])
+    loss = F.mse_loss(pred, occupancy_after(batch))
+    return loss, {"mse": float(loss.detach())}
+
+
+def surface_loss_fn(surfaces: torch.Tensor):
+    def loss_fn(model: SurfaceScorer, batch: dict):
+        logits = model(batch["hist"], batch["otype"], surfaces)
+        loss = F.cross_entropy(logits, batch["surface_idx"])
+        return loss, {"ce": float(loss.detach())}
+    return loss_fn
+
+
+@torch.no_grad()
+def predict(model: PlaceMDN, batch: dict, batch_size: int = 2048) -> dict[str, torch.Tensor]:
+    model.eval()
+    outs = {"logits": [], "mu": [], "log_sigma": []}
+    n = len(batch["target"])
+    for a in range(0, n, batch_size):
+        sl = {k: v[a:a + batch_size] for k, v in batch.items()}
+        logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"])
+        outs["logits"].append(logits)
+        outs["mu"].append(mu)
+        outs["log_sigma"].append(log_sigma)
+    out = {k: torch.cat(v) for k, v in outs.items()}
+    out["mean"] = mdn_mean(out["logits"], out["mu"])
+    out["mode"] = mdn_mode_kernel(out["logits"], out["mu"])
+    out["nll"] = -mdn_log_prob(batch["target"], out["logits"], out["mu"], out["log_sigma"])
+    return out
+
+
+def heuristic_baseline(batch: dict, scene: Scene, resolution: int = 48) -> torch.Tensor:
+    """The paper's baseline: the valid point of the surface closest to the person (pelvis)."""
+    from .frames import to_surface_frame
+
+    pelvis = to_surface_frame(batch["hist"][:, -1, 0], batch["surface"])[:, :2]           # (B, 2)
+    out = torch.empty_like(pelvis)
+    for s_idx in batch["surface_idx"].unique().tolist():
+        rows = (batch["surface_idx"] == s_idx).nonzero()[:, 0]
+        surface = scene.surfaces[s_idx]
+        cand = torch.from_numpy(cell_centres(surface, resolution).reshape(-1, 2)).float()   # (C, 2)
+        for a in range(0, len(rows), 256):
+            r = rows[a:a + 256]
+            sub = {k: batch[k][r] for k in ("radius", "surface", "others")}
+            ok = valid(cand[None].expand(len(r), -1, -1), sub)                             # (b, C)
+            d = torch.linalg.norm(cand[None] - pelvis[r][:, None], dim=-1)
+            d = torch.where(ok, d, torch.full_like(d, float("inf")))
+            best = d.argmin(-1)
+            out[r] = cand[best]
+    return out
+
+
+def build_place_model(kind: str, config: dict):
+    if kind == "place_mdn":
+        return PlaceMDN(PlaceConfig(**config))
+    if kind == "place_autoencoder":
+        return MapAutoencoder(AutoencoderConfig(**config))
+    if kind == "place_surface":
+        return SurfaceScorer(SurfaceConfig(**config))
+    raise ValueError(f"unknown model kind {kind!r}")
+
+
+def squared_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    return ((pred - target) ** 2).sum(-1)
+
+
+def seeded(seed: int) -> None:
+    torch.manual_seed(seed)
+    np.random.seed(seed)

@@ -1,0 +1,170 @@
+"""Placeability: a Mixture Density Network over the 2-D place position in a surface frame.
+
+One model family, variants by flag (``PlaceConfig.plane`` and ``PlaceConfig.penalty``):
+``none`` (history MLP only), ``conv`` (two conv layers over the four plane maps), ``transfer``
+(the frozen encoder of a map autoencoder); a positive ``penalty`` adds the SDF penalty on
+kernels in invalid regions during training. ``SurfaceScorer`` gives the probability of each
+candidate surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from .frames import history_dim, history_features, surface_descriptor, to_surface_frame
+
+PLANE_KINDS = ("none", "conv", "transfer")
+
+
+@dataclass
+class PlaceConfig:
+    n_types: int = 4
+    steps: int = 10
+    points: int = 6            # history links + the carried object (last)
+    kernels: int = 7
+    hidden: int = 128
+    plane: str = "conv"
+    penalty: float = 0.0       # weight of the SDF penalty (0 = off)
+    grid: int = 24
+    dropout: float = 0.2
+
+    def __post_init__(self):
+        if self.plane not in PLANE_KINDS:
+            raise ValueError(f"plane must be one of {PLANE_KINDS}, not {self.plane!r}")
+
+
+class MapEncoder(nn.Module):
+    """Two conv layers with max-pooling: (B, C, 24, 24) -> (B, 32, 6, 6)."""
+
+    def __init__(self, in_channels: int):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(in_channels, 16, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(16, 32, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2))
+
+    def forward(self, maps: torch.Tensor) -> torch.Tensor:
+        return self.net(maps)
+
+
+@dataclass
+class AutoencoderConfig:
+    n_types: int = 4
+    grid: int = 24
+
+
+class MapAutoencoder(nn.Module):
+    """Plane maps + object-type planes -> the occupancy map after the object is placed.
+
+    Encoder: two conv layers with max-pooling down; decoder: three conv layers up.
+    """
+
+    def __init__(self, config: AutoencoderConfig):
+        super().__init__()
+        self.config = config
+        self.encoder = MapEncoder(4 + config.n_types)
+        self.decoder = nn.Sequential(
+            nn.Upsample(scale_factor=2), nn.Conv2d(32, 32, 3, padding=1), nn.ReLU(),
+            nn.Upsample(scale_factor=2), nn.Conv2d(32, 16, 3, padding=1), nn.ReLU(),
+            nn.Conv2d(16, 1, 3, padding=1))
+
+    @staticmethod
+    def inputs(plane: torch.Tensor, otype_onehot: torch.Tensor) -> torch.Tensor:
+        """(B, 4, H, W) maps and (B, n_types) -> (B, 4 + n_types, H, W)."""
+        b, _, h, w = plane.shape
+        return torch.cat([plane, otype_onehot[:, :, None, None].expand(b, -1, h, w)], 1)
+
+    def forward(self, plane: torch.Tensor, otype_onehot: torch.Tensor) -> torch.Tensor:
+        """-> occupancy after placing (B, H, W); a linear output, so the MSE never saturates."""
+        return self.decoder(self.encoder(self.inputs(plane, otype_onehot)))[:, 0]
+
+
+def _mlp(sizes, dropout: float) -> nn.Sequential:
+    layers = []
+    for a, b in zip(sizes[:-2], sizes[1:-1]):
+        layers += [nn.Linear(a, b), nn.ReLU(), nn.Dropout(dropout)]
+    layers.append(nn.Linear(sizes[-2], sizes[-1]))
+    return nn.Sequential(*layers)
+
+
+class PlaceMDN(nn.Module):
+    def __init__(self, config: PlaceConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.history = nn.Sequential(nn.Linear(history_dim(config.steps, config.points), h), nn.ReLU(),
+                                     nn.Dropout(config.dropout), nn.Linear(h, h), nn.ReLU())
+        plane_dim = 0
+        if config.plane == "conv":
+            self.maps = MapEncoder(4)
+        elif config.plane == "transfer":
+            self.maps = MapEncoder(4 + config.n_types)     # loaded from the autoencoder and frozen
+        if config.plane != "none":
+            cells = (config.grid // 4) ** 2 * 32
+            self.map_proj = nn.Sequential(nn.Flatten(), nn.Linear(cells, 128), nn.ReLU())
+            plane_dim = 128
+        self.head = _mlp([h + config.n_types + 4 + plane_dim, h, config.kernels * 5], config.dropout)
+
+    def load_encoder(self, autoencoder: MapAutoencoder) -> None:
+        """Take the autoencoder's encoder and freeze it (transfer learning)."""
+        if self.config.plane != "transfer":
+            raise ValueError("only the 'transfer' variant uses a pre-trained encoder")
+        self.maps.load_state_dict(autoencoder.encoder.state_dict())
+        for p in self.maps.parameters():
+            p.requires_grad_(False)
+
+    def train(self, mode: bool = True):
+        super().train(mode)
+        if self.config.plane == "transfer":
+            self.maps.eval()          # a frozen encoder stays in eval mode
+        return self
+
+    def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surface: torch.Tensor,
+                plane: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """hist_world (B, T, P, 3), otype (B, n_types), surface (B, 7), plane (B, 4, H, W)
+        -> logits (B, K), mu (B, K, 2) in the surface frame (m), log_sigma (B, K, 2)."""
+        local = to_surface_frame(hist_world, surface)
+        parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
+        if self.config.plane == "conv":
+            parts.append(self.map_proj(self.maps(plane)))
+        elif self.config.plane == "transfer":
+            parts.append(self.map_proj(self.maps(MapAutoencoder.inputs(plane, otype_onehot))))
+        out = self.head(torch.cat(parts, 1)).view(-1, self.config.kernels, 5)
+        half = surface[:, None, 4:6] / 2.0
+        logits = out[..., 0]
+        # Kernel means as offsets from where the carried object is now (the last history point),
+        # kept on the surface.
+        carried_uv = local[:, -1, -1, None, :2]                  # (B, 1, 2)
+        mu = torch.maximum(torch.minimum(carried_uv + out[..., 1:3] * 0.5, half), -half)
+        log_sigma = out[..., 3:5].clamp(-3.1, 2.0) - 1.5             # sigma in [1 cm, 1.6 m]
+        return logits, mu, log_sigma
+
+
+@dataclass
+class SurfaceConfig:
+    n_types: int = 4
+    steps: int = 10
+    points: int = 6
+    hidden: int = 128
+    dropout: float = 0.1
+
+
+class SurfaceScorer(nn.Module):
+    """A logit per candidate surface from the history seen in that surface's frame."""
+
+    def __init__(self, config: SurfaceConfig):
+        super().__init__()
+        self.config = config
+        self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4,
+                         config.hidden, config.hidden, 1], config.dropout)
+
+    def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor) -> torch.Tensor:
+        """hist_world (B, T, P, 3), otype (B, n), surfaces (S, 7) -> logits (B, S)."""
+        b, s = hist_world.shape[0], surfaces.shape[0]
+        hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
+        surf = surfaces[None].expand(b, s, 7).reshape(b * s, 7)
+        local = to_surface_frame(hist, surf)
+        x = torch.cat([history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf)], 1)
+        return self.net(x).view(b, s)

@@ -1,0 +1,38 @@
+"""``affordance-predictor evaluate place|grasp``: tables and figures on the held-out people."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=("place", "grasp", "motion"), help="which models to evaluate")
+    p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
+    p.add_argument("--models", type=Path, default=None, help="checkpoint folder (default: the shipped weights)")
+    p.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for tables and plots")
+    p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from ..resources import weights_dir
+
+    torch.set_num_threads(args.threads)
+    models = args.models or weights_dir()
+    out = args.out / args.what
+    if args.what == "place":
+        from ..affordance.evaluate import evaluate_place
+
+        evaluate_place(args.data, models, out)
+    elif args.what == "grasp":
+        from ..affordance.evaluate import evaluate_grasp
+
+        evaluate_grasp(args.data, models, out)
+    else:
+        from ..motion.evaluate import evaluate_motion
+
+        evaluate_motion(args.data, models, out)
+    print(f"tables and plots in {out}")
+    return 0

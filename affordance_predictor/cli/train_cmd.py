@@ -1,0 +1,50 @@
+"""``affordance-predictor train place|grasp``: train the affordance models."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+TARGETS = ("place", "grasp", "motion")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=TARGETS, help="which models to train")
+    p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
+    p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
+    p.add_argument("--variants", nargs="+", default=None,
+                   help="place: mlp conv conv_penalty transfer transfer_penalty (default all); "
+                        "grasp: gaussian vmf (default both)")
+    p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
+    p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(args.threads)
+    if args.what == "place":
+        from ..affordance.pipeline import PLACE_EPOCHS, train_place
+        from ..affordance.place import VARIANTS
+
+        variants = args.variants or list(VARIANTS)
+        unknown = set(variants) - set(VARIANTS)
+        if unknown:
+            raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
+        timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, args.seed, args.device,
+                              args.resume)
+    elif args.what == "grasp":
+        from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
+
+        heads = args.variants or ["gaussian", "vmf"]
+        timings = train_grasp(args.data, args.out, heads, args.epochs or GRASP_EPOCHS, args.seed, args.device,
+                              args.resume)
+    else:
+        from ..motion.pipeline import MOTION_EPOCHS, train_motion
+
+        timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS, args.seed, args.device, args.resume)
+    print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+    return 0

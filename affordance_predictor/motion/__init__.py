@@ -1,0 +1,1 @@
+"""Full-body prediction: the VRED short-term model and goal-conditioned optimisation."""

@@ -1,0 +1,163 @@
+"""Table III: full-body prediction error 250-1500 ms ahead, on the held-out people.
+
+For every placement on the table and every grasp, the prediction starts 1.5 s before the
+contact from 1 s of history. Rows: zero velocity, VRED (delta = 0), ours (goal from the
+affordance models: the placeability MDN on the true target surface while carrying, the
+Gaussian grasp model for the true object while the hand is empty), and the oracle (goal =
+the true wrist position at the end of the horizon).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+import torch.nn.functional as F  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from ..affordance.dataset import surface_table  # noqa: E402
+from ..affordance.pipeline import dataset_scene, load_model  # noqa: E402
+from ..affordance.place import select_history  # noqa: E402
+from ..affordance.report import write_table  # noqa: E402
+from ..body import KEY_JOINTS, HumanBody, TorchFK  # noqa: E402
+from ..data import find_sessions, load_session  # noqa: E402
+from ..data.windows import SessionView  # noqa: E402
+from ..scene import plane_features  # noqa: E402
+from .data import HISTORY, HORIZON, STEP, session_people  # noqa: E402
+from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
+from .goal import GoalOptimizer  # noqa: E402
+from .pipeline import load_vred  # noqa: E402
+
+HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
+ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "oracle goal")
+PLACE_MODEL = "place_transfer_penalty.pt"
+GRASP_MODEL = "grasp_gaussian.pt"
+
+
+class AffordanceGoals:
+    """Wrist goals p* from the affordance models for one session."""
+
+    def __init__(self, models: Path, scene):
+        path = models / PLACE_MODEL
+        self.place = load_model(path if path.is_file() else sorted(models.glob("place_*.pt"))[0])
+        self.grasp = load_model(models / GRASP_MODEL)
+        self.scene = scene
+        self.surfaces = torch.from_numpy(surface_table(scene))
+        self.types = scene.object_types
+
+    @torch.no_grad()
+    def place_goal(self, view: SessionView, frame: int, obj: str, surface_index: int) -> dict[str, np.ndarray]:
+        frames = view.window_frames(frame)
+        hist = np.concatenate([view.links[frames], view.session.objects[obj][frames, None, :3]], 1)
+        surface = self.scene.surfaces[surface_index]
+        plane = plane_features(self.scene, surface, view.poses_at(frame), exclude=obj)
+        otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
+        logits, mu, _ = self.place(select_history(torch.from_numpy(hist[None]).float(), carried=True), otype,
+                                   self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]))
+        w = torch.softmax(logits, -1)[0]
+        # The wrist goal: where the wrist is when the carried object stands at the place point.
+        wrist_minus_obj = view.links[frame, 9] - view.session.objects[obj][frame, :3]
+        out = {}
+        for name, uv in (("expected", (w[:, None] * mu[0]).sum(0)), ("mode", mu[0, int(w.argmax())])):
+            out[name] = surface.to_world(uv.numpy()) + wrist_minus_obj
+        return out
+
+    @torch.no_grad()
+    def grasp_goal(self, view: SessionView, frame: int, obj: str) -> np.ndarray:
+        frames = view.window_frames(frame)
+        hist = torch.from_numpy(view.links[frames][None]).float()
+        pos = torch.from_numpy(view.session.objects[obj][frame, :3][None]).float()
+        otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
+        out = self.grasp(select_history(hist, carried=False), pos, otype)
+        return (pos + type(self.grasp).point(out))[0].numpy()
+
+
+def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: int | None = None) -> dict:
+    scene = dataset_scene(data)
+    _, test_people = session_people(data)
+    vred = load_vred(models / "motion_vred.pt")
+    goals = AffordanceGoals(models, scene)
+    errors = {r: {"body": [], "wrist": []} for r in ROWS}
+    kinds = []
+    steps = [ms // 50 for ms in HORIZONS_MS]
+    for person, take in find_sessions(data):
+        if person not in test_people:
+            continue
+        body = HumanBody.from_urdf()
+        session = load_session(data, person, take, joint_names=body.joint_names)
+        body.set_scale({k: v for k, v in session.scale.items() if k in body.scale})
+        view = SessionView.build(session, scene, body)
+        optimizer = GoalOptimizer(vred, body)
+        fk = TorchFK(body, KEY_JOINTS)
+        table = next(s for s in scene.surfaces if s.kind == "table")
+        events = [e for e in view.events()
+                  if e.kind == "grasp" or scene.surface_of(session.objects[e.obj][min(e.frame + 1, session.frames - 1)],
+                                                           z_tol=0.05) is table]
+        if max_events:
+            events = events[:max_events]
+        for e in tqdm(events, desc=f"person {person}", unit="event"):
+            f0 = e.frame - HORIZON * STEP
+            hist_frames = f0 - STEP * np.arange(HISTORY - 1, -1, -1)
+            if hist_frames[0] < 0:
+                continue
+            fut_frames = f0 + STEP * np.arange(1, HORIZON + 1)
+            hist_world = session.q[hist_frames]
+            ref = reference(hist_world[-1:])
+            hist_local = torch.from_numpy(to_local(hist_world[None], ref)[0]).float()
+            truth = session.q[fut_frames]
+            preds = {"zero velocity": np.repeat(hist_world[-1:], HORIZON, 0),
+                     "VRED": optimizer.predict(hist_local).numpy()}
+            if e.kind == "place":
+                g = goals.place_goal(view, f0, e.obj, table.index)
+                goal_world = {"ours (expected)": g["expected"], "ours (most likely kernel)": g["mode"]}
+            else:
+                g = goals.grasp_goal(view, f0, e.obj)
+                goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
+            goal_world["oracle goal"] = view.links[fut_frames[-1], 9]
+            for row, gw in goal_world.items():
+                goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(),
+                                            torch.from_numpy(ref).float())[0]
+                preds[row] = optimizer.solve_fast(hist_local, goal_local).future.numpy()
+            for row in ROWS:
+                p = preds[row]
+                world = p if row == "zero velocity" else to_world(p[None], ref)[0]
+                with torch.no_grad():
+                    pk = fk(torch.from_numpy(world)).numpy()
+                    tk = fk(torch.from_numpy(truth)).numpy()
+                d = np.linalg.norm(pk - tk, axis=-1)                       # (T, 9)
+                errors[row]["body"].append(d.sum(-1)[np.array(steps) - 1])
+                errors[row]["wrist"].append(d[np.array(steps) - 1, KEY_JOINTS.index("rWrist")])
+            kinds.append(e.kind)
+    out.mkdir(parents=True, exist_ok=True)
+    kinds = np.array(kinds)
+    tables = {}
+    for subset, mask in (("all", np.ones(len(kinds), bool)), ("place", kinds == "place"), ("grasp", kinds == "grasp")):
+        rows = []
+        for row in ROWS:
+            for part in ("body", "wrist"):
+                arr = np.array(errors[row][part])[mask]
+                rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
+                             **{f"{ms} ms": float(arr[:, k].mean()) for k, ms in enumerate(HORIZONS_MS)},
+                             "p90 at 1500 ms": float(np.percentile(arr[:, -1], 90))})
+        tables[subset] = rows
+        md = write_table(rows, ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS] + ["p90 at 1500 ms"],
+                         out / f"table3_{subset}",
+                         f"Table III ({subset}: {int(mask.sum())} events): mean error (m) by horizon")
+        if subset == "all":
+            log(md)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for ax, part, title in zip(axes, ("body", "wrist"), ("9 key joints (sum)", "right wrist")):
+        for row in ROWS:
+            ax.plot(HORIZONS_MS, np.mean(errors[row][part], axis=0), marker="o", label=row)
+        ax.set_xlabel("horizon (ms)")
+        ax.set_ylabel("mean error (m)")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "table3_errors.png", dpi=120)
+    plt.close(fig)
+    return tables

@@ -1,0 +1,213 @@
+"""Affordance densities, models and training: numerical checks against independent code."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy import integrate, stats
+
+from affordance_predictor.affordance.densities import (
+    bilinear_sample, gaussian_log_prob, mdn_log_prob, vmf_log_normaliser, vmf_log_prob,
+)
+from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer
+from affordance_predictor.affordance.place import sdf_penalty, valid
+from affordance_predictor.affordance.place_model import (
+    AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer,
+)
+from affordance_predictor.training import CheckpointError, TrainConfig, fit, load_checkpoint, save_checkpoint
+
+torch.manual_seed(0)
+
+
+def random_mixture(k=7, d=2):
+    return torch.randn(1, k), torch.randn(1, k, d) * 0.3, torch.rand(1, k, d) * -1.5 - 1.0
+
+
+def test_mdn_density_integrates_to_one():
+    logits, mu, log_sigma = random_mixture()
+    xs = np.linspace(-3, 3, 601)
+    uu, vv = np.meshgrid(xs, xs)
+    pts = torch.tensor(np.stack([uu.ravel(), vv.ravel()], -1), dtype=torch.float64)
+    p = torch.exp(mdn_log_prob(pts, logits.double().expand(len(pts), -1), mu.double().expand(len(pts), -1, -1),
+                               log_sigma.double().expand(len(pts), -1, -1)))
+    total = float(p.sum()) * (xs[1] - xs[0]) ** 2
+    assert abs(total - 1.0) < 1e-3, total
+
+
+def test_mdn_nll_matches_scipy():
+    logits, mu, log_sigma = random_mixture()
+    y = torch.randn(5, 2) * 0.3
+    ours = mdn_log_prob(y, logits.expand(5, -1), mu.expand(5, -1, -1), log_sigma.expand(5, -1, -1)).double()
+    w = torch.softmax(logits, -1)[0].double().numpy()
+    ref = []
+    for point in y.double().numpy():
+        dens = sum(w[k] * stats.multivariate_normal(mu[0, k].double().numpy(),
+                                                    np.diag(np.exp(2 * log_sigma[0, k].double().numpy()))).pdf(point)
+                   for k in range(7))
+        ref.append(math.log(dens))
+    np.testing.assert_allclose(ours.numpy(), ref, rtol=1e-4, atol=1e-4)
+
+
+def test_gaussian_nll_matches_scipy_and_integrates():
+    mu, log_sigma = torch.randn(4, 3) * 0.1, torch.rand(4, 3) * -1 - 1.5
+    y = mu + torch.randn(4, 3) * 0.1
+    ours = gaussian_log_prob(y.double(), mu.double(), log_sigma.double()).numpy()
+    ref = [stats.multivariate_normal(mu[i].double().numpy(), np.diag(np.exp(2 * log_sigma[i].double().numpy())))
+           .logpdf(y[i].double().numpy()) for i in range(4)]
+    np.testing.assert_allclose(ours, ref, rtol=1e-6, atol=1e-6)
+    # Integral over a box of +-6 sigma, on a grid.
+    s = torch.exp(log_sigma[0]).double()
+    axes = [np.linspace(float(mu[0, i] - 6 * s[i]), float(mu[0, i] + 6 * s[i]), 81) for i in range(3)]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    dens = torch.exp(gaussian_log_prob(torch.from_numpy(g), mu[:1].double().expand(len(g), 3),
+                                       log_sigma[:1].double().expand(len(g), 3))).numpy()
+    cell = np.prod([a[1] - a[0] for a in axes])
+    assert abs(dens.sum() * cell - 1.0) < 5e-3
+
+
+@pytest.mark.parametrize("kappa", [1e-4, 0.5, 3.0, 40.0, 700.0])
+def test_vmf_normaliser_against_numerical_integration(kappa):
+    # Integral of exp(kappa cos(theta)) over S^2 = 2 pi * int_0^pi exp(kappa cos t) sin t dt = 1 / C3.
+    log_c = float(vmf_log_normaliser(torch.tensor(kappa, dtype=torch.float64)))
+    if kappa < 300:
+        val, _ = integrate.quad(lambda t: math.exp(kappa * math.cos(t)) * math.sin(t), 0, math.pi, epsabs=0,
+                                epsrel=1e-10, limit=200)
+        assert abs(log_c + math.log(2 * math.pi * val)) < 1e-6
+    else:
+        # Same integral with the peak factored out: exp(kappa) * int exp(kappa (cos t - 1)) sin t dt.
+        val, _ = integrate.quad(lambda t: math.exp(kappa * (math.cos(t) - 1)) * math.sin(t), 0, math.pi,
+                                points=[1e-3, 0.05], limit=200)
+        assert abs(log_c + kappa + math.log(2 * math.pi * val)) < 1e-6
+    assert math.isfinite(log_c)
+
+
+def test_vmf_density_integrates_over_the_sphere():
+    mean = torch.nn.functional.normalize(torch.tensor([[0.3, -0.5, 0.8]], dtype=torch.float64), dim=-1)
+    n = 400
+    theta = (np.arange(n) + 0.5) / n * np.pi
+    phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
+    tt, pp = np.meshgrid(theta, phi, indexing="ij")
+    x = torch.from_numpy(np.stack([np.sin(tt) * np.cos(pp), np.sin(tt) * np.sin(pp), np.cos(tt)], -1).reshape(-1, 3))
+    for kappa in (0.1, 5.0, 50.0):
+        dens = torch.exp(vmf_log_prob(x, mean.expand(len(x), 3), torch.full((len(x),), kappa, dtype=torch.float64)))
+        total = float((dens.numpy() * np.sin(tt).ravel()).sum()) * (np.pi / n) * (2 * np.pi / (2 * n))
+        assert abs(total - 1.0) < 2e-3, (kappa, total)
+
+
+def test_bilinear_sample_reads_cell_centres():
+    maps = torch.arange(24 * 24, dtype=torch.float32).view(1, 24, 24)
+    size = torch.tensor([[1.2, 0.6]])
+    # Centre of cell (row 5, col 7).
+    uv = torch.tensor([[[(7 + 0.5) / 24 * 1.2 - 0.6, (5 + 0.5) / 24 * 0.6 - 0.3]]])
+    assert float(bilinear_sample(maps, uv, size)[0, 0]) == pytest.approx(5 * 24 + 7)
+
+
+def _place_batch(b=8, n_types=4):
+    surface = torch.tensor([[2.0, 2.2, 0.0, 0.74, 1.4, 0.85, 1.0]]).expand(b, 7)
+    plane = torch.zeros(b, 4, 24, 24)
+    plane[:, 3] = 0.2
+    return {"hist": torch.randn(b, 10, 6, 3) * 0.3 + torch.tensor([2.0, 2.0, 1.0]),
+            "otype": torch.nn.functional.one_hot(torch.randint(0, n_types, (b,)), n_types).float(),
+            "surface": surface, "surface_idx": torch.zeros(b, dtype=torch.long), "plane": plane,
+            "target": torch.rand(b, 2) * 0.6 - 0.3, "radius": torch.full((b,), 0.04),
+            "others": torch.zeros(b, 12, 3)}
+
+
+@pytest.mark.parametrize("plane", ["none", "conv", "transfer"])
+def test_place_model_shapes_and_kernels_on_the_surface(plane):
+    model = PlaceMDN(PlaceConfig(plane=plane))
+    batch = _place_batch()
+    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"])
+    assert logits.shape == (8, 7) and mu.shape == (8, 7, 2) and log_sigma.shape == (8, 7, 2)
+    assert (mu.abs() <= batch["surface"][:, None, 4:6] / 2 + 1e-6).all()
+
+
+def test_frozen_encoder_stays_frozen():
+    ae = MapAutoencoder(AutoencoderConfig())
+    model = PlaceMDN(PlaceConfig(plane="transfer"))
+    model.load_encoder(ae)
+    before = {k: v.clone() for k, v in model.maps.state_dict().items()}
+    others = {k: v.clone() for k, v in model.head.state_dict().items()}
+    from affordance_predictor.affordance.place import mdn_loss
+
+    fit(model, mdn_loss, _place_batch(64), None, TrainConfig(epochs=3, batch_size=16), progress=False)
+    for k, v in model.maps.state_dict().items():
+        assert torch.equal(v, before[k]), f"frozen encoder weight {k} changed"
+    assert any(not torch.equal(v, others[k]) for k, v in model.head.state_dict().items())
+    assert not model.train().maps.training, "the frozen encoder must stay in eval mode"
+    with pytest.raises(ValueError):
+        PlaceMDN(PlaceConfig(plane="conv")).load_encoder(ae)
+
+
+def test_validity_and_penalty():
+    batch = _place_batch(2)
+    batch["others"][0, 0] = torch.tensor([0.0, 0.0, 0.1])
+    uv = torch.tensor([[0.0, 0.0], [0.0, 0.0]])
+    assert valid(uv, batch).tolist() == [False, True]
+    assert valid(torch.tensor([[0.69, 0.0], [0.3, 0.0]]), batch).tolist() == [False, True]
+    # Penalty: zero where the SDF clears the radius, positive where it does not.
+    batch["plane"][0, 3] = -0.05
+    logits, mu = torch.zeros(2, 7), torch.zeros(2, 7, 2)
+    pen = sdf_penalty(logits, mu, batch)
+    assert pen[0] == pytest.approx(0.09) and pen[1] == 0
+
+
+def test_tiny_training_lowers_the_loss():
+    from affordance_predictor.affordance.place import mdn_loss
+
+    torch.manual_seed(1)
+    batch = _place_batch(256)
+    # A learnable rule: the target is where the carried object points, clipped to the table.
+    batch["target"] = (batch["hist"][:, -1, -1, :2] - torch.tensor([2.0, 2.2])).clamp(-0.6, 0.35)
+    model = PlaceMDN(PlaceConfig(plane="conv"))
+    result = fit(model, mdn_loss, batch, batch, TrainConfig(epochs=25, batch_size=64, lr=2e-3), progress=False)
+    losses = [h["train_loss"] for h in result["history"]]
+    assert losses[-1] < losses[0] - 1.0, losses
+
+
+def test_grasp_heads_and_scorers():
+    hist = torch.randn(4, 10, 5, 3)
+    pos, otype = torch.randn(4, 3), torch.eye(4)
+    g = GraspNet(GraspConfig(head="gaussian"))(hist, pos, otype)
+    assert g["mu"].shape == (4, 3) and g["log_sigma"].shape == (4, 3)
+    v = GraspNet(GraspConfig(head="vmf"))(hist, pos, otype)
+    assert torch.allclose(v["direction"].norm(dim=-1), torch.ones(4)) and (v["kappa"] > 0).all()
+    assert (v["distance"] >= 0).all()
+    logits = ObjectScorer(ObjectConfig())(hist, torch.randn(4, 10, 3), torch.eye(4)[torch.randint(0, 4, (4, 10))])
+    assert logits.shape == (4, 10)
+    s = SurfaceScorer(SurfaceConfig())(torch.randn(4, 10, 6, 3), torch.eye(4), torch.rand(7, 7))
+    assert s.shape == (4, 7)
+
+
+def test_checkpoints_carry_config_and_fail_clearly(tmp_path):
+    model = GraspNet(GraspConfig(head="vmf"))
+    path = tmp_path / "g.pt"
+    save_checkpoint(path, "grasp_net", {"head": "vmf"}, model.state_dict())
+    ckpt = load_checkpoint(path, "grasp_net")
+    again = GraspNet(GraspConfig(**ckpt["config"]))
+    again.load_state_dict(ckpt["state_dict"])
+    with pytest.raises(CheckpointError, match="expected 'place_mdn'"):
+        load_checkpoint(path, "place_mdn")
+    with pytest.raises(CheckpointError, match="not found"):
+        load_checkpoint(tmp_path / "none.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00garbage")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load_checkpoint(bad)
+
+
+def test_training_resumes(tmp_path):
+    from affordance_predictor.affordance.place import mdn_loss
+
+    batch = _place_batch(64)
+    ckpt = tmp_path / "state.pt"
+    torch.manual_seed(0)
+    m1 = PlaceMDN(PlaceConfig(plane="none"))
+    fit(m1, mdn_loss, batch, None, TrainConfig(epochs=2, batch_size=16), checkpoint=ckpt, kind="place_mdn",
+        progress=False)
+    r = fit(m1, mdn_loss, batch, None, TrainConfig(epochs=4, batch_size=16), checkpoint=ckpt, kind="place_mdn",
+            resume=True, progress=False)
+    assert [h["epoch"] for h in r["history"]] == [1, 2, 3, 4]
