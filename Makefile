@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf
+.PHONY: demo test venv bench clean urdf data weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,22 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_fk.py
+	$(BIN)/python benchmarks/bench_goal.py --data data/default
+
+# The default dataset (5 people x 25 min, seed 0; about 20 s) and the shipped weights.
+data: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/default --seed 0
+
+SHIPPED = place_transfer_penalty place_surface grasp_gaussian grasp_vmf grasp_object motion_vred
+weights: data
+	$(BIN)/affordance-predictor train grasp --data data/default --out models
+	$(BIN)/affordance-predictor train place --data data/default --out models
+	$(BIN)/affordance-predictor train motion --data data/default --out models
+	mkdir -p affordance_predictor/resources/weights
+	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
+
+evaluate: $(STAMP)
+	for w in place grasp motion; do $(BIN)/affordance-predictor evaluate $$w --data data/default --models models --out out/eval; done
 
 urdf: $(STAMP)
 	$(BIN)/python -m affordance_predictor.body.urdf affordance_predictor/resources/human.urdf

@@ -11,7 +11,7 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
     package_data={PACKAGE: ["resources/*.urdf", "resources/*.yaml", "resources/*.json",
-                            "resources/weights/*"]},
+                            "resources/weights/*.pt", "resources/weights/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -31,6 +31,10 @@ setup(
     entry_points={
         "console_scripts": [
             "affordance-predictor = affordance_predictor.cli.main:main",
+            "place_node = affordance_predictor.ros.place_node:main",
+            "grasp_node = affordance_predictor.ros.grasp_node:main",
+            "predictor_node = affordance_predictor.ros.predictor_node:main",
+            "affordance_suite = affordance_predictor.ros.suite:main",
         ],
     },
 )

@@ -127,7 +127,8 @@ def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) 
     for ax, r, t in zip(axes, chosen, times):
         batch = {k: v[r:r + 1] for k, v in test.items()}
         with torch.no_grad():
-            logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"])
+            logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"],
+                                          batch["radius"])
         from .densities import mdn_log_prob
 
         pts = torch.from_numpy(grid.reshape(-1, 2)).float()

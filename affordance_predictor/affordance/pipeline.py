@@ -103,7 +103,7 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
     torch.manual_seed(seed)
     surfaces = torch.from_numpy(surface_table(scene))
     timings["surface"] = _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces),
-                                    train, val, epochs, seed, device, out / "place_surface.pt", "place_surface",
+                                    train, val, 2 * epochs, seed, device, out / "place_surface.pt", "place_surface",
                                     asdict(cfg), resume, log)["seconds"]
     (out / "place_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings

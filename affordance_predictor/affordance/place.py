@@ -82,7 +82,7 @@ def sdf_penalty(logits, mu, batch) -> torch.Tensor:
 
 
 def mdn_loss(model: PlaceMDN, batch: dict):
-    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"])
+    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"])
     nll = -mdn_log_prob(batch["target"], logits, mu, log_sigma)
     loss = nll.mean()
     if model.config.penalty > 0:
@@ -123,7 +123,7 @@ def predict(model: PlaceMDN, batch: dict, batch_size: int = 2048) -> dict[str, t
     n = len(batch["target"])
     for a in range(0, n, batch_size):
         sl = {k: v[a:a + batch_size] for k, v in batch.items()}
-        logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"])
+        logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"], sl["radius"])
         outs["logits"].append(logits)
         outs["mu"].append(mu)
         outs["log_sigma"].append(log_sigma)

@@ -122,8 +122,10 @@ class PlaceMDN(nn.Module):
         return self
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surface: torch.Tensor,
-                plane: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """hist_world (B, T, P, 3), otype (B, n_types), surface (B, 7), plane (B, 4, H, W)
+                plane: torch.Tensor | None, radius: torch.Tensor | None = None
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """hist_world (B, T, P, 3), otype (B, n_types), surface (B, 7), plane (B, 4, H, W),
+        radius (B,) of the carried object's footprint (keeps kernels where it fits inside the edges)
         -> logits (B, K), mu (B, K, 2) in the surface frame (m), log_sigma (B, K, 2)."""
         local = to_surface_frame(hist_world, surface)
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
@@ -133,6 +135,8 @@ class PlaceMDN(nn.Module):
             parts.append(self.map_proj(self.maps(MapAutoencoder.inputs(plane, otype_onehot))))
         out = self.head(torch.cat(parts, 1)).view(-1, self.config.kernels, 5)
         half = surface[:, None, 4:6] / 2.0
+        if radius is not None:
+            half = (half - radius[:, None, None]).clamp_min(0.0)
         logits = out[..., 0]
         # Kernel means as offsets from where the carried object is now (the last history point),
         # kept on the surface.
@@ -151,13 +155,33 @@ class SurfaceConfig:
     dropout: float = 0.1
 
 
+HEAD, EYES, WRIST, CARRIED = 1, 2, 4, 5       # indices in the selected history points
+N_CUES = 9
+
+
+def surface_cues(local: torch.Tensor, surface: torch.Tensor) -> torch.Tensor:
+    """Per-surface cues from the last frame of a surface-frame history (B, T, P, 3) -> (B, 9):
+    the head-to-eyes vector (where the head points), the unit vector and distance from the eyes
+    to the nearest point of the surface, and the heights of wrist and carried object above it."""
+    last = local[:, -1]
+    half = surface[:, 4:6] / 2.0
+    eyes = last[:, EYES]
+    nearest = torch.stack([torch.maximum(torch.minimum(eyes[:, 0], half[:, 0]), -half[:, 0]),
+                           torch.maximum(torch.minimum(eyes[:, 1], half[:, 1]), -half[:, 1]),
+                           torch.zeros_like(eyes[:, 0])], -1)
+    to_surface = nearest - eyes
+    dist = torch.linalg.norm(to_surface, dim=-1, keepdim=True).clamp_min(1e-3)
+    head_dir = (eyes - last[:, HEAD]) * 10.0
+    return torch.cat([head_dir, to_surface / dist, dist, last[:, WRIST, 2:3], last[:, CARRIED, 2:3]], -1)
+
+
 class SurfaceScorer(nn.Module):
     """A logit per candidate surface from the history seen in that surface's frame."""
 
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4,
+        self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES,
                          config.hidden, config.hidden, 1], config.dropout)
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor) -> torch.Tensor:
@@ -166,5 +190,6 @@ class SurfaceScorer(nn.Module):
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
         surf = surfaces[None].expand(b, s, 7).reshape(b * s, 7)
         local = to_surface_frame(hist, surf)
-        x = torch.cat([history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf)], 1)
+        x = torch.cat([history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
+                       surface_cues(local, surf)], 1)
         return self.net(x).view(b, s)

@@ -57,8 +57,10 @@ class AffordanceGoals:
         surface = self.scene.surfaces[surface_index]
         plane = plane_features(self.scene, surface, view.poses_at(frame), exclude=obj)
         otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
+        radius = torch.tensor([self.scene.object(obj).footprint.bounding_radius])
         logits, mu, _ = self.place(select_history(torch.from_numpy(hist[None]).float(), carried=True), otype,
-                                   self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]))
+                                   self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]),
+                                   radius)
         w = torch.softmax(logits, -1)[0]
         # The wrist goal: where the wrist is when the carried object stands at the place point.
         wrist_minus_obj = view.links[frame, 9] - view.session.objects[obj][frame, :3]

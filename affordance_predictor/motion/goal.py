@@ -7,12 +7,13 @@ Two solvers on the same objective:
 
 * ``solve_lbfgs``: the straightforward reference, ``torch.optim.LBFGS`` with strong-Wolfe line
   search over all of delta (T x 66), cold start.
-* ``solve_fast``: Gauss-Newton. The goal term depends on delta only through the 3-D wrist
-  position, so each step linearises w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
-  (3 x T*66, one batched backward pass) and solves the regularised least squares in closed
-  form through a 3 x 3 system:  delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w0 + G delta0).
-  A step is kept only when it lowers the true objective (else it is halved). Warm starts
-  from the previous cycle's delta.
+* ``solve_fast``: Gauss-Newton with Newton-chord updates. The goal term depends on delta only
+  through the 3-D wrist position, so w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
+  (3 x T*66: Pinocchio's wrist Jacobian at x_T seeds one batched backward pass), and the
+  regularised least squares has a closed form through a 3 x 3 system:
+  delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w(delta_k) + G delta_k). The same G is reused
+  for a few updates (each one forward pass); an update is kept only when it lowers the true
+  objective. Warm-starts from the previous cycle's delta.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class GoalOptimizer:
         self.model = model.eval()
         for p in self.model.parameters():
             p.requires_grad_(False)
+        self.body = body
         self.fk = TorchFK(body, ["rWrist"], dtype=torch.float32)
         self.alpha1, self.alpha2 = alpha1, alpha2
         self.horizon = model.config.horizon
@@ -97,46 +99,55 @@ class GoalOptimizer:
                           time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ fast path
+    def _wrist_and_jacobian(self, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pinocchio FK and translational Jacobian of the right wrist at one state (66,)."""
+        q = state.detach().double().numpy()[None]
+        w = self.body.positions(q, ["rWrist"])[0, 0]
+        jac = self.body.jacobians(q, "rWrist")[0]
+        return torch.from_numpy(w).float(), torch.from_numpy(jac).float()
+
+    def _evaluate(self, start, delta: torch.Tensor, goal: torch.Tensor):
+        with torch.no_grad():
+            future = self.rollout(start, delta[None])[0]
+        w = self._wrist_and_jacobian(future[-1])[0]
+        obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w - goal) ** 2).sum())
+        return obj, future, w
+
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
-                   iterations: int = 3, tol: float = 1e-6) -> GoalResult:
+                   iterations: int = 1, chord_steps: int = 5) -> GoalResult:
+        """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
+        up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
+        an update is kept only if it lowers the objective. Returns the best controls seen."""
         t0 = time.perf_counter()
         start = self._start(history)
         d = history.shape[-1]
         delta = torch.zeros(self.horizon, d) if delta0 is None else delta0.clone()
+        evals = 0
         eye3 = torch.eye(3)
         ratio = self.alpha1 / self.alpha2
-        evals = 0
-        with torch.no_grad():
-            future = self.rollout(start, delta[None])
-            wrist = self.wrist(future)[0]
-            best = float(self.objective(delta[None], wrist[None], goal[None])[0])
-        evals += 1
-        it = 0
-        for it in range(1, iterations + 1):
-            # G = d wrist / d delta: three copies of the rollout, one backward pass.
+        best_obj, best_future, best_w = None, None, None
+        for _ in range(iterations):
             dvar = delta[None].expand(3, -1, -1).clone().requires_grad_(True)
-            w = self.wrist(self.rollout(start, dvar))                 # (3, 3)
-            (grad,) = torch.autograd.grad((w * eye3).sum(), dvar)
+            future = self.rollout(start, dvar)                                  # (3, T, 66)
+            w0, jac = self._wrist_and_jacobian(future[0, -1])
+            if best_obj is None:
+                best_obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w0 - goal) ** 2).sum())
+                best_future, best_w = future[0].detach(), w0
             evals += 1
-            g = grad.reshape(3, -1)                                   # (3, T*66)
-            w0 = w[0].detach()
-            b = goal - w0 + g @ delta.reshape(-1)
-            lam = torch.linalg.solve(ratio * eye3 + g @ g.T, b)
-            candidate = (g.T @ lam).reshape(self.horizon, d)
-            step = candidate - delta
-            accepted = False
-            for _ in range(4):
-                trial = delta + step
-                with torch.no_grad():
-                    f = self.rollout(start, trial[None])
-                    wt = self.wrist(f)[0]
-                    obj = float(self.objective(trial[None], wt[None], goal[None])[0])
+            # G = dw/d delta = J_fk(x_T) dx_T/d delta: row i seeds copy i of the rollout.
+            (grad,) = torch.autograd.grad((future[:, -1] * jac).sum(), dvar)
+            g = grad.reshape(3, -1)                                             # (3, T*66)
+            solve = torch.linalg.inv(ratio * eye3 + g @ g.T)
+            # Newton-chord updates with this G: each costs one forward pass.
+            improved, w_cur = False, w0
+            for _ in range(chord_steps):
+                b = goal - w_cur + g @ delta.reshape(-1)
+                trial = (g.T @ (solve @ b)).reshape(self.horizon, d)
+                obj, fut, w = self._evaluate(start, trial, goal)
                 evals += 1
-                if obj < best:
-                    improvement = best - obj
-                    delta, future, wrist, best, accepted = trial, f, wt, obj, True
+                if obj >= best_obj:
                     break
-                step = step * 0.5
-            if not accepted or improvement < tol * max(best, 1e-9):
+                delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
+            if not improved:
                 break
-        return GoalResult(delta, future[0], best, wrist, it, evals, time.perf_counter() - t0)
+        return GoalResult(delta, best_future, best_obj, best_w, iterations, evals, time.perf_counter() - t0)

@@ -1,0 +1,214 @@
+"""Affordance estimators and the motion predictor as the nodes run them, one cycle at a time.
+
+Inputs are numpy arrays (a 20 Hz joint window, object poses); outputs are numpy arrays
+and plain dataclasses that the ROS layer turns into messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..affordance.dataset import surface_table
+from ..affordance.densities import mdn_log_prob
+from ..affordance.pipeline import load_model
+from ..affordance.place import select_history
+from ..body import HumanBody, TorchFK
+from ..data.windows import HISTORY_LINKS
+from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
+from ..motion.goal import GoalOptimizer
+from ..motion.pipeline import load_vred
+from ..scene import Scene, cell_centres, plane_features
+from ..training import CheckpointError
+
+WRIST = HISTORY_LINKS.index("rWrist")
+CARRY_RADIUS_M = 0.35
+
+
+def require(models: Path, name: str) -> Path:
+    path = Path(models) / name
+    if not path.is_file():
+        raise CheckpointError(f"model weights {path} not found; set the models_dir parameter to a folder with "
+                              f"{name} (train with 'affordance-predictor train ...') or use the shipped weights")
+    return path
+
+
+class Kinematics:
+    """FK (Pinocchio) of the history links for 20 Hz windows; the body scale may change."""
+
+    def __init__(self, body: HumanBody):
+        self.body = body
+        self._cache: tuple[float, np.ndarray] | None = None
+
+    def set_scale(self, scale: dict[str, float]) -> None:
+        known = {k: v for k, v in scale.items() if k in self.body.scale}
+        if known and any(abs(self.body.scale[k] - v) > 1e-6 for k, v in known.items()):
+            self.body.set_scale(known)
+            self._cache = None
+
+    def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
+        """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
+        if key is not None and self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        out = self.body.positions(q_window, HISTORY_LINKS)
+        if key is not None:
+            self._cache = (key, out)
+        return out
+
+
+def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
+    """The object held in the right hand: off every surface and close to the wrist."""
+    best, best_d = None, CARRY_RADIUS_M
+    for name, pose in poses.items():
+        if scene.surface_of(pose, z_tol=0.03) is not None:
+            continue
+        d = float(np.linalg.norm(pose[:3] - wrist))
+        if d < best_d:
+            best, best_d = name, d
+    return best
+
+
+@dataclass
+class PlaceEstimate:
+    components: np.ndarray      # (S*K, 7): x, y, z, weight, sigma_u, sigma_v, surface
+    goal: np.ndarray            # (3,) wrist goal p*
+    place_point: np.ndarray     # (3,) expected object position on the most likely surface
+    surface: int                # most likely surface
+    surface_probs: np.ndarray   # (S,)
+    heatmap: np.ndarray         # (H, W) density on the most likely surface, sums to 1
+    heatmap_resolution: float   # m per cell
+
+
+class PlaceEstimator:
+    def __init__(self, scene: Scene, models: Path, model_name: str = "place_transfer_penalty.pt",
+                 point: str = "expected"):
+        self.scene = scene
+        self.mdn = load_model(require(models, model_name))
+        self.scorer = load_model(require(models, "place_surface.pt"))
+        self.surfaces = torch.from_numpy(surface_table(scene))
+        self.types = scene.object_types
+        self.point = point
+
+    @torch.no_grad()
+    def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
+                 ) -> PlaceEstimate:
+        spec = self.scene.object(obj)
+        n_s = len(self.scene.surfaces)
+        hist = np.concatenate([links, carried_track[:, None, :3]], 1)[None]       # (1, 20, 15, 3)
+        hist_t = select_history(torch.from_numpy(hist).float(), carried=True)
+        otype = F.one_hot(torch.tensor([self.types.index(spec.type)]), len(self.types)).float()
+        probs = torch.softmax(self.scorer(hist_t, otype, self.surfaces), -1)[0]  # (S,)
+        planes = torch.from_numpy(np.stack([plane_features(self.scene, s, poses, exclude=obj)
+                                            for s in self.scene.surfaces]))
+        radius = torch.full((n_s,), spec.footprint.bounding_radius)
+        logits, mu, log_sigma = self.mdn(hist_t.expand(n_s, -1, -1, -1), otype.expand(n_s, -1), self.surfaces,
+                                         planes, radius)
+        w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
+        comps = []
+        for s_idx, surface in enumerate(self.scene.surfaces):
+            xyz = surface.to_world(mu[s_idx].numpy())
+            sig = torch.exp(log_sigma[s_idx]).numpy()
+            for k in range(mu.shape[1]):
+                comps.append([*xyz[k], float(w[s_idx, k]), sig[k, 0], sig[k, 1], s_idx])
+        best = int(probs.argmax())
+        kw = torch.softmax(logits[best], -1)
+        uv = (kw[:, None] * mu[best]).sum(0) if self.point == "expected" else mu[best, int(kw.argmax())]
+        surface = self.scene.surfaces[best]
+        place_point = surface.to_world(uv.numpy())
+        # The wrist goal: where the wrist is when the carried object stands at the place point.
+        goal = place_point + (links[-1, WRIST] - carried_track[-1, :3])
+        grid = cell_centres(surface, 24)
+        pts = torch.from_numpy(grid.reshape(-1, 2)).float()
+        dens = torch.exp(mdn_log_prob(pts, logits[best:best + 1].expand(len(pts), -1),
+                                      mu[best:best + 1].expand(len(pts), -1, -1),
+                                      log_sigma[best:best + 1].expand(len(pts), -1, -1))).numpy()
+        heat = (dens / max(dens.sum(), 1e-12)).reshape(24, 24)
+        return PlaceEstimate(np.asarray(comps, dtype=np.float32), goal, place_point, best, probs.numpy(), heat,
+                             surface.size[0] / 24)
+
+
+@dataclass
+class GraspEstimate:
+    points: np.ndarray          # (O, 3) predicted wrist point per object (world)
+    params: np.ndarray          # (O, 5) dir_x dir_y dir_z kappa distance (vMF) or (O, 1) sigma (Gaussian)
+    weights: np.ndarray         # (O,) probability that each object is grasped next
+    objects: list[str]
+    goal: np.ndarray            # (3,)
+
+
+class GraspEstimator:
+    def __init__(self, scene: Scene, models: Path, head: str = "gaussian"):
+        self.scene = scene
+        self.net = load_model(require(models, f"grasp_{head}.pt"))
+        self.scorer = load_model(require(models, "grasp_object.pt"))
+        self.types = scene.object_types
+        self.head = head
+
+    @torch.no_grad()
+    def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray]) -> GraspEstimate:
+        names = [o.body_name for o in self.scene.objects if o.body_name in poses]
+        objs = torch.from_numpy(np.stack([poses[n][:3] for n in names])).float()          # (O, 3)
+        otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(n).type) for n in names]),
+                          len(self.types)).float()
+        hist = select_history(torch.from_numpy(links[None]).float(), carried=False)       # (1, 10, 5, 3)
+        weights = torch.softmax(self.scorer(hist, objs[None], otype[None]), -1)[0]
+        out = self.net(hist.expand(len(names), -1, -1, -1), objs, otype)
+        points = objs + type(self.net).point(out)
+        if self.head == "gaussian":
+            params = torch.exp(out["log_sigma"]).mean(-1, keepdim=True)
+        else:
+            params = torch.cat([out["direction"], out["kappa"][:, None], out["distance"][:, None]], -1)
+        best = int(weights.argmax())
+        return GraspEstimate(points.numpy(), params.numpy(), weights.numpy(), names, points[best].numpy())
+
+
+@dataclass
+class Prediction:
+    future: np.ndarray          # (30, 66) world states
+    conditioned: bool
+    objective: float
+    iterations: int
+    seconds: float
+
+
+class MotionPredictor:
+    """History in, goal-optimised 1.5 s trajectory out; warm-starts from the previous delta."""
+
+    def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = 1):
+        self.vred = load_vred(require(models, "motion_vred.pt"))
+        self.body = body
+        self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2)
+        self.iterations = iterations
+        self._delta: torch.Tensor | None = None
+
+    def rebuild(self, alpha1: float, alpha2: float) -> None:
+        self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
+
+    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None) -> Prediction:
+        ref = reference(q_window[-1:])
+        hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
+        if goal_world is None:
+            import time
+
+            t0 = time.perf_counter()
+            future = self.optimizer.predict(hist).numpy()
+            self._delta = None
+            return Prediction(to_world(future[None], ref)[0], False, 0.0, 0, time.perf_counter() - t0)
+        goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
+                              torch.from_numpy(ref).float())[0]
+        warm = None
+        if self._delta is not None:
+            # The previous controls, one step on (the last step repeated).
+            warm = torch.cat([self._delta[1:], self._delta[-1:]])
+        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations)
+        self._delta = res.delta
+        return Prediction(to_world(res.future.numpy()[None], ref)[0], True, res.objective, res.iterations,
+                          res.seconds)
+
+
+__all__ = ["CheckpointError", "GraspEstimator", "Kinematics", "MotionPredictor", "PlaceEstimator",
+           "carried_object", "point_to_world"]

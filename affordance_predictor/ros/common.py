@@ -1,0 +1,207 @@
+"""What every node shares: QoS profiles, parameters, mocap input handling, diagnostics."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+
+from ..body import HumanBody
+from ..online.estimators import Kinematics
+from ..online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
+from ..resources import weights_dir
+from ..scene import load_scene
+
+#: High-rate mocap streams: best effort, keep only the newest few.
+SENSOR_QOS = qos_profile_sensor_data
+#: Goals and predictions: reliable, a small queue.
+RELIABLE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+WORLD_FRAME = "world"
+
+
+def stamp_to_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def s_to_stamp(t: float, msg_stamp) -> None:
+    msg_stamp.sec = int(t)
+    msg_stamp.nanosec = int(round((t - int(t)) * 1e9)) % 1_000_000_000
+
+
+@dataclass
+class Counters:
+    rejected: dict[str, int] = field(default_factory=dict)
+    cycles: int = 0
+    skipped: int = 0
+    last_latency_ms: float = 0.0
+
+    def reject(self, topic: str) -> None:
+        self.rejected[topic] = self.rejected.get(topic, 0) + 1
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+
+COMMON_PARAMETERS = {
+    "scene_file": ("", "scene file (YAML/JSON); empty = the shipped default room"),
+    "urdf": ("", "MoGaze-style human URDF; empty = the shipped model"),
+    "models_dir": ("", "folder with the model weights; empty = the shipped weights"),
+    "rate_hz": (20.0, "cycle rate (Hz)"),
+    "history_s": (1.0, "history window fed to the models (s); the models use 1 s"),
+    "device": ("cpu", "torch device (cpu or cuda)"),
+    "threads": (1, "torch CPU threads for this node"),
+}
+
+
+class MocapNode(Node):
+    """Base of the three nodes: parameters, body, scene, validated mocap buffers, diagnostics."""
+
+    PARAMETERS: dict = {}      # the node's own parameters: name -> (default, description)
+    USES_OBJECTS = True        # subscribe to the object pose topics
+
+    @classmethod
+    def all_parameters(cls) -> dict:
+        return {**COMMON_PARAMETERS, **cls.PARAMETERS}
+
+    def __init__(self, name: str, inputs: "MocapInputs | None" = None, **kwargs):
+        super().__init__(name, **kwargs)
+        params = self.all_parameters()
+        for pname, (default, description) in params.items():
+            self.declare_parameter(pname, default, ParameterDescriptor(description=description))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        torch.set_num_threads(max(1, int(self.param("threads"))))
+        scene_file = self.param("scene_file") or None
+        self.scene = load_scene(scene_file)
+        urdf = self.param("urdf") or None
+        self.body = HumanBody.from_urdf(urdf)
+        self.models_dir = Path(self.param("models_dir") or weights_dir())
+        self.counters = Counters()
+        if inputs is None:
+            inputs = MocapInputs(self, self.scene, self.body, self.USES_OBJECTS)
+        self.inputs = inputs
+        self.kin = inputs.kinematics
+        # The cycle timer has its own callback group, so it never waits behind input callbacks.
+        self.cycle_group = MutuallyExclusiveCallbackGroup()
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE_QOS)
+        self.period = 1.0 / float(self.param("rate_hz"))
+        self._last_cycle_start: float | None = None
+
+    # ------------------------------------------------------------------ parameters
+    def param(self, name: str):
+        return self.get_parameter(name).value
+
+    def _check_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name in ("rate_hz", "history_s") and (not isinstance(p.value, (int, float)) or p.value <= 0):
+                return SetParametersResult(successful=False, reason=f"{p.name} must be > 0")
+            if p.name in ("alpha1", "alpha2") and (not isinstance(p.value, (int, float)) or p.value < 0):
+                return SetParametersResult(successful=False, reason=f"{p.name} must be >= 0")
+            if p.name == "max_iterations" and (not isinstance(p.value, int) or p.value < 0):
+                return SetParametersResult(successful=False, reason="max_iterations must be an integer >= 0")
+        return SetParametersResult(successful=True)
+
+    @property
+    def skeleton(self) -> TimedBuffer:
+        return self.inputs.skeleton
+
+    @property
+    def objects(self) -> dict[str, TimedBuffer]:
+        return self.inputs.objects
+
+    def window(self):
+        """(q (20, 66), links (20, L, 3), newest stamp, object poses now, object tracks) or None."""
+        newest = self.skeleton.newest_stamp
+        if newest is None:
+            return None
+        times = window_times(newest)
+        q = self.skeleton.at(times)
+        if q is None:
+            return None
+        if self.inputs.scale:
+            self.kin.set_scale(self.inputs.scale)
+        poses = {n: b.newest for n, b in self.objects.items() if b.newest is not None}
+        return q, self.kin.links(q, key=newest), newest, poses, times
+
+    def begin_cycle(self) -> bool:
+        """Count cycles that could not run in their period (they are skipped, never queued)."""
+        now = time.perf_counter()
+        if self._last_cycle_start is not None:
+            late = now - self._last_cycle_start - self.period
+            if late > 0.5 * self.period:
+                self.counters.skipped += int(late / self.period + 0.5)
+        self._last_cycle_start = now
+        self.counters.cycles += 1
+        return True
+
+    def publish_diagnostics(self, level: int, message: str, values: dict) -> None:
+        status = DiagnosticStatus(level=bytes([level]), name=self.get_name(), message=message,
+                                  hardware_id="affordance_predictor")
+        rejected = self.inputs.counters
+        base = {"cycles": self.counters.cycles, "skipped cycles": self.counters.skipped,
+                "rejected messages": rejected.rejected_total + self.counters.rejected_total,
+                "cycle latency ms": round(self.counters.last_latency_ms, 2)}
+        base.update({f"rejected {k}": v for k, v in {**rejected.rejected, **self.counters.rejected}.items()})
+        base.update(values)
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in base.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status]
+        self.diag_pub.publish(arr)
+
+    def input_age_s(self, newest: float) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9 - newest
+
+
+class MocapInputs:
+    """Validated mocap buffers fed by subscriptions on one node; the nodes of one process
+    (the suite) share a single instance, so each message is received and checked once."""
+
+    def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True):
+        self.node = node
+        self.validator = SkeletonValidator(body.joint_names, body.scale_joint_names)
+        self.skeleton = TimedBuffer(seconds=3.0)
+        self.objects: dict[str, TimedBuffer] = {}
+        self.object_last: dict[str, float] = {}
+        self.counters = Counters()
+        self.scale: dict[str, float] = {}
+        self.kinematics = Kinematics(body)
+        node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, SENSOR_QOS)
+        for spec in scene.objects if with_objects else []:
+            topic = f"/mocap/objects/{spec.topic_name}/pose"
+            self.objects[spec.body_name] = TimedBuffer(seconds=3.0)
+            node.create_subscription(PoseStamped, topic,
+                                     lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), SENSOR_QOS)
+
+    def _on_skeleton(self, msg: JointState) -> None:
+        try:
+            sample = self.validator(msg.name, msg.position, stamp_to_s(msg.header.stamp))
+        except InputError as exc:
+            self.counters.reject("/mocap/skeleton")
+            self.node.get_logger().warn(f"rejected /mocap/skeleton message: {exc}", throttle_duration_sec=2.0)
+            return
+        if sample.scale:
+            self.scale = sample.scale
+        self.skeleton.add(sample.stamp, sample.q)
+
+    def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
+        p, o = msg.pose.position, msg.pose.orientation
+        stamp = stamp_to_s(msg.header.stamp)
+        try:
+            pose = validate_pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp, self.object_last.get(name, -np.inf))
+        except InputError as exc:
+            self.counters.reject(topic)
+            self.node.get_logger().warn(f"rejected {topic} message: {exc}", throttle_duration_sec=2.0)
+            return
+        self.object_last[name] = stamp
+        self.objects[name].add(stamp, pose)

@@ -1,0 +1,113 @@
+"""predictor_node: the goal-conditioned full-body prediction, 1.5 s ahead, at 20 Hz."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from ..body import KEY_JOINTS, TorchFK
+from ..motion.goal import ALPHA1, ALPHA2
+from ..online.estimators import MotionPredictor
+from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
+from .messages import joint_trajectory, key_joint_markers
+from .run import run_node
+
+
+class PredictorNode(MocapNode):
+    USES_OBJECTS = False
+    PARAMETERS = {
+        "horizon_s": (1.5, "prediction horizon (s); the model predicts 30 steps of 50 ms"),
+        "alpha1": (ALPHA1, "weight of ||delta||^2 (stay close to the network's prediction)"),
+        "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
+        "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
+        "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
+    }
+
+    def __init__(self, **kwargs):
+        super().__init__("predictor_node", **kwargs)
+        self.predictor = MotionPredictor(self.body, self.models_dir, float(self.param("alpha1")),
+                                         float(self.param("alpha2")), int(self.param("max_iterations")))
+        self.traj_pub = self.create_publisher(JointTrajectory, "/predicted_motion", RELIABLE_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "/predicted_motion/markers", RELIABLE_QOS)
+        self.goals: dict[str, tuple[float, np.ndarray]] = {}
+        for kind in ("place", "grasp"):
+            self.create_subscription(PointStamped, f"/affordance/{kind}/goal",
+                                     lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
+        self.key_fk = TorchFK(self.body, KEY_JOINTS)
+        self._last_input = None
+        self.add_on_set_parameters_callback(self._apply_parameters)
+        self.timer = self.create_timer(self.period, self._on_tick, callback_group=self.cycle_group)
+        self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
+                               f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}")
+
+    def _apply_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        values = {p.name: p.value for p in params}
+        if "alpha1" in values or "alpha2" in values:
+            self.predictor.rebuild(float(values.get("alpha1", self.param("alpha1"))),
+                                   float(values.get("alpha2", self.param("alpha2"))))
+        if "max_iterations" in values:
+            self.predictor.iterations = int(values["max_iterations"])
+        return SetParametersResult(successful=True)
+
+    def _on_goal(self, msg: PointStamped, kind: str) -> None:
+        p = np.array([msg.point.x, msg.point.y, msg.point.z])
+        if not np.isfinite(p).all():
+            self.counters.reject(f"/affordance/{kind}/goal")
+            self.get_logger().warn(f"rejected /affordance/{kind}/goal: non-finite point", throttle_duration_sec=2.0)
+            return
+        self.goals[kind] = (stamp_to_s(msg.header.stamp), p)
+
+    def current_goal(self, newest: float) -> tuple[str, np.ndarray] | None:
+        """The freshest goal: the place goal exists only while carrying, the grasp goal only while
+        the hand is empty, so the newest one is the right one."""
+        fresh = [(stamp, kind, p) for kind, (stamp, p) in self.goals.items()
+                 if newest - stamp <= float(self.param("goal_timeout_s"))]
+        if not fresh:
+            return None
+        _, kind, p = max(fresh, key=lambda x: x[0])
+        return kind, p
+
+    def _on_tick(self) -> None:
+        self.begin_cycle()
+        t0 = time.perf_counter()
+        win = self.window()
+        if win is None:
+            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
+            return
+        q, _, newest, _, _ = win
+        if self._last_input == newest:
+            self.publish_diagnostics(0, "no new skeleton sample since the last cycle", {})
+            return
+        self._last_input = newest
+        goal = self.current_goal(newest) if self.predictor.iterations > 0 else None
+        pred = self.predictor.step(q, None if goal is None else goal[1])
+        header = Header(frame_id=WORLD_FRAME)
+        s_to_stamp(newest, header.stamp)
+        self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, pred.future))
+        import torch
+
+        with torch.no_grad():
+            keys = self.key_fk(torch.from_numpy(pred.future)).numpy()
+        self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
+        self.counters.last_latency_ms = (time.perf_counter() - t0) * 1e3
+        msg = f"conditioned on the {goal[0]} goal" if goal else "no fresh goal: unconditioned network prediction"
+        self.publish_diagnostics(0, msg, {"optimiser iterations": pred.iterations,
+                                          "optimiser cost": round(pred.objective, 6),
+                                          "input age s": round(self.input_age_s(newest), 3),
+                                          "goal": goal[0] if goal else "none"})
+
+
+def main(args=None) -> int:
+    return run_node(PredictorNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

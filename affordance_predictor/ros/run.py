@@ -1,0 +1,83 @@
+"""Node entry points: init, spin, clean shutdown on SIGINT/SIGTERM, clear start-up errors."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+from ..data import DatasetError
+from ..scene import SceneError
+from ..training import CheckpointError
+
+STARTUP_ERRORS = (CheckpointError, SceneError, DatasetError, FileNotFoundError, ValueError)
+
+
+def print_help(prog: str, doc: str, node_classes) -> None:
+    print(f"usage: {prog} [--ros-args -p NAME:=VALUE ...]\n\n{doc.strip()}\n\nparameters:")
+    seen = {}
+    for cls in node_classes:
+        seen.update(cls.all_parameters())
+    for name, (default, description) in seen.items():
+        print(f"  {name:16s} {description} (default: {default!r})")
+    print("\nTopics and messages: see the README (ROS 2 interface).")
+
+
+def _wants_help(args) -> bool:
+    argv = sys.argv[1:] if args is None else list(args)
+    ros = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    return any(a in ("-h", "--help") for a in argv[:ros])
+
+
+def run_node(node_cls, args=None) -> int:
+    if _wants_help(args):
+        print_help(node_cls.__module__.rsplit(".", 1)[-1], sys.modules[node_cls.__module__].__doc__ or "", [node_cls])
+        return 0
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_cls()
+        rclpy.spin(node)
+    except STARTUP_ERRORS as exc:
+        print(f"{node_cls.__name__}: cannot start: {exc}", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run_nodes(node_classes, args=None) -> int:
+    """Several nodes in one process on a multi-threaded executor."""
+    if _wants_help(args):
+        print_help("affordance_suite", "place_node, grasp_node and predictor_node in one process (shared "
+                   "parameters).", node_classes)
+        return 0
+    rclpy.init(args=args)
+    nodes = []
+    try:
+        # The first node receives the mocap streams; the others share its buffers.
+        nodes = [node_classes[0]()]
+        nodes += [cls(inputs=nodes[0].inputs) for cls in node_classes[1:]]
+        # Python threads share one interpreter lock: a short switch interval keeps a cycle that
+        # runs many small torch calls from waiting 5 ms for the lock after each of them.
+        sys.setswitchinterval(float(os.environ.get("AFFORDANCE_SWITCH_INTERVAL_S", "0.0002")))
+        executor = MultiThreadedExecutor(num_threads=int(os.environ.get("AFFORDANCE_EXECUTOR_THREADS", "2")))
+        for n in nodes:
+            executor.add_node(n)
+        executor.spin()
+    except STARTUP_ERRORS as exc:
+        print(f"affordance_suite: cannot start: {exc}", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return 0

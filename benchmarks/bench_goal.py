@@ -1,0 +1,95 @@
+"""Goal-optimisation benchmark: the reference L-BFGS against the fast Gauss-Newton path.
+
+    python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 2]
+
+Both solve the same objective (alpha1 ||delta||^2 + alpha2 ||FK_rWrist(x_T) - p*||^2) through the
+same VRED network (GRU width 256, 30 steps) on the same inputs: 1 s histories from the held-out
+people, the goal being the true wrist position 1.5 s later. The reference is torch.optim.LBFGS
+(strong Wolfe, 10 iterations, cold start). Prints p50/p99 cycle time and the final objectives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from affordance_predictor.body import HumanBody
+from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
+from affordance_predictor.motion.frames import point_to_local, reference, to_local
+from affordance_predictor.motion.goal import GoalOptimizer
+from affordance_predictor.motion.pipeline import load_vred
+from affordance_predictor.resources import weights_dir
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--models", type=Path, default=weights_dir())
+    parser.add_argument("--data", type=Path, default=Path("data/default"))
+    parser.add_argument("--cycles", type=int, default=200)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=1, help="Gauss-Newton linearisations of the fast path")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    model = load_vred(args.models / "motion_vred.pt")
+    body = HumanBody.from_urdf()
+    opt = GoalOptimizer(model, body)
+    _, test = session_people(args.data)
+    q = np.concatenate(list(load_20hz(args.data, test).values()))
+    rng = np.random.default_rng(0)
+    # Runs of consecutive 20 Hz cycles, as the predictor node sees them (it warm-starts).
+    run = 50
+    starts = rng.choice(len(q) - HISTORY - HORIZON - run, size=max(1, args.cycles // run), replace=False)
+    ref_t, fast_t, cold_t, ref_obj, fast_obj, cold_obj, zero_obj = [], [], [], [], [], [], []
+    warmed_up = False
+    for s0 in starts:
+        prev = None
+        for s in range(s0, s0 + run):
+            w = q[s:s + HISTORY + HORIZON]
+            r = reference(w[HISTORY - 1:HISTORY])
+            local = to_local(w[None], r)[0]
+            hist = torch.from_numpy(local[:HISTORY]).float()
+            goal = opt.fk(torch.from_numpy(local[-1:]).float())[0, 0]       # the true wrist at 1.5 s
+            if not warmed_up:                                                # warm-up, not timed
+                opt.solve_lbfgs(hist, goal)
+                opt.solve_fast(hist, goal, iterations=args.iterations)
+                warmed_up = True
+            a = opt.solve_lbfgs(hist, goal)
+            warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
+            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations)
+            c = opt.solve_fast(hist, goal, None, iterations=args.iterations)
+            prev = b.delta
+            ref_t.append(a.seconds)
+            fast_t.append(b.seconds)
+            cold_t.append(c.seconds)
+            ref_obj.append(a.objective)
+            fast_obj.append(b.objective)
+            cold_obj.append(c.objective)
+            with torch.no_grad():
+                z = opt.wrist(opt.model(hist[None]))
+            zero_obj.append(float(opt.objective(torch.zeros(1, HORIZON, 66), z, goal[None])[0]))
+    ref_t, fast_t, cold_t = np.array(ref_t) * 1e3, np.array(fast_t) * 1e3, np.array(cold_t) * 1e3
+    ref_obj, fast_obj, cold_obj = np.array(ref_obj), np.array(fast_obj), np.array(cold_obj)
+    print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
+          f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}")
+    print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")
+    print(f"{'delta = 0 (no optimisation)':32s} {'':>8s} {'':>8s} {np.mean(zero_obj):15.5f}")
+    print(f"{'reference L-BFGS (10 it, Wolfe)':32s} {np.percentile(ref_t, 50):8.1f} {np.percentile(ref_t, 99):8.1f} "
+          f"{ref_obj.mean():15.5f}")
+    print(f"{'fast, warm start (as the node)':32s} {np.percentile(fast_t, 50):8.1f} "
+          f"{np.percentile(fast_t, 99):8.1f} {fast_obj.mean():15.5f}")
+    print(f"{'fast, cold start':32s} {np.percentile(cold_t, 50):8.1f} {np.percentile(cold_t, 99):8.1f} "
+          f"{cold_obj.mean():15.5f}")
+    print(f"median objective: reference {np.median(ref_obj):.6f}, fast warm {np.median(fast_obj):.6f}, "
+          f"fast cold {np.median(cold_obj):.6f}")
+    ratio = fast_obj / np.maximum(ref_obj, 1e-12)
+    print(f"speed-up (p50, warm): {np.percentile(ref_t, 50) / np.percentile(fast_t, 50):.1f}x; "
+          f"warm fast/reference objective: mean {ratio.mean():.4f}, median {np.median(ratio):.4f}, "
+          f"fast <= 1.01 x reference in {np.mean(ratio <= 1.01) * 100:.0f} % of cycles")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,249 @@
+"""The nodes on real DDS topics: outputs of the documented types and shapes, robustness to
+malformed input (property-based), and start/stop as separate processes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 80)
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from nav_msgs.msg import OccupancyGrid  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState, PointCloud2  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from affordance_predictor.ros.common import RELIABLE_QOS, SENSOR_QOS, s_to_stamp  # noqa: E402
+from affordance_predictor.ros.messages import cloud_to_arrays  # noqa: E402
+from affordance_predictor.scene import load_scene  # noqa: E402
+from affordance_predictor.sim.person import sample_people  # noqa: E402
+from affordance_predictor.sim.session import simulate_session  # noqa: E402
+
+T0 = 1000.0
+sys.setswitchinterval(0.0002)   # the probe's publisher and its executor thread share the lock
+
+
+class Probe(Node):
+    """Publishes mocap like a driver and records everything the suite publishes."""
+
+    def __init__(self, scene, context):
+        super().__init__("probe", context=context)
+        self.skel = self.create_publisher(JointState, "/mocap/skeleton", SENSOR_QOS)
+        self.poses = {o.body_name: self.create_publisher(PoseStamped, f"/mocap/objects/{o.topic_name}/pose",
+                                                         SENSOR_QOS) for o in scene.objects}
+        self.got: dict[str, list] = {}
+        self.lock = threading.Lock()
+        for topic, typ in (("/predicted_motion", JointTrajectory), ("/predicted_motion/markers", MarkerArray),
+                           ("/affordance/place/density", PointCloud2), ("/affordance/place/goal", PointStamped),
+                           ("/affordance/place/heatmap", OccupancyGrid), ("/affordance/grasp/density", PointCloud2),
+                           ("/affordance/grasp/goal", PointStamped), ("/diagnostics", DiagnosticArray)):
+            self.create_subscription(typ, topic, lambda m, t=topic: self._store(t, m), RELIABLE_QOS)
+
+    def _store(self, topic, msg):
+        with self.lock:
+            self.got.setdefault(topic, []).append(msg)
+
+    def count(self, topic) -> int:
+        with self.lock:
+            return len(self.got.get(topic, []))
+
+    def publish_frame(self, t, names, q, scale_names, scale_values, objects, with_objects=True):
+        js = JointState()
+        s_to_stamp(t, js.header.stamp)
+        js.name = list(names) + list(scale_names)
+        js.position = [float(v) for v in q] + [float(v) for v in scale_values]
+        self.skel.publish(js)
+        for name, pose in objects.items() if with_objects else ():
+            ps = PoseStamped()
+            ps.header.frame_id = "world"
+            s_to_stamp(t, ps.header.stamp)
+            (ps.pose.position.x, ps.pose.position.y, ps.pose.position.z) = map(float, pose[:3])
+            (ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z,
+             ps.pose.orientation.w) = map(float, pose[3:])
+            self.poses[name].publish(ps)
+
+
+@pytest.fixture(scope="module")
+def graph():
+    """The whole suite as a separate process (as a user runs it); a probe node in this process."""
+    scene = load_scene()
+    session = simulate_session(scene, sample_people(1, 11)[0], 0.6, seed=11)
+    exe = os.path.join(os.path.dirname(sys.executable), "affordance_suite")
+    suite = subprocess.Popen([exe], env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    probe = Probe(scene, context)
+    executor = MultiThreadedExecutor(num_threads=2, context=context)
+    executor.add_node(probe)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    deadline = time.time() + 60
+    while probe.count("/diagnostics") < 3 and time.time() < deadline:   # the suite is up
+        time.sleep(0.2)
+    yield {"scene": scene, "session": session, "suite": suite, "probe": probe}
+    suite.send_signal(signal.SIGINT)
+    try:
+        suite.wait(timeout=20)
+    finally:
+        if suite.poll() is None:
+            suite.kill()
+    executor.shutdown()
+    probe.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def diagnostics_value(probe, node: str, key: str) -> float:
+    with probe.lock:
+        msgs = list(probe.got.get("/diagnostics", []))
+    for d in reversed(msgs):
+        for st_ in d.status:
+            if st_.name == node:
+                for kv in st_.values:
+                    if kv.key == key:
+                        return float(kv.value)
+    return float("nan")
+
+
+def stream(g, start_frame: int, seconds: float, t_offset: float = 0.0):
+    """Publish a stretch of the session in real time: the skeleton at 120 Hz, the objects at
+    30 Hz (every 4th frame; the probe is Python too, and shares the two cores with the suite)."""
+    session, probe = g["session"], g["probe"]
+    names = session.joint_names
+    scale_names = sorted(session.scale)
+    scale_values = [session.scale[k] for k in scale_names]
+    t_wall = time.perf_counter()
+    for k in range(int(seconds * 120)):
+        f = start_frame + k
+        t = T0 + t_offset + f / 120.0
+        probe.publish_frame(t, names, session.q[f], scale_names, scale_values,
+                            {n: tr[f] for n, tr in session.objects.items()}, with_objects=k % 4 == 0)
+        time.sleep(max(0.0, t_wall + (k + 1) / 120.0 - time.perf_counter()))
+
+
+def _first_grasp(session):
+    return next(a for a in session.actions if a["type"] == "grasp")
+
+
+def test_outputs_have_the_documented_types_and_shapes(graph):
+    session, probe = graph["session"], graph["probe"]
+    grasp = _first_grasp(session)
+    start = max(0, grasp["contact"] - 3 * 120)
+    stream(graph, start, 5.5)
+    time.sleep(0.5)
+    got = probe.got
+    # Predictions at about 20 Hz while the stream ran (it needs 1 s of history first).
+    assert probe.count("/predicted_motion") >= 40, probe.count("/predicted_motion")
+    traj = got["/predicted_motion"][-1]
+    assert len(traj.joint_names) == 66 and len(traj.points) == 30
+    assert all(len(p.positions) == 66 for p in traj.points)
+    assert traj.points[-1].time_from_start.sec == 1 and traj.points[-1].time_from_start.nanosec == 500_000_000
+    stamps = {T0 + f / 120.0 for f in range(start, start + int(5.5 * 120))}
+    s = traj.header.stamp.sec + traj.header.stamp.nanosec * 1e-9
+    assert min(abs(s - x) for x in stamps) < 1e-6, "header stamp = the newest skeleton sample used"
+    assert len(got["/predicted_motion/markers"][-1].markers) == 30
+    # Grasp density before the grasp: one point per object, weights summing to 1.
+    g = cloud_to_arrays(got["/affordance/grasp/density"][0])
+    assert set(g) >= {"x", "y", "z", "sigma", "weight", "object"}
+    assert len(g["x"]) == len(graph["scene"].objects) and abs(g["weight"].sum() - 1) < 1e-4
+    # Place density while carrying: 7 kernels on each surface, weights summing to 1.
+    assert probe.count("/affordance/place/density") > 0, "no placeability output while carrying"
+    p = cloud_to_arrays(got["/affordance/place/density"][-1])
+    assert set(p) == {"x", "y", "z", "weight", "sigma_u", "sigma_v", "surface"}
+    assert len(p["x"]) == 7 * len(graph["scene"].surfaces) and abs(p["weight"].sum() - 1) < 1e-4
+    heat = got["/affordance/place/heatmap"][-1]
+    assert heat.info.width == 24 and heat.info.height == 24 and len(heat.data) == 576
+    assert got["/affordance/place/goal"][-1].header.frame_id == "world"
+    names = {st.name for d in got["/diagnostics"] for st in d.status}
+    assert names == {"place_node", "grasp_node", "predictor_node"}
+    keys = {kv.key for d in got["/diagnostics"] for st in d.status for kv in st.values}
+    assert {"cycle latency ms", "rejected messages", "skipped cycles", "input age s"} <= keys
+
+
+joint_states = st.builds(
+    lambda drop, extra, nan_at, short, back: (drop, extra, nan_at, short, back),
+    drop=st.lists(st.integers(0, 65), max_size=3), extra=st.sampled_from([[], ["tailRotX"], ["pelvisRotX"]]),
+    nan_at=st.one_of(st.none(), st.integers(0, 65)), short=st.booleans(), back=st.booleans())
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=joint_states)
+def test_malformed_skeletons_are_rejected_and_nodes_keep_running(graph, case):
+    drop, extra, nan_at, short, back = case
+    session, probe = graph["session"], graph["probe"]
+    names = [n for i, n in enumerate(session.joint_names) if i not in drop] + extra
+    values = [float(v) for i, v in enumerate(session.q[0]) if i not in drop] + [0.0] * len(extra)
+    if nan_at is not None and nan_at < len(values):
+        values[nan_at] = float("nan")
+    if short:
+        values = values[:-1]
+    js = JointState(name=names, position=values)
+    s_to_stamp(T0 - 500.0 if back else T0 + 900.0 + probe.count("/diagnostics") * 1e-3, js.header.stamp)
+    probe.skel.publish(js)
+    time.sleep(0.002)
+    assert graph["suite"].poll() is None
+
+
+def test_nodes_alive_and_publishing_after_the_fuzz(graph):
+    probe = graph["probe"]
+    before = probe.count("/predicted_motion")
+    stream(graph, 200, 2.0, t_offset=1000.0)                  # good data again, later stamps
+    time.sleep(0.3)
+    assert graph["suite"].poll() is None
+    assert probe.count("/predicted_motion") > before + 10
+    assert diagnostics_value(probe, "predictor_node", "rejected messages") > 0
+
+
+def test_burst_of_ten_times_the_rate(graph):
+    session, probe = graph["session"], graph["probe"]
+    names = session.joint_names
+    t_wall = time.perf_counter()
+    for k in range(2400):                                      # 2 s at 1200 Hz
+        js = JointState(name=names, position=[float(v) for v in session.q[400 + k // 10]])
+        s_to_stamp(T0 + 3000.0 + k / 1200.0, js.header.stamp)
+        probe.skel.publish(js)
+        time.sleep(max(0.0, t_wall + (k + 1) / 1200.0 - time.perf_counter()))
+    time.sleep(0.5)
+    assert graph["suite"].poll() is None
+    before = probe.count("/predicted_motion")
+    stream(graph, 600, 1.5, t_offset=3100.0)
+    assert probe.count("/predicted_motion") > before + 5, "predictions resume after the burst"
+
+
+def _env():
+    return dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def test_node_process_starts_and_stops_on_sigint():
+    exe = os.path.join(os.path.dirname(sys.executable), "predictor_node")
+    proc = subprocess.Popen([exe], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(6.0)
+        assert proc.poll() is None, proc.stdout.read()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=15) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_missing_weights_give_a_clear_error_and_non_zero_exit(tmp_path):
+    exe = os.path.join(os.path.dirname(sys.executable), "place_node")
+    proc = subprocess.run([exe, "--ros-args", "-p", f"models_dir:={tmp_path}"], env=_env(), capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 1
+    assert "not found" in proc.stderr and str(tmp_path) in proc.stderr

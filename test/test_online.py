@@ -1,0 +1,95 @@
+"""The nodes' computations without a ROS graph: validation, buffers, carried object, messages."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from affordance_predictor.body import HumanBody
+from affordance_predictor.online.estimators import carried_object
+from affordance_predictor.online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
+from affordance_predictor.scene.layout import set_table
+
+
+@pytest.fixture(scope="module")
+def validator():
+    body = HumanBody.from_urdf()
+    return body, SkeletonValidator(body.joint_names, body.scale_joint_names)
+
+
+def good(body):
+    return list(body.joint_names) + ["rWristTransZ"], list(body.neutral()) + [-0.25]
+
+
+def test_accepts_a_full_sample_with_scale(validator):
+    body, v = validator
+    v.last_stamp = -math.inf
+    names, values = good(body)
+    s = v(names[::-1], values[::-1], 10.0)                      # any order
+    assert np.allclose(s.q, body.neutral()) and s.scale == {"rWristTransZ": -0.25}
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda n, p: (n, p[:-1]), "joint names but"),
+    (lambda n, p: (n + [n[0]], p + [0.0]), "duplicated"),
+    (lambda n, p: (n + ["tailRotX"], p + [0.0]), "unknown joints"),
+    (lambda n, p: (n[1:], p[1:]), "missing joints"),
+    (lambda n, p: (n, [float("nan")] + p[1:]), "non-finite"),
+    (lambda n, p: (n, [float("inf")] + p[1:]), "non-finite"),
+])
+def test_rejects_malformed_samples(validator, mutate, message):
+    body, v = validator
+    v.last_stamp = -math.inf
+    names, values = mutate(*good(body))
+    with pytest.raises(InputError, match=message):
+        v(names, values, 5.0)
+
+
+def test_rejects_time_going_backwards(validator):
+    body, v = validator
+    v.last_stamp = -math.inf
+    names, values = good(body)
+    v(names, values, 5.0)
+    with pytest.raises(InputError, match="not after"):
+        v(names, values, 4.9)
+    with pytest.raises(InputError, match="not after"):
+        v(names, values, 5.0)
+
+
+def test_pose_validation():
+    pose = validate_pose((1, 2, 0.7), (0, 0, 0, 1), 2.0, 1.0)
+    assert pose.shape == (7,)
+    with pytest.raises(InputError, match="quaternion norm"):
+        validate_pose((1, 2, 0.7), (0, 0, 0, 2), 2.0, 1.0)
+    with pytest.raises(InputError, match="non-finite"):
+        validate_pose((float("nan"), 2, 0.7), (0, 0, 0, 1), 2.0, 1.0)
+    with pytest.raises(InputError, match="not after"):
+        validate_pose((1, 2, 0.7), (0, 0, 0, 1), 1.0, 1.0)
+
+
+def test_timed_buffer_windows_and_bounds():
+    buf = TimedBuffer(seconds=2.0, max_samples=1000)
+    for k in range(600):                                        # 5 s at 120 Hz
+        buf.add(k / 120.0, np.array([k]))
+    assert len(buf) <= 241 and buf.newest_stamp == pytest.approx(599 / 120)
+    times = window_times(buf.newest_stamp)
+    vals = buf.at(times)[:, 0]
+    assert len(vals) == 20 and np.all(np.diff(vals) == 6)      # every 50 ms = 6 frames
+    assert buf.at(window_times(buf.newest_stamp, steps=400)) is None   # older than the buffer
+    burst = TimedBuffer(seconds=2.0, max_samples=500)
+    for k in range(20000):                                      # 10x rate burst stays bounded
+        burst.add(k / 1200.0, k)
+    assert len(burst) == 500
+
+
+def test_carried_object(scene):
+    poses = set_table(scene)
+    assert carried_object(scene, poses, np.array([2.0, 2.0, 1.0])) is None
+    lifted = dict(poses)
+    cup = poses["cup 1"].copy()
+    cup[2] += 0.25
+    lifted["cup 1"] = cup
+    assert carried_object(scene, lifted, cup[:3] + np.array([0.08, 0.0, 0.05])) == "cup 1"
+    assert carried_object(scene, lifted, cup[:3] + np.array([1.0, 0.0, 0.0])) is None
