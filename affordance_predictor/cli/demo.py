@@ -1,13 +1,19 @@
 """``affordance-predictor demo``: the end-to-end path on the shipped defaults.
 
-Today it loads the shipped body and room, checks Pinocchio against the torch FK path on
-random states, and renders the plane features of the set table; each later stage (data,
-models, nodes, bag evaluation) adds itself here.
+1. the body model (Pinocchio vs the torch FK path) and the room's plane features;
+2. a small generated dataset (2 people x 3 min, seed 1) and its statistics;
+3. the shipped weights evaluated on it: placeability, graspability and Table III;
+4. the node suite on real DDS topics, fed 12 s of that recording in real time.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
+import subprocess
+import sys
+import threading
 import time
 from pathlib import Path
 
@@ -16,7 +22,8 @@ import numpy as np
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="folder for the demo's outputs")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--skip-ros", action="store_true", help="skip step 4 (the live node suite)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,24 +33,74 @@ def run(args: argparse.Namespace) -> int:
     from ..scene import load_scene
     from ..scene.layout import set_table
     from ..viz.plane import render_plane_features
+    from .main import main as cli
 
+    t_start = time.perf_counter()
+    torch.set_num_threads(2)
     args.out.mkdir(parents=True, exist_ok=True)
     body = HumanBody.from_urdf()
     rng = np.random.default_rng(args.seed)
     q = body.neutral() + rng.normal(0.0, 0.3, size=(500, body.nq))
-    fk = TorchFK(body, KEY_JOINTS)
-    t0 = time.perf_counter()
-    ref = body.positions(q, KEY_JOINTS)
-    t1 = time.perf_counter()
-    ours = fk(torch.from_numpy(q)).numpy()
-    t2 = time.perf_counter()
-    print(f"[1/2] body model: {body.nq} joints; FK of {len(q)} states, 9 key joints: "
-          f"Pinocchio {t1 - t0:.3f} s, torch {t2 - t1:.3f} s, max difference {np.abs(ref - ours).max():.2e} m")
-
+    ours = TorchFK(body, KEY_JOINTS)(torch.from_numpy(q)).detach().numpy()
+    print(f"[1/4] body model: {body.nq} joints; torch FK vs Pinocchio on 500 random states: max difference "
+          f"{np.abs(body.positions(q, KEY_JOINTS) - ours).max():.1e} m")
     scene = load_scene()
-    poses = set_table(scene)
-    png = args.out / "table_plane_features.png"
-    render_plane_features(scene, scene.surface("table"), poses, png)
-    print(f"[2/2] scene '{scene.name}': {len(scene.surfaces)} surfaces, {len(scene.objects)} objects; "
-          f"plane features of the set table -> {png}")
+    render_plane_features(scene, scene.surface("table"), set_table(scene), args.out / "table_plane_features.png")
+    print(f"      plane features of the set table -> {args.out / 'table_plane_features.png'}")
+
+    data = args.out / "data"
+    print("[2/4] generating 2 people x 3 min of table setting ...", flush=True)
+    cli(["simulate", "--out", str(data), "--participants", "2", "--minutes", "3", "--seed", str(args.seed)])
+    cli(["dataset-stats", str(data), "--png", str(args.out / "session.png")])
+
+    print("[3/4] the shipped models on this recording (person 1 trains nothing; person 2 is scored) ...")
+    for what in ("place", "grasp", "motion"):
+        cli(["evaluate", what, "--data", str(data), "--out", str(args.out / "eval")])
+
+    if not args.skip_ros:
+        print("[4/4] the node suite on DDS topics, fed 12 s of the recording in real time ...", flush=True)
+        live_suite(data, scene, args.out)
+    print(f"demo finished in {time.perf_counter() - t_start:.0f} s; outputs in {args.out}")
     return 0
+
+
+def live_suite(data: Path, scene, out: Path) -> None:
+    sys.setswitchinterval(0.0002)
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(60 + os.getpid() % 40)))
+    os.environ.update(env)
+    import rclpy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from ..data import load_session
+    from ..body import HumanBody
+    from ..ros.common import RELIABLE_QOS
+    from ..ros.stream import SessionPublisher
+
+    session = load_session(data, 2, joint_names=HumanBody.from_urdf().joint_names)
+    exe = Path(sys.executable).parent / "affordance_suite"
+    suite = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node("demo_probe")
+    got = []
+    node.create_subscription(JointTrajectory, "/predicted_motion", lambda m: got.append((time.time(), m)),
+                             RELIABLE_QOS)
+    threading.Thread(target=rclpy.spin, args=(node,), daemon=True).start()
+    time.sleep(6.0)                         # the suite loads its models
+    pub = SessionPublisher(node, scene)
+    grasp = next(a for a in session.ground_truth["actions"] if a["type"] == "grasp")
+    t0 = time.time()
+    pub.stream(session, max(0, grasp["contact"] - 480), 12.0, objects_every=4)
+    t1 = time.time()
+    suite.send_signal(signal.SIGINT)
+    suite.wait(timeout=20)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    if not got:
+        print("      no /predicted_motion received:", (suite.stderr.read() or "")[-500:])
+        return
+    late = [m for r, m in got if r > t0 + 1.5]
+    last = got[-1][1]
+    print(f"      /predicted_motion: {len(got)} trajectories ({len(late) / max(t1 - t0 - 1.5, 1e-9):.1f} Hz "
+          f"after the first second), {len(last.points)} points x {len(last.joint_names)} joints, "
+          f"last point at {last.points[-1].time_from_start.sec + last.points[-1].time_from_start.nanosec * 1e-9:.2f} s")

@@ -1,0 +1,142 @@
+"""Suite benchmark: the three nodes in one process under a 120 Hz mocap stream.
+
+    python benchmarks/bench_suite.py [--seconds 300] [--objects-hz 120]
+
+A publisher process replays a generated session in real time (skeleton at 120 Hz, every object
+pose at --objects-hz, stamped with the wall clock); the suite runs as its own process; this
+process subscribes to /predicted_motion and /diagnostics. Prints the achieved prediction rate,
+p50/p99 latency from the newest skeleton stamp used to reception here, skipped cycles, and the
+suite's resident memory at start and end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+PUBLISHER = r'''
+import sys, time
+sys.setswitchinterval(0.0002)
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+from affordance_predictor.ros.common import SENSOR_QOS, s_to_stamp
+from affordance_predictor.scene import load_scene
+from affordance_predictor.sim.person import sample_people
+from affordance_predictor.sim.session import simulate_session
+seconds, every = float(sys.argv[1]), int(sys.argv[2])
+scene = load_scene()
+s = simulate_session(scene, sample_people(5, 0)[4], seconds / 60 + 0.2, seed=1)
+rclpy.init()
+node = rclpy.create_node("bench_mocap")
+skel = node.create_publisher(JointState, "/mocap/skeleton", SENSOR_QOS)
+pubs = {o.body_name: node.create_publisher(PoseStamped, f"/mocap/objects/{o.topic_name}/pose", SENSOR_QOS)
+        for o in scene.objects}
+names = s.joint_names + sorted(s.scale)
+scale = [s.scale[k] for k in sorted(s.scale)]
+print("ready", flush=True)
+t0 = time.perf_counter()
+for k in range(int(seconds * 120)):
+    now = time.time()
+    js = JointState(name=names, position=[float(v) for v in s.q[k]] + scale)
+    s_to_stamp(now, js.header.stamp)
+    skel.publish(js)
+    if k % every == 0:
+        for n, tr in s.objects.items():
+            ps = PoseStamped()
+            ps.header.frame_id = "world"
+            s_to_stamp(now, ps.header.stamp)
+            p = tr[k]
+            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = map(float, p[:3])
+            ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z, ps.pose.orientation.w = map(float, p[3:])
+            pubs[n].publish(ps)
+    time.sleep(max(0.0, t0 + (k + 1) / 120 - time.perf_counter()))
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def rss_mb(pid: int) -> float:
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=300.0)
+    parser.add_argument("--objects-hz", type=float, default=120.0)
+    parser.add_argument("--separate", action="store_true",
+                        help="run place_node, grasp_node and predictor_node as three processes instead")
+    args = parser.parse_args()
+    sys.setswitchinterval(0.0002)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    os.environ.update(env)
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    from affordance_predictor.ros.common import RELIABLE_QOS
+
+    bindir = os.path.dirname(sys.executable)
+    exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
+    procs = [subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL) for e in exes]
+    suite = procs[-1]
+    rclpy.init()
+    node = rclpy.create_node("bench_listener")
+    received, diags = [], {}
+
+    def on_traj(msg):
+        received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
+
+    def on_diag(msg):
+        for st in msg.status:
+            diags[st.name] = {kv.key: kv.value for kv in st.values}
+
+    node.create_subscription(JointTrajectory, "/predicted_motion", on_traj, RELIABLE_QOS)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE_QOS)
+    spin = threading.Thread(target=rclpy.spin, args=(node,), daemon=True)
+    spin.start()
+    while len(diags) < 3:
+        time.sleep(0.2)
+    rss_start = sum(rss_mb(p.pid) for p in procs)
+    every = max(1, int(round(120 / args.objects_hz)))
+    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(args.seconds), str(every)], env=env,
+                           stdout=subprocess.PIPE, text=True)
+    pub.stdout.readline()
+    t_start = time.time()
+    pub.wait()
+    t_end = time.time()
+    time.sleep(0.5)
+    rss_end = sum(rss_mb(p.pid) for p in procs)
+    skipped = diags.get("predictor_node", {}).get("skipped cycles", "?")
+    for p in procs:
+        p.send_signal(signal.SIGINT)
+    for p in procs:
+        p.wait(timeout=20)
+    window = [(r, s) for r, s in received if t_start + 1.5 <= r <= t_end]
+    lat = np.array([(r - s) * 1e3 for r, s in window])
+    rate = len(window) / max(t_end - t_start - 1.5, 1e-9)
+    print(f"{os.cpu_count()} CPU cores; {args.seconds:.0f} s of 120 Hz skeleton, objects at "
+          f"{120 / every:.0f} Hz ({len(received)} predictions received)")
+    print(f"/predicted_motion rate: {rate:.2f} Hz (target 20 Hz +- 2 %)")
+    print(f"latency newest skeleton stamp -> received: p50 {np.percentile(lat, 50):.1f} ms, "
+          f"p99 {np.percentile(lat, 99):.1f} ms")
+    print(f"skipped cycles (predictor_node): {skipped}")
+    print(f"{'three node processes' if args.separate else 'suite'} resident memory: start {rss_start:.0f} MB, end {rss_end:.0f} MB ({rss_end - rss_start:+.0f} MB)")
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
