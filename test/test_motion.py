@@ -1,0 +1,104 @@
+"""VRED and the goal optimiser: exact reproduction at delta = 0, goal reaching, gradients,
+frames, and a training run that lowers the loss."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from affordance_predictor.body import HumanBody
+from affordance_predictor.motion.frames import point_to_local, point_to_world, reference, to_local, to_world
+from affordance_predictor.motion.goal import GoalOptimizer
+from affordance_predictor.motion.model import VRED, VREDConfig
+from affordance_predictor.motion.pipeline import load_vred, motion_loss
+from affordance_predictor.resources import weights_dir
+from affordance_predictor.training import TrainConfig, fit
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_vred(weights_dir() / "motion_vred.pt"), HumanBody.from_urdf()
+
+
+@pytest.fixture(scope="module")
+def history(shipped):
+    body = HumanBody.from_urdf()
+    rng = np.random.default_rng(3)
+    q = np.repeat(body.neutral()[None], 20, 0)
+    q[:, 0] = np.linspace(0.0, 0.95, 20)              # walking forward at ~1 m/s
+    q[:, 6:] += rng.normal(0, 0.01, (20, 60))
+    return torch.from_numpy(to_local(q[None], reference(q[-1:]))[0]).float()
+
+
+def test_delta_zero_reproduces_the_network_exactly(shipped, history):
+    model, body = shipped
+    plain = model(history[None])
+    zero = model(history[None], torch.zeros(1, 30, 66))
+    assert torch.equal(plain, zero)
+    opt = GoalOptimizer(model, body)
+    assert torch.equal(opt.rollout(opt._start(history), torch.zeros(1, 30, 66))[0], plain[0])
+
+
+def test_optimisers_lower_the_goal_distance(shipped, history):
+    model, body = shipped
+    opt = GoalOptimizer(model, body)
+    with torch.no_grad():
+        w0 = opt.wrist(model(history[None]))[0]
+    goal = w0 + torch.tensor([0.15, -0.1, 0.1])
+    for result in (opt.solve_lbfgs(history, goal), opt.solve_fast(history, goal)):
+        d0 = float(torch.linalg.norm(w0 - goal))
+        d1 = float(torch.linalg.norm(result.wrist - goal))
+        assert d1 < 0.5 * d0, (d0, d1)
+        # The reported objective is the true one at the returned controls.
+        with torch.no_grad():
+            w = opt.wrist(opt.rollout(opt._start(history), result.delta[None]))[0]
+        ref = float(opt.objective(result.delta[None], w[None], goal[None])[0])
+        assert result.objective == pytest.approx(ref, rel=1e-3, abs=1e-6)
+
+
+def test_fast_path_wrist_gradient_matches_finite_differences(shipped, history):
+    """The Jacobian the fast path builds (Pinocchio at x_T seeding the backward pass)."""
+    model, body = shipped
+    opt = GoalOptimizer(model, body)
+    start = opt._start(history)
+    delta = torch.zeros(3, 30, 66, requires_grad=True)
+    future = opt.rollout(start, delta)
+    _, jac = opt._wrist_and_jacobian(future[0, -1])
+    (grad,) = torch.autograd.grad((future[:, -1] * jac).sum(), delta)
+    g = grad.reshape(3, -1)
+    rng = np.random.default_rng(0)
+    for idx in rng.choice(30 * 66, 4, replace=False):
+        e = torch.zeros(30 * 66)
+        e[idx] = 1e-3
+        with torch.no_grad():
+            wp = opt._wrist_and_jacobian(opt.rollout(start, e.view(1, 30, 66))[0, -1])[0]
+            wm = opt._wrist_and_jacobian(opt.rollout(start, -e.view(1, 30, 66))[0, -1])[0]
+        fd = (wp - wm) / 2e-3
+        assert torch.allclose(g[:, idx], fd, rtol=0.05, atol=2e-3), (idx, g[:, idx], fd)
+
+
+def test_local_frames_round_trip():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(2, 50, 66))
+    ref = reference(q[:, 19])
+    assert np.allclose(to_world(to_local(q, ref), ref), q)
+    local = to_local(q, ref)
+    assert np.allclose(local[:, 19, [0, 1, 5]], 0.0)
+    p = rng.normal(size=(2, 3))
+    assert np.allclose(point_to_world(point_to_local(p, ref), ref), p)
+
+
+def test_training_lowers_the_loss():
+    torch.manual_seed(0)
+    model = VRED(VREDConfig(hidden=32))
+    t = torch.linspace(0, 5, 50)
+    # Smooth synthetic joint motion.
+    windows = torch.stack([torch.sin(t[:, None] * (1 + 0.1 * torch.arange(66)) + ph) * 0.3
+                           for ph in torch.rand(64) * 6])
+    model.set_normalisation(windows.reshape(-1, 66).mean(0), windows.reshape(-1, 66).std(0),
+                            torch.diff(windows, dim=1).reshape(-1, 66).std(0))
+    result = fit(model, motion_loss, {"window": windows}, None, TrainConfig(epochs=15, batch_size=16, lr=3e-3),
+                 progress=False)
+    losses = [h["train_loss"] for h in result["history"]]
+    assert losses[-1] < 0.5 * losses[0], losses
