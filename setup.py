@@ -35,6 +35,7 @@ setup(
             "grasp_node = affordance_predictor.ros.grasp_node:main",
             "predictor_node = affordance_predictor.ros.predictor_node:main",
             "affordance_suite = affordance_predictor.ros.suite:main",
+            "replay = affordance_predictor.ros.replay:main",
         ],
     },
 )

@@ -15,6 +15,7 @@ COMMANDS = {
     "dataset-stats": ("stats_cmd", "counts, multi-modality and kinematics of a dataset, and a top-down PNG"),
     "train": ("train_cmd", "train the placeability, graspability or motion models"),
     "evaluate": ("evaluate_cmd", "evaluate models on the held-out people (tables and plots)"),
+    "record-bag": ("bag_cmd", "write a session as a rosbag2 (MCAP) directory"),
 }
 
 
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (FileNotFoundError, ValueError, KeyError, RuntimeError) as exc:
+    except (FileNotFoundError, ValueError, KeyError, RuntimeError, OSError) as exc:
         print(f"affordance-predictor {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

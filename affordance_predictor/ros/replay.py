@@ -1,0 +1,104 @@
+"""replay: publish a rosbag2 (MCAP) bag with its original timing, faster, or as fast as possible.
+
+    replay BAG [--rate 2.0] [--clock] [--topics /mocap/skeleton ...] [--loop]
+
+With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, for nodes
+run with use_sim_time:=true. Truncated, corrupt or foreign bags give a clear error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="replay", description=__doc__.splitlines()[0])
+    p.add_argument("bag", type=Path, help="rosbag2 directory (metadata.yaml + .mcap) or an .mcap file")
+    p.add_argument("--rate", type=float, default=1.0, help="speed factor (0 = as fast as possible)")
+    p.add_argument("--clock", action="store_true", help="publish /clock from the bag's stamps")
+    p.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    p.add_argument("--loop", action="store_true", help="start again at the end")
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    sys.setswitchinterval(0.0002)
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    from tqdm import tqdm
+
+    from ..bags.io import BagError, bag_topics, read_bag_messages
+    from .common import SENSOR_QOS
+
+    try:
+        topics = bag_topics(args.bag)
+        wanted = args.topics or list(topics)
+        missing = [t for t in wanted if t not in topics]
+        if missing:
+            raise BagError(f"{args.bag}: topics {missing} are not in the bag; it holds {sorted(topics)}")
+    except BagError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    pubs = {t: node.create_publisher(get_message(topics[t]), t, SENSOR_QOS) for t in wanted}
+    clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=10)) if args.clock else None
+    code = 0
+    try:
+        while True:
+            t_wall0 = t_bag0 = None
+            for topic, t_ns, msg in tqdm(read_bag_messages(args.bag, wanted), desc="replay", unit="msg"):
+                if t_bag0 is None:
+                    t_wall0, t_bag0 = time.perf_counter(), t_ns
+                if args.rate > 0:
+                    delay = t_wall0 + (t_ns - t_bag0) * 1e-9 / args.rate - time.perf_counter()
+                    if delay > 0:
+                        time.sleep(delay)
+                ros_msg = get_message(topics[topic])()
+                _copy(msg, ros_msg)
+                pubs[topic].publish(ros_msg)
+                if clock_pub is not None:
+                    c = Clock()
+                    c.clock.sec, c.clock.nanosec = int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)
+                    clock_pub.publish(c)
+            if not args.loop:
+                break
+    except BagError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def get_message(msgtype: str):
+    """'sensor_msgs/msg/JointState' -> the rclpy message class."""
+    import importlib
+
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _copy(src, dst) -> None:
+    """Copy a rosbags message (dataclass) into the rclpy message of the same type."""
+    for name in dst.get_fields_and_field_types():
+        value = getattr(src, name)
+        current = getattr(dst, name)
+        if hasattr(current, "get_fields_and_field_types"):
+            _copy(value, current)
+        elif hasattr(value, "tolist"):
+            setattr(dst, name, value.tolist())
+        else:
+            setattr(dst, name, value)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
