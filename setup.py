@@ -36,6 +36,7 @@ setup(
             "predictor_node = affordance_predictor.ros.predictor_node:main",
             "affordance_suite = affordance_predictor.ros.suite:main",
             "replay = affordance_predictor.ros.replay:main",
+            "evaluate = affordance_predictor.evaluation.cli:main",
         ],
     },
 )

@@ -188,6 +188,12 @@ class MotionPredictor:
     def rebuild(self, alpha1: float, alpha2: float) -> None:
         self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
 
+    def goal_in_reach(self, q_window: np.ndarray, goal_world: np.ndarray, gate_m: float) -> bool:
+        """Whether the goal is close enough (horizontally, from the pelvis) to be reached within the
+        horizon; a goal seconds away would only pull the prediction the wrong way."""
+        pelvis = q_window[-1, :2]
+        return float(np.linalg.norm(np.asarray(goal_world)[:2] - pelvis)) <= gate_m
+
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None) -> Prediction:
         ref = reference(q_window[-1:])
         hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()

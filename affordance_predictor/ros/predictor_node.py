@@ -27,6 +27,7 @@ class PredictorNode(MocapNode):
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
         "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
         "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
+        "goal_gate_m": (1.2, "use a goal only when it is this close (horizontally) to the pelvis"),
     }
 
     def __init__(self, **kwargs):
@@ -88,6 +89,8 @@ class PredictorNode(MocapNode):
             return
         self._last_input = newest
         goal = self.current_goal(newest) if self.predictor.iterations > 0 else None
+        if goal is not None and not self.predictor.goal_in_reach(q, goal[1], float(self.param("goal_gate_m"))):
+            goal = None
         pred = self.predictor.step(q, None if goal is None else goal[1])
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)

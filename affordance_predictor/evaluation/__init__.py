@@ -1,0 +1,1 @@
+"""Scoring recorded bags against their own future."""

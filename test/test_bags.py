@@ -1,0 +1,112 @@
+"""rosbag2 (MCAP) bags: round trips through both readers, the shipped bags, bad bags, replay."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from affordance_predictor.bags import BagError, read_bag_messages, record_bag
+from affordance_predictor.scene import load_scene
+from affordance_predictor.sim.person import sample_people
+from affordance_predictor.sim.session import simulate_session
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = sorted((ROOT / "bags").glob("p*_*"))
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    scene = load_scene()
+    session = simulate_session(scene, sample_people(1, 2)[0], 0.2, seed=2)
+    out = tmp_path_factory.mktemp("bags") / "short"
+    record_bag(session, scene, out, start_s=1.0, duration_s=2.0, progress=False)
+    return scene, session, out
+
+
+def test_round_trip_with_rosbags(recorded):
+    scene, session, out = recorded
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap" and meta["version"] == 9
+    skel = [(t, m) for topic, t, m in read_bag_messages(out, ["/mocap/skeleton"])]
+    assert len(skel) == 240
+    names = list(skel[0][1].name)
+    assert names[:66] == session.joint_names
+    q = np.array([m.position[:66] for _, m in skel])
+    assert np.array_equal(q, session.q[120:360])
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in skel])
+    assert np.allclose(np.diff(stamps), 1 / 120, atol=1e-6)
+    poses = [m for topic, _, m in read_bag_messages(out, ["/mocap/objects/cup_1/pose"])]
+    assert len(poses) == 60                                 # 30 Hz
+    p = poses[0].pose.position
+    assert np.allclose([p.x, p.y, p.z], session.objects["cup 1"][120, :3])
+
+
+def test_round_trip_with_the_official_mcap_reader(recorded):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    _, session, out = recorded
+    with open(next(out.glob("*.mcap")), "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        chunks = {c.compression for c in reader.get_summary().chunk_indexes}
+        msgs = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/mocap/skeleton"])]
+    assert chunks == {"zstd"}
+    assert len(msgs) == 240 and np.allclose(np.array([m.position[:66] for m in msgs]), session.q[120:360])
+
+
+@pytest.mark.parametrize("bag", SHIPPED, ids=lambda p: p.name)
+def test_shipped_bags(bag):
+    size = sum(f.stat().st_size for f in bag.iterdir())
+    assert size <= 10e6, f"{bag.name} is {size / 1e6:.1f} MB"
+    tracks: dict[str, list] = {}
+    n_skel = 0
+    for topic, _, msg in read_bag_messages(bag):
+        if topic == "/mocap/skeleton":
+            n_skel += 1
+        else:
+            p = msg.pose.position
+            tracks.setdefault(topic, []).append((p.x, p.y, p.z))
+    assert n_skel >= 50 * 120
+    moved = [t for t, xyz in tracks.items() if np.ptp(np.array(xyz), axis=0).max() > 0.3]
+    assert len(moved) >= 3, "the bag should hold several grasps and placements"
+
+
+def test_bad_bags(recorded, tmp_path):
+    scene, session, out = recorded
+    with pytest.raises(BagError, match="bag not found"):
+        list(read_bag_messages(tmp_path / "nope"))
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(BagError, match="no metadata.yaml"):
+        list(read_bag_messages(empty))
+    mcap = next(out.glob("*.mcap"))
+    truncated = tmp_path / "truncated.mcap"
+    truncated.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    with pytest.raises(BagError):
+        list(read_bag_messages(truncated))
+    foreign = tmp_path / "foreign.mcap"
+    foreign.write_bytes(os.urandom(4096))
+    with pytest.raises(BagError, match="cannot open|corrupt"):
+        list(read_bag_messages(foreign))
+    with pytest.raises(BagError, match="none of the topics"):
+        list(read_bag_messages(out, ["/not/there"]))
+    with pytest.raises(BagError, match="exists"):
+        record_bag(session, scene, out, progress=False)
+
+
+def test_replay_executable(recorded, tmp_path):
+    _, _, out = recorded
+    exe = os.path.join(os.path.dirname(sys.executable), "replay")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(30 + os.getpid() % 60), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    ok = subprocess.run([exe, str(out), "--rate", "4", "--clock"], env=env, capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    bad = subprocess.run([exe, str(tmp_path / "missing")], env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "bag not found" in bad.stderr
+    wrong = subprocess.run([exe, str(out), "--topics", "/nope"], env=env, capture_output=True, text=True, timeout=60)
+    assert wrong.returncode == 2 and "not in the bag" in wrong.stderr
