@@ -19,7 +19,7 @@ import torch
 
 from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
-from affordance_predictor.motion.frames import point_to_local, reference, to_local
+from affordance_predictor.motion.frames import reference, to_local
 from affordance_predictor.motion.goal import GoalOptimizer
 from affordance_predictor.motion.pipeline import load_vred
 from affordance_predictor.resources import weights_dir

@@ -91,7 +91,6 @@ def main() -> None:
     exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
     procs = [subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL) for e in exes]
-    suite = procs[-1]
     rclpy.init()
     node = rclpy.create_node("bench_listener")
     received, diags = [], {}

@@ -12,9 +12,9 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from .dataset import load_arrays, surface_table  # noqa: E402
-from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset, squared_error  # noqa: E402
+from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset  # noqa: E402
 from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
-from .place import VARIANTS, heuristic_baseline, place_tensors, predict, valid  # noqa: E402
+from .place import VARIANTS, heuristic_baseline, place_tensors, predict, squared_error, valid  # noqa: E402
 from .report import write_table  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -99,9 +98,3 @@ def build_grasp_model(kind: str, config: dict):
     raise ValueError(f"unknown model kind {kind!r}")
 
 
-def squared_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    return ((pred - target) ** 2).sum(-1)
-
-
-__all__ = ["GraspBaseline", "build_grasp_model", "grasp_loss", "grasp_nll", "grasp_tensors", "object_loss",
-           "predict_offset", "squared_error", "np"]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -167,8 +166,3 @@ def build_place_model(kind: str, config: dict):
 
 def squared_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return ((pred - target) ** 2).sum(-1)
-
-
-def seeded(seed: int) -> None:
-    torch.manual_seed(seed)
-    np.random.seed(seed)

@@ -17,7 +17,7 @@ from ..affordance.dataset import surface_table
 from ..affordance.densities import mdn_log_prob
 from ..affordance.pipeline import load_model
 from ..affordance.place import select_history
-from ..body import HumanBody, TorchFK
+from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.goal import GoalOptimizer

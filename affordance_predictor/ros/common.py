@@ -133,6 +133,19 @@ class MocapNode(Node):
         poses = {n: b.newest for n, b in self.objects.items() if b.newest is not None}
         return q, self.kin.links(q, key=newest), newest, poses, times
 
+    def start_cycle(self):
+        """Count the cycle, start its clock and return ``window()``; while the history is not yet
+        1 s long, say so in diagnostics and return None."""
+        self.begin_cycle()
+        self._cycle_t0 = time.perf_counter()
+        win = self.window()
+        if win is None:
+            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
+        return win
+
+    def end_cycle(self) -> None:
+        self.counters.last_latency_ms = (time.perf_counter() - self._cycle_t0) * 1e3
+
     def begin_cycle(self) -> bool:
         """Count cycles that could not run in their period (they are skipped, never queued)."""
         now = time.perf_counter()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import PointCloud2
@@ -33,11 +32,8 @@ class GraspNode(MocapNode):
         self.get_logger().info(f"grasp_node: {len(self.scene.objects)} objects, {head} head")
 
     def _on_tick(self) -> None:
-        self.begin_cycle()
-        t0 = time.perf_counter()
-        win = self.window()
+        win = self.start_cycle()
         if win is None:
-            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
             return
         q, links, newest, poses, _ = win
         if not poses:
@@ -59,7 +55,7 @@ class GraspNode(MocapNode):
         cols["object"] = [self.names.index(n) for n in est.objects]
         self.density_pub.publish(point_cloud(header, cols))
         self.goal_pub.publish(point_stamped(header, est.goal))
-        self.counters.last_latency_ms = (time.perf_counter() - t0) * 1e3
+        self.end_cycle()
         best = int(est.weights.argmax())
         self.publish_diagnostics(0, f"next grasp most likely {est.objects[best]} (p={est.weights[best]:.2f})",
                                  {"input age s": round(self.input_age_s(newest), 3)})

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import OccupancyGrid
@@ -33,11 +32,8 @@ class PlaceNode(MocapNode):
         self.get_logger().info(f"place_node: {len(self.scene.surfaces)} surfaces, models from {self.models_dir}")
 
     def _on_tick(self) -> None:
-        self.begin_cycle()
-        t0 = time.perf_counter()
-        win = self.window()
+        win = self.start_cycle()
         if win is None:
-            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
             return
         q, links, newest, poses, times = win
         obj = carried_object(self.scene, poses, links[-1, 9])
@@ -58,7 +54,7 @@ class PlaceNode(MocapNode):
         surface = self.scene.surfaces[est.surface]
         self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution, surface.world_T_surface,
                                              surface.size))
-        self.counters.last_latency_ms = (time.perf_counter() - t0) * 1e3
+        self.end_cycle()
         self.publish_diagnostics(0, f"carrying {obj}: most likely {surface.name} "
                                     f"(p={est.surface_probs[est.surface]:.2f})",
                                  {"input age s": round(self.input_age_s(newest), 3)})

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
@@ -77,11 +76,8 @@ class PredictorNode(MocapNode):
         return kind, p
 
     def _on_tick(self) -> None:
-        self.begin_cycle()
-        t0 = time.perf_counter()
-        win = self.window()
+        win = self.start_cycle()
         if win is None:
-            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
             return
         q, _, newest, _, _ = win
         if self._last_input == newest:
@@ -100,7 +96,7 @@ class PredictorNode(MocapNode):
         with torch.no_grad():
             keys = self.key_fk(torch.from_numpy(pred.future)).numpy()
         self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
-        self.counters.last_latency_ms = (time.perf_counter() - t0) * 1e3
+        self.end_cycle()
         msg = f"conditioned on the {goal[0]} goal" if goal else "no fresh goal: unconditioned network prediction"
         self.publish_diagnostics(0, msg, {"optimiser iterations": pred.iterations,
                                           "optimiser cost": round(pred.objective, 6),

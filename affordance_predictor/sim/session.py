@@ -146,7 +146,7 @@ class SessionBuilder:
 
     # ------------------------------------------------------------------ building
     def build(self, minutes: float) -> Session:
-        scene, rng, person = self.scene, self.rng, self.person
+        scene, rng = self.scene, self.rng
         poses = initial_layout(scene, rng)
         start_xy = np.array([scene.room_size[0] * 0.5, 0.6]) + rng.normal(0, 0.1, 2)
         if not self.planner.is_free(start_xy):
