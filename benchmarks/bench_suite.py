@@ -90,7 +90,7 @@ def main() -> None:
     bindir = os.path.dirname(sys.executable)
     exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
     procs = [subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL) for e in exes]
+                              stderr=open(f"/tmp/bench_suite_{e}.log", "w")) for e in exes]
     rclpy.init()
     node = rclpy.create_node("bench_listener")
     received, diags = [], {}
@@ -118,6 +118,9 @@ def main() -> None:
     t_end = time.time()
     time.sleep(0.5)
     rss_end = sum(rss_mb(p.pid) for p in procs)
+    for p, e in zip(procs, exes):
+        if p.poll() is not None:
+            print(f"{e} exited with code {p.returncode} during the run (see /tmp/bench_suite_{e}.log)")
     skipped = diags.get("predictor_node", {}).get("skipped cycles", "?")
     for p in procs:
         p.send_signal(signal.SIGINT)

@@ -6,6 +6,7 @@ and plain dataclasses that the ROS layer turns into messages.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,21 +44,26 @@ class Kinematics:
     def __init__(self, body: HumanBody):
         self.body = body
         self._cache: tuple[float, np.ndarray] | None = None
+        # Nodes of one process share this object from several threads; Pinocchio's data is not
+        # thread-safe.
+        self._lock = threading.Lock()
 
     def set_scale(self, scale: dict[str, float]) -> None:
         known = {k: v for k, v in scale.items() if k in self.body.scale}
-        if known and any(abs(self.body.scale[k] - v) > 1e-6 for k, v in known.items()):
-            self.body.set_scale(known)
-            self._cache = None
+        with self._lock:
+            if known and any(abs(self.body.scale[k] - v) > 1e-6 for k, v in known.items()):
+                self.body.set_scale(known)
+                self._cache = None
 
     def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
         """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
-        if key is not None and self._cache is not None and self._cache[0] == key:
-            return self._cache[1]
-        out = self.body.positions(q_window, HISTORY_LINKS)
-        if key is not None:
-            self._cache = (key, out)
-        return out
+        with self._lock:
+            if key is not None and self._cache is not None and self._cache[0] == key:
+                return self._cache[1]
+            out = self.body.positions(q_window, HISTORY_LINKS)
+            if key is not None:
+                self._cache = (key, out)
+            return out
 
 
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:

@@ -7,6 +7,7 @@ and log them (throttled) and keep running.
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
 from dataclasses import dataclass
 
@@ -108,13 +109,15 @@ class TimedBuffer:
         self.stamps: deque[float] = deque(maxlen=max_samples)
         self.values: deque = deque(maxlen=max_samples)
         self.keep_s = seconds
+        self._lock = threading.Lock()      # written by the input thread, read by the cycles
 
     def add(self, stamp: float, value) -> None:
-        self.stamps.append(stamp)
-        self.values.append(value)
-        while self.stamps and stamp - self.stamps[0] > self.keep_s:
-            self.stamps.popleft()
-            self.values.popleft()
+        with self._lock:
+            self.stamps.append(stamp)
+            self.values.append(value)
+            while self.stamps and stamp - self.stamps[0] > self.keep_s:
+                self.stamps.popleft()
+                self.values.popleft()
 
     def __len__(self) -> int:
         return len(self.stamps)
@@ -129,15 +132,16 @@ class TimedBuffer:
 
     def at(self, times: np.ndarray, tolerance: float = 0.05) -> np.ndarray | None:
         """Values nearest to each time (stacked), or None if the buffer does not cover them."""
-        if not self.stamps:
-            return None
-        stamps = np.fromiter(self.stamps, float, len(self.stamps))
-        if times[0] < stamps[0] - tolerance or times[-1] > stamps[-1] + tolerance:
-            return None
-        idx = np.clip(np.searchsorted(stamps, times), 0, len(stamps) - 1)
-        prev = np.clip(idx - 1, 0, len(stamps) - 1)
-        idx = np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
-        return np.stack([self.values[i] for i in idx])
+        with self._lock:
+            if not self.stamps:
+                return None
+            stamps = np.fromiter(self.stamps, float, len(self.stamps))
+            if times[0] < stamps[0] - tolerance or times[-1] > stamps[-1] + tolerance:
+                return None
+            idx = np.clip(np.searchsorted(stamps, times), 0, len(stamps) - 1)
+            prev = np.clip(idx - 1, 0, len(stamps) - 1)
+            idx = np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
+            return np.stack([self.values[i] for i in idx])
 
 
 def window_times(newest: float, steps: int = 20, dt: float = 0.05) -> np.ndarray:

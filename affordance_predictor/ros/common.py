@@ -74,7 +74,7 @@ class MocapNode(Node):
     def all_parameters(cls) -> dict:
         return {**COMMON_PARAMETERS, **cls.PARAMETERS}
 
-    def __init__(self, name: str, inputs: "MocapInputs | None" = None, **kwargs):
+    def __init__(self, name: str, inputs: "MocapInputs | None" = None, input_node: Node | None = None, **kwargs):
         super().__init__(name, **kwargs)
         params = self.all_parameters()
         for pname, (default, description) in params.items():
@@ -88,7 +88,9 @@ class MocapNode(Node):
         self.models_dir = Path(self.param("models_dir") or weights_dir())
         self.counters = Counters()
         if inputs is None:
-            inputs = MocapInputs(self, self.scene, self.body, self.USES_OBJECTS)
+            # The mocap subscriptions live on this node, or on a separate input node that the
+            # suite spins on its own lean executor.
+            inputs = MocapInputs(input_node or self, self.scene, self.body, self.USES_OBJECTS)
         self.inputs = inputs
         self.kin = inputs.kinematics
         # The cycle timer has its own callback group, so it never waits behind input callbacks.
@@ -132,6 +134,15 @@ class MocapNode(Node):
             self.kin.set_scale(self.inputs.scale)
         poses = {n: b.newest for n, b in self.objects.items() if b.newest is not None}
         return q, self.kin.links(q, key=newest), newest, poses, times
+
+    def guarded(self, cycle) -> None:
+        """Run one cycle; an unexpected error is logged (throttled) and counted, and the node
+        keeps running."""
+        try:
+            cycle()
+        except Exception as exc:  # noqa: BLE001 - one bad cycle must not stop the node
+            self.counters.reject("cycle errors")
+            self.get_logger().error(f"cycle failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
 
     def start_cycle(self):
         """Count the cycle, start its clock and return ``window()``; while the history is not yet

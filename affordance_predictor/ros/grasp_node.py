@@ -27,7 +27,8 @@ class GraspNode(MocapNode):
         self.estimator = GraspEstimator(self.scene, self.models_dir, head)
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/grasp/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/grasp/goal", RELIABLE_QOS)
-        self.timer = self.create_timer(self.period, self._on_tick, callback_group=self.cycle_group)
+        self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
+                                       callback_group=self.cycle_group)
         self.names = [o.body_name for o in self.scene.objects]
         self.get_logger().info(f"grasp_node: {len(self.scene.objects)} objects, {head} head")
 

@@ -28,7 +28,8 @@ class PlaceNode(MocapNode):
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/place/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/place/goal", RELIABLE_QOS)
         self.heat_pub = self.create_publisher(OccupancyGrid, "/affordance/place/heatmap", RELIABLE_QOS)
-        self.timer = self.create_timer(self.period, self._on_tick, callback_group=self.cycle_group)
+        self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
+                                       callback_group=self.cycle_group)
         self.get_logger().info(f"place_node: {len(self.scene.surfaces)} surfaces, models from {self.models_dir}")
 
     def _on_tick(self) -> None:

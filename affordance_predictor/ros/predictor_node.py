@@ -42,7 +42,8 @@ class PredictorNode(MocapNode):
         self.key_fk = TorchFK(self.body, KEY_JOINTS)
         self._last_input = None
         self.add_on_set_parameters_callback(self._apply_parameters)
-        self.timer = self.create_timer(self.period, self._on_tick, callback_group=self.cycle_group)
+        self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
+                                       callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
                                f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}")
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 
 from ..data import DatasetError
 from ..scene import SceneError
@@ -53,20 +54,26 @@ def run_node(node_cls, args=None) -> int:
 
 
 def run_nodes(node_classes, args=None) -> int:
-    """Several nodes in one process on a multi-threaded executor."""
+    """Several nodes in one process. Their cycles run on a multi-threaded executor; the
+    high-rate mocap subscriptions sit on one input node spun by a single-threaded executor in
+    its own thread (rclpy's multi-threaded executor costs about 5x more per message)."""
     if _wants_help(args):
         print_help("affordance_suite", "place_node, grasp_node and predictor_node in one process (shared "
                    "parameters).", node_classes)
         return 0
     rclpy.init(args=args)
-    nodes = []
+    nodes, input_node = [], None
     try:
-        # The first node receives the mocap streams; the others share its buffers.
-        nodes = [node_classes[0]()]
-        nodes += [cls(inputs=nodes[0].inputs) for cls in node_classes[1:]]
         # Python threads share one interpreter lock: a short switch interval keeps a cycle that
         # runs many small torch calls from waiting 5 ms for the lock after each of them.
         sys.setswitchinterval(float(os.environ.get("AFFORDANCE_SWITCH_INTERVAL_S", "0.0002")))
+        input_node = rclpy.create_node("affordance_inputs")
+        # The first node owns the validated mocap buffers; the others share them.
+        nodes = [node_classes[0](input_node=input_node)]
+        nodes += [cls(inputs=nodes[0].inputs) for cls in node_classes[1:]]
+        inputs_executor = SingleThreadedExecutor()
+        inputs_executor.add_node(input_node)
+        threading.Thread(target=_spin_quietly, args=(inputs_executor,), daemon=True).start()
         executor = MultiThreadedExecutor(num_threads=int(os.environ.get("AFFORDANCE_EXECUTOR_THREADS", "2")))
         for n in nodes:
             executor.add_node(n)
@@ -77,7 +84,14 @@ def run_nodes(node_classes, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        for n in nodes:
+        for n in nodes + ([input_node] if input_node is not None else []):
             n.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _spin_quietly(executor) -> None:
+    try:
+        executor.spin()
+    except (ExternalShutdownException, RuntimeError):
+        pass        # the process is shutting down
