@@ -247,3 +247,23 @@ def test_missing_weights_give_a_clear_error_and_non_zero_exit(tmp_path):
                           text=True, timeout=60)
     assert proc.returncode == 1
     assert "not found" in proc.stderr and str(tmp_path) in proc.stderr
+
+
+def test_shipped_bag_replayed_through_the_live_suite(graph):
+    """replay publishes a shipped bag on the mocap topics; the running suite predicts from it."""
+    bag = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bags", "p4_table_and_shelves")
+    probe = graph["probe"]
+    before = probe.count("/predicted_motion")
+    exe = os.path.join(os.path.dirname(sys.executable), "replay")
+    t0 = time.time()
+    proc = subprocess.run([exe, bag, "--rate", "4"], env=dict(os.environ), capture_output=True, text=True, timeout=120)
+    elapsed = time.time() - t0
+    assert proc.returncode == 0, proc.stderr
+    time.sleep(0.5)
+    with probe.lock:
+        new = probe.got["/predicted_motion"][before:]
+    assert len(new) >= 0.3 * 20 * elapsed / 2, (len(new), elapsed)      # predictions kept coming
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in new]
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), "stamps follow the bag's time"
+    assert min(stamps) > 1_600_000_000, "stamps come from the bag, not the test stream"
+    assert all(len(m.points) == 30 and len(m.joint_names) == 66 for m in new)
