@@ -10,11 +10,6 @@
 from __future__ import annotations
 
 import argparse
-import os
-import signal
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
@@ -60,7 +55,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.skip_ros:
         print("[4/5] the node suite on DDS topics, fed 12 s of the recording in real time ...", flush=True)
-        live_suite(data, scene, args.out)
+        from ..ros.stream import live_suite
+
+        live_suite(data, scene)
     print("[5/5] the shipped bags, scored in lock-step against their own future ...", flush=True)
     from ..evaluation.cli import main as evaluate_bags
 
@@ -71,45 +68,3 @@ def run(args: argparse.Namespace) -> int:
         print("      (no bags/ folder next to the package: skipped)")
     print(f"demo finished in {time.perf_counter() - t_start:.0f} s; outputs in {args.out}")
     return 0
-
-
-def live_suite(data: Path, scene, out: Path) -> None:
-    sys.setswitchinterval(0.0002)
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(60 + os.getpid() % 40)))
-    os.environ.update(env)
-    import rclpy
-    from trajectory_msgs.msg import JointTrajectory
-
-    from ..data import load_session
-    from ..body import HumanBody
-    from ..ros.common import RELIABLE_QOS
-    from ..ros.stream import SessionPublisher
-
-    session = load_session(data, 2, joint_names=HumanBody.from_urdf().joint_names)
-    exe = Path(sys.executable).parent / "affordance_suite"
-    suite = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    rclpy.init()
-    node = rclpy.create_node("demo_probe")
-    got = []
-    node.create_subscription(JointTrajectory, "/predicted_motion", lambda m: got.append((time.time(), m)),
-                             RELIABLE_QOS)
-    threading.Thread(target=rclpy.spin, args=(node,), daemon=True).start()
-    time.sleep(6.0)                         # the suite loads its models
-    pub = SessionPublisher(node, scene)
-    grasp = next(a for a in session.ground_truth["actions"] if a["type"] == "grasp")
-    t0 = time.time()
-    pub.stream(session, max(0, grasp["contact"] - 480), 12.0, objects_every=4)
-    t1 = time.time()
-    suite.send_signal(signal.SIGINT)
-    suite.wait(timeout=20)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    if not got:
-        print("      no /predicted_motion received:", (suite.stderr.read() or "")[-500:])
-        return
-    late = [m for r, m in got if r > t0 + 1.5]
-    last = got[-1][1]
-    print(f"      /predicted_motion: {len(got)} trajectories ({len(late) / max(t1 - t0 - 1.5, 1e-9):.1f} Hz "
-          f"after the first second), {len(last.points)} points x {len(last.joint_names)} joints, "
-          f"last point at {last.points[-1].time_from_start.sec + last.points[-1].time_from_start.nanosec * 1e-9:.2f} s")

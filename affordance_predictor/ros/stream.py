@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import threading
 import time
+from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
@@ -39,3 +45,46 @@ class SessionPublisher:
             objs = {n: tr[f] for n, tr in session.objects.items()} if k % objects_every == 0 else None
             self.publish(time.time(), names, list(session.q[f]) + scale, objs)
             time.sleep(max(0.0, t0 + (k + 1) / 120 - time.perf_counter()))
+
+
+def live_suite(data: Path, scene) -> None:
+    """The demo's live step: start ``affordance_suite``, feed it 12 s of person 2 of ``data`` in
+    real time, and print what came back on /predicted_motion."""
+    sys.setswitchinterval(0.0002)
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(60 + os.getpid() % 40)))
+    os.environ.update(env)
+    import rclpy
+    from trajectory_msgs.msg import JointTrajectory
+
+    from ..body import HumanBody
+    from ..data import load_session
+    from .common import RELIABLE_QOS
+
+    session = load_session(data, 2, joint_names=HumanBody.from_urdf().joint_names)
+    exe = Path(sys.executable).parent / "affordance_suite"
+    suite = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node("demo_probe")
+    got = []
+    node.create_subscription(JointTrajectory, "/predicted_motion", lambda m: got.append((time.time(), m)),
+                             RELIABLE_QOS)
+    threading.Thread(target=rclpy.spin, args=(node,), daemon=True).start()
+    time.sleep(6.0)                         # the suite loads its models
+    pub = SessionPublisher(node, scene)
+    grasp = next(a for a in session.ground_truth["actions"] if a["type"] == "grasp")
+    t0 = time.time()
+    pub.stream(session, max(0, grasp["contact"] - 480), 12.0, objects_every=4)
+    t1 = time.time()
+    suite.send_signal(signal.SIGINT)
+    suite.wait(timeout=20)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    if not got:
+        print("      no /predicted_motion received:", (suite.stderr.read() or "")[-500:])
+        return
+    late = [m for r, m in got if r > t0 + 1.5]
+    last = got[-1][1]
+    print(f"      /predicted_motion: {len(got)} trajectories ({len(late) / max(t1 - t0 - 1.5, 1e-9):.1f} Hz "
+          f"after the first second), {len(last.points)} points x {len(last.joint_names)} joints, "
+          f"last point at {last.points[-1].time_from_start.sec + last.points[-1].time_from_start.nanosec * 1e-9:.2f} s")
