@@ -22,42 +22,21 @@ import time
 import numpy as np
 
 PUBLISHER = r'''
-import sys, time
+import sys
 sys.setswitchinterval(0.0002)
 import rclpy
-from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import JointState
-from affordance_predictor.ros.common import SENSOR_QOS, s_to_stamp
+from affordance_predictor.ros.stream import SessionPublisher
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
 from affordance_predictor.sim.session import simulate_session
 seconds, every = float(sys.argv[1]), int(sys.argv[2])
 scene = load_scene()
-s = simulate_session(scene, sample_people(5, 0)[4], seconds / 60 + 0.2, seed=1)
+session = simulate_session(scene, sample_people(5, 0)[4], seconds / 60 + 0.2, seed=1)
 rclpy.init()
 node = rclpy.create_node("bench_mocap")
-skel = node.create_publisher(JointState, "/mocap/skeleton", SENSOR_QOS)
-pubs = {o.body_name: node.create_publisher(PoseStamped, f"/mocap/objects/{o.topic_name}/pose", SENSOR_QOS)
-        for o in scene.objects}
-names = s.joint_names + sorted(s.scale)
-scale = [s.scale[k] for k in sorted(s.scale)]
+publisher = SessionPublisher(node, scene)
 print("ready", flush=True)
-t0 = time.perf_counter()
-for k in range(int(seconds * 120)):
-    now = time.time()
-    js = JointState(name=names, position=[float(v) for v in s.q[k]] + scale)
-    s_to_stamp(now, js.header.stamp)
-    skel.publish(js)
-    if k % every == 0:
-        for n, tr in s.objects.items():
-            ps = PoseStamped()
-            ps.header.frame_id = "world"
-            s_to_stamp(now, ps.header.stamp)
-            p = tr[k]
-            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = map(float, p[:3])
-            ps.pose.orientation.x, ps.pose.orientation.y, ps.pose.orientation.z, ps.pose.orientation.w = map(float, p[3:])
-            pubs[n].publish(ps)
-    time.sleep(max(0.0, t0 + (k + 1) / 120 - time.perf_counter()))
+publisher.stream(session, 0, seconds, objects_every=every)
 node.destroy_node()
 rclpy.shutdown()
 '''

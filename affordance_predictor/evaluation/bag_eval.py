@@ -20,7 +20,7 @@ from ..affordance.report import write_table  # noqa: E402
 from ..bags.io import BagError, read_bag_messages  # noqa: E402
 from ..body import KEY_JOINTS, HumanBody  # noqa: E402
 from ..online.estimators import GraspEstimator, Kinematics, MotionPredictor, PlaceEstimator, carried_object  # noqa: E402
-from ..online.inputs import window_times  # noqa: E402
+from ..online.inputs import nearest_indices as _nearest, window_times  # noqa: E402
 from ..scene import fits  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
@@ -60,12 +60,6 @@ def load_bag(path: Path, body: HumanBody, scene) -> dict:
         raise BagError(f"{path}: only {len(stamps)} skeleton messages; a bag of at least 3 s is needed")
     return {"t": np.array(stamps), "q": np.array(qs), "scale": scale,
             "objects": {k: (np.array(s), np.array(v)) for k, (s, v) in obj.items()}}
-
-
-def _nearest(stamps: np.ndarray, times: np.ndarray) -> np.ndarray:
-    idx = np.clip(np.searchsorted(stamps, times), 0, len(stamps) - 1)
-    prev = np.clip(idx - 1, 0, len(stamps) - 1)
-    return np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
 
 
 GOAL_GATE_M = 1.2

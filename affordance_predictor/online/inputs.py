@@ -138,10 +138,14 @@ class TimedBuffer:
             stamps = np.fromiter(self.stamps, float, len(self.stamps))
             if times[0] < stamps[0] - tolerance or times[-1] > stamps[-1] + tolerance:
                 return None
-            idx = np.clip(np.searchsorted(stamps, times), 0, len(stamps) - 1)
-            prev = np.clip(idx - 1, 0, len(stamps) - 1)
-            idx = np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
-            return np.stack([self.values[i] for i in idx])
+            return np.stack([self.values[i] for i in nearest_indices(stamps, times)])
+
+
+def nearest_indices(stamps: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Index of the sample nearest to each time, in sorted stamps: (len(times),)."""
+    idx = np.clip(np.searchsorted(stamps, times), 0, len(stamps) - 1)
+    prev = np.clip(idx - 1, 0, len(stamps) - 1)
+    return np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
 
 
 def window_times(newest: float, steps: int = 20, dt: float = 0.05) -> np.ndarray:
