@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from affordance_predictor.bags import BagError, read_bag_messages, record_bag
-from affordance_predictor.evaluation.bag_eval import evaluate_bag
+from affordance_predictor.body import HumanBody
+from affordance_predictor.evaluation.bag_eval import bag_contacts, evaluate_bag, load_bag
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
@@ -19,11 +20,11 @@ def bag(tmp_path_factory):
     session = simulate_session(scene, sample_people(2, 4)[1], 0.3, seed=4)
     out = tmp_path_factory.mktemp("eval") / "bag"
     record_bag(session, scene, out, start_s=0.0, duration_s=8.0, progress=False)
-    return scene, out
+    return scene, out, session
 
 
 def test_two_runs_give_identical_numbers(bag, tmp_path):
-    scene, path = bag
+    scene, path, _ = bag
     a = evaluate_bag(path, scene, weights_dir(), tmp_path / "a", stride=4, log=lambda *_: None)
     b = evaluate_bag(path, scene, weights_dir(), tmp_path / "b", stride=4, log=lambda *_: None)
     assert a["rows"] == b["rows"]
@@ -31,7 +32,9 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
     assert len(rows) == 8 and all(np.isfinite(r["1500 ms"]) for r in rows.values())
     # The oracle goal puts the wrist where it really is at 1.5 s.
     assert rows[("oracle goal", "right wrist")]["1500 ms"] < rows[("VRED", "right wrist")]["1500 ms"]
-    assert (tmp_path / "a" / "bag_motion.md").is_file() and (tmp_path / "a" / "bag_motion.png").is_file()
+    assert a["before_contact"] == b["before_contact"] and a["at_contact"] == b["at_contact"]
+    for name in ("bag_motion.md", "bag_motion.png", "bag_before_contact.csv", "bag_at_contact.md"):
+        assert (tmp_path / "a" / name).is_file(), name
     preds = [m for _, _, m in read_bag_messages(tmp_path / "a" / "bag_predictions")]
     assert preds and len(preds[0].points) == 30 and len(preds[0].joint_names) == 66
 
@@ -42,3 +45,35 @@ def test_too_short_bag(tmp_path):
     record_bag(session, scene, tmp_path / "short", duration_s=1.0, progress=False)
     with pytest.raises(BagError, match="at least 3 s"):
         evaluate_bag(tmp_path / "short", scene, weights_dir(), tmp_path / "out", log=lambda *_: None)
+
+
+def test_contacts_from_the_object_tracks_match_the_ground_truth(bag):
+    scene, path, session = bag
+    data = load_bag(path, HumanBody.from_urdf(), scene)
+    found = bag_contacts(data, scene)
+    t0 = data["t"][0]
+    truth = []
+    for start, end, label in session.segments:
+        if label != "null":
+            truth += [(start / 120.0, "grasp", label), (end / 120.0, "place", label)]
+    truth = [c for c in truth if 0.2 < c[0] < 7.8]         # inside the 8 s bag
+    assert truth, "the fixture session should grasp or place something in 8 s"
+    assert len(found) == len(truth), (found, truth)
+    for (t, kind, obj), (t_true, kind_true, obj_true) in zip(found, truth):
+        assert (kind, obj) == (kind_true, obj_true)
+        # The object starts to move once the hand has closed on it, and stops as it is set down.
+        assert -0.15 <= (t - t0) - t_true <= 0.45, (t - t0, t_true, kind, obj)
+
+
+@pytest.mark.parametrize("name", ["p4_table_and_shelves", "p5_table_and_shelves"])
+def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
+    """The Table III protocol on the shipped bags: predictions starting 1.5 s before each contact."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bags" / name
+    r = evaluate_bag(path, load_scene(), weights_dir(), tmp_path, stride=8, log=lambda *_: None)
+    assert len(r["contacts"]) >= 10
+    rows = {(x["prediction"], x["joints"]): x["1500 ms"] for x in r["before_contact"]}
+    for part in ("9 key joints (sum)", "right wrist"):
+        assert rows[("ours", part)] < rows[("VRED", part)], (part, rows)
+        assert rows[("oracle goal", part)] < rows[("ours", part)]

@@ -102,3 +102,22 @@ def test_training_lowers_the_loss():
                  progress=False)
     losses = [h["train_loss"] for h in result["history"]]
     assert losses[-1] < 0.5 * losses[0], losses
+
+
+def test_goal_on_an_inner_step(shipped, history):
+    """The online predictor puts the goal on the expected contact step k: the wrist gets there at
+    step k, and the controls after k stay zero (they cannot help the goal)."""
+    model, body = shipped
+    opt = GoalOptimizer(model, body)
+    with torch.no_grad():
+        w0 = opt.wrist(model(history[None]), step=10)[0]
+    goal = w0 + torch.tensor([0.1, 0.12, -0.05])
+    for result in (opt.solve_fast(history, goal, step=10), opt.solve_lbfgs(history, goal, step=10)):
+        with torch.no_grad():
+            w10 = opt.fk(result.future[9:10])[0, 0]
+        assert float(torch.linalg.norm(w10 - goal)) < 0.5 * float(torch.linalg.norm(w0 - goal))
+        assert torch.allclose(result.wrist, w10, atol=1e-4)
+        assert float(result.delta[10:].abs().max()) < 1e-6
+    for bad in (0, 31):
+        with pytest.raises(ValueError, match="goal step"):
+            opt.solve_fast(history, goal, step=bad)

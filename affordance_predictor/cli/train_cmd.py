@@ -1,15 +1,17 @@
-"""``affordance-predictor train place|grasp``: train the affordance models."""
+"""``affordance-predictor train place|grasp|motion|contact``: train the models."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-TARGETS = ("place", "grasp", "motion")
+TARGETS = ("place", "grasp", "motion", "contact")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("what", choices=TARGETS, help="which models to train")
+    p.add_argument("what", choices=TARGETS,
+                   help="which models to train (motion: the VRED model and then the time-to-contact model; "
+                        "contact: only the latter)")
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
     p.add_argument("--variants", nargs="+", default=None,
@@ -43,8 +45,15 @@ def run(args: argparse.Namespace) -> int:
         timings = train_grasp(args.data, args.out, heads, args.epochs or GRASP_EPOCHS, args.seed, args.device,
                               args.resume)
     else:
-        from ..motion.pipeline import MOTION_EPOCHS, train_motion
+        from ..motion.contact import CONTACT_EPOCHS, train_contact
 
-        timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS, args.seed, args.device, args.resume)
+        timings = {}
+        if args.what == "motion":
+            from ..motion.pipeline import MOTION_EPOCHS, train_motion
+
+            timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS, args.seed, args.device,
+                                   args.resume)
+        timings.update(train_contact(args.data, args.out, CONTACT_EPOCHS if args.what == "motion" else
+                                     (args.epochs or CONTACT_EPOCHS), args.seed, args.device, args.resume))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

@@ -19,7 +19,7 @@ import torch  # noqa: E402
 from ..affordance.report import write_table  # noqa: E402
 from ..bags.io import BagError, read_bag_messages  # noqa: E402
 from ..body import KEY_JOINTS, HumanBody  # noqa: E402
-from ..online.estimators import GraspEstimator, Kinematics, MotionPredictor, PlaceEstimator, carried_object  # noqa: E402
+from ..online.estimators import CONTACT_SLACK_S, GraspEstimator, Kinematics, MotionPredictor, PlaceEstimator, carried_object  # noqa: E402
 from ..online.inputs import nearest_indices as _nearest, window_times  # noqa: E402
 from ..scene import fits  # noqa: E402
 
@@ -62,11 +62,62 @@ def load_bag(path: Path, body: HumanBody, scene) -> dict:
             "objects": {k: (np.array(s), np.array(v)) for k, (s, v) in obj.items()}}
 
 
-GOAL_GATE_M = 1.2
+MOVING_M_S = 0.15             # object speed above which it is being carried
+BEFORE_CONTACT_S = 1.5       # the Table III protocol: predictions start this long before contact
+
+
+def bag_contacts(bag: dict, scene) -> list[tuple[float, str, str]]:
+    """Grasps and placements seen in the object tracks: (time, "grasp" | "place", object).
+
+    An object is carried while it moves faster than ``MOVING_M_S``, and stays carried through
+    pauses off every surface; the grasp is when it leaves its resting place (by 5 mm), the
+    placement when it comes to rest again."""
+    out = []
+    for name, (s, v) in bag["objects"].items():
+        if len(s) < 3:
+            continue
+        # Speed over +-0.1 s: mocap noise stays far below the threshold, carrying far above.
+        lo = np.searchsorted(s, s - 0.1)
+        hi = np.minimum(np.searchsorted(s, s + 0.1), len(s) - 1)
+        speed = np.linalg.norm(v[hi, :3] - v[lo, :3], axis=1) / np.maximum(s[hi] - s[lo], 1e-6)
+        moving = speed > MOVING_M_S
+        runs, a = [], None
+        for i, m in enumerate(moving):
+            if m and a is None:
+                a = i
+            elif not m and a is not None:
+                runs.append([a, i])
+                a = None
+        if a is not None:
+            runs.append([a, len(s) - 1])
+        merged = []
+        for r in runs:
+            if merged and (s[r[0]] - s[merged[-1][1]] < 0.3 or
+                           any(scene.surface_of(p, z_tol=0.03) is None for p in v[merged[-1][1]:r[0]])):
+                merged[-1][1] = r[1]
+            else:
+                merged.append(r)
+        for a, b in merged:
+            if s[b] - s[a] < 0.5:
+                continue                                 # a nudge, not a carry
+            if a > 0:
+                rest = v[np.searchsorted(s, s[a] - 0.5), :3]
+                while a > 0 and np.linalg.norm(v[a - 1, :3] - rest) > 0.005:
+                    a -= 1
+                out.append((float(s[a]), "grasp", name))
+            if b < len(s) - 1:
+                rest = v[min(np.searchsorted(s, s[b] + 0.5), len(s) - 1), :3]
+                while b < len(s) - 1 and np.linalg.norm(v[b, :3] - rest) > 0.005:
+                    b += 1
+                out.append((float(s[b]), "place", name))
+    return sorted(out)
 
 
 def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, alpha1: float = 1.0,
-                 alpha2: float = 30.0, goal_gate_m: float = GOAL_GATE_M, log=print) -> dict:
+                 alpha2: float = 30.0, contact_slack_s: float = CONTACT_SLACK_S, log=print) -> dict:
+    """Scores three ways: every ``stride``-th tick; the ticks 1.5 s before each contact (the
+    Table III protocol); and the right wrist at the moment of contact, for every scored tick
+    whose next contact lies within the horizon."""
     from tqdm import tqdm
 
     torch.set_num_threads(2)
@@ -75,12 +126,23 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
     kin = Kinematics(body)
     place, grasp = PlaceEstimator(scene, models), GraspEstimator(scene, models)
-    ours, plain = MotionPredictor(body, models, alpha1, alpha2), MotionPredictor(body, models, alpha1, alpha2)
+    ours = MotionPredictor(body, models, alpha1, alpha2, contact_slack_s=contact_slack_s)
+    plain = MotionPredictor(body, models, alpha1, alpha2)
     oracle = MotionPredictor(body, models, alpha1, alpha2)
     t, q = bag["t"], bag["q"]
     ticks = np.arange(t[0] + 1.0, t[-1] - 1.5, 0.05)
+    contacts = bag_contacts(bag, scene)
+    contact_times = np.array([c[0] for c in contacts])
+    before = {}                                          # tick index -> contact
+    for c in contacts:
+        k = int(round((c[0] - BEFORE_CONTACT_S - ticks[0]) / 0.05))
+        if 0 <= k < len(ticks) and abs(ticks[k] + BEFORE_CONTACT_S - c[0]) < 0.05:
+            before[k] = c
     fk_links = ["rWrist"]
+    wrist_index = KEY_JOINTS.index("rWrist")
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
+    errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
+    at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
     outputs = []
     for k, tick in enumerate(tqdm(ticks, desc=path.name, unit="tick")):
@@ -106,41 +168,60 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
         elif poses:
             est_g = grasp.estimate(links, poses)
             goal = est_g.goal
-        if goal is not None and not ours.goal_in_reach(qw, goal, goal_gate_m):
-            goal = None
-        if k % stride:
+        step = None
+        if goal is not None:
+            step = ours.goal_step(ours.time_to_contact(links, qw, goal, held is not None))
+            if step is None:
+                goal = None                          # contact beyond the horizon, or happening now
+        if k % stride and k not in before:
             if goal is not None:
-                ours.step(qw, goal)                 # keep the warm start as the node does
+                ours.step(qw, goal, step)            # keep the warm start as the node does
             continue
         future_t = newest + 0.05 * np.arange(1, 31)
         truth = q[_nearest(t, future_t)]
         wrist_true = body.positions(truth[-1:], fk_links)[0, 0]
         preds = {"zero velocity": np.repeat(qw[-1:], 30, 0), "VRED": plain.step(qw, None).future,
-                 "ours": ours.step(qw, goal).future if goal is not None else plain.step(qw, None).future,
+                 "ours": ours.step(qw, goal, step).future if goal is not None else plain.step(qw, None).future,
                  "oracle goal": oracle.step(qw, wrist_true).future}
         tk = body.positions(truth, KEY_JOINTS)
         steps = np.array(HORIZONS_MS) // 50 - 1
+        nxt = np.nonzero(contact_times > newest)[0]
+        contact_step = (int(round((contact_times[nxt[0]] - newest) / 0.05)) if len(nxt) else 0)
         for row, fut in preds.items():
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
-            errors[row]["body"].append(d.sum(-1)[steps])
-            errors[row]["wrist"].append(d[steps, KEY_JOINTS.index("rWrist")])
-        outputs.append((newest, preds["ours"]))
-        if held is None and poses:
+            if k % stride == 0:
+                errors[row]["body"].append(d.sum(-1)[steps])
+                errors[row]["wrist"].append(d[steps, wrist_index])
+                if 1 <= contact_step <= 30:
+                    at_contact[row].append(d[contact_step - 1, wrist_index])
+            if k in before:
+                errors_before[row]["body"].append(d.sum(-1)[steps])
+                errors_before[row]["wrist"].append(d[steps, wrist_index])
+        if k % stride == 0:
+            outputs.append((newest, preds["ours"]))
+        if held is None and poses and k % stride == 0:
             # Grasp error: the predicted wrist point of the object grasped next, against the
             # wrist when that object starts to move.
-            nxt = _next_grasp(bag, scene, newest, body, t, q)
-            if nxt is not None:
-                name, wrist_at = nxt
+            nxt_g = _next_grasp(bag, scene, newest, body, t, q)
+            if nxt_g is not None:
+                name, wrist_at = nxt_g
                 grasp_err.append(float(np.sum((est_g.points[est_g.objects.index(name)] - wrist_at) ** 2)))
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for row in ROWS:
-        for part in ("body", "wrist"):
-            arr = np.array(errors[row][part])
-            rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
-                         **{f"{ms} ms": float(arr[:, i].mean()) for i, ms in enumerate(HORIZONS_MS)}})
-    md = write_table(rows, ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS], out / f"{path.name}_motion",
-                     f"{path.name}: mean error (m) by horizon over {len(errors['VRED']['body'])} predictions")
+    cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
+    rows = _motion_rows(errors)
+    md = write_table(rows, cols, out / f"{path.name}_motion",
+                     f"{path.name}: mean error (m) by horizon, every {stride}. tick ({len(errors['VRED']['body'])} "
+                     "predictions)")
+    rows_before = _motion_rows(errors_before)
+    md += write_table(rows_before, cols, out / f"{path.name}_before_contact",
+                      f"{path.name}: mean error (m) by horizon, predictions starting {BEFORE_CONTACT_S} s before each "
+                      f"of {len(errors_before['VRED']['body'])} contacts (the Table III protocol)")
+    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean(at_contact[row]))
+                     if at_contact[row] else None, "predictions": len(at_contact[row])} for row in ROWS]
+    md += write_table(contact_rows, ["prediction", "right wrist at contact (m)", "predictions"],
+                      out / f"{path.name}_at_contact",
+                      f"{path.name}: right-wrist error at the moment of the next contact, for predictions whose "
+                      "next contact lies within the horizon")
     extra = [{"metric": "placeability MSE (m^2, expected point)", "value": float(np.mean(place_err)) if place_err else None,
               "samples": len(place_err)},
              {"metric": "valid-placement rate", "value": float(np.mean(place_valid)) if place_valid else None,
@@ -149,18 +230,33 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
               "samples": len(grasp_err)}]
     md += write_table(extra, ["metric", "value", "samples"], out / f"{path.name}_affordances")
     log(md)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
-    for ax, part in zip(axes, ("body", "wrist")):
-        for row in ROWS:
-            ax.plot(HORIZONS_MS, np.mean(errors[row][part], axis=0), marker="o", label=row)
-        ax.set_xlabel("horizon (ms)")
-        ax.set_ylabel("mean error (m)")
-        ax.set_title(f"{path.name}: {'9 key joints (sum)' if part == 'body' else 'right wrist'}")
-        ax.legend(fontsize=8)
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    for r, (errs, what) in enumerate(((errors, "every tick"), (errors_before, f"{BEFORE_CONTACT_S} s before contact"))):
+        for ax, part in zip(axes[r], ("body", "wrist")):
+            for row in ROWS:
+                if errs[row][part]:
+                    ax.plot(HORIZONS_MS, np.mean(errs[row][part], axis=0), marker="o", label=row)
+            ax.set_xlabel("horizon (ms)")
+            ax.set_ylabel("mean error (m)")
+            ax.set_title(f"{path.name}, {what}: {'9 key joints (sum)' if part == 'body' else 'right wrist'}",
+                         fontsize=9)
+            ax.legend(fontsize=8)
     fig.savefig(out / f"{path.name}_motion.png", dpi=110)
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
-    return {"rows": rows, "affordances": extra}
+    return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
+            "contacts": contacts}
+
+
+def _motion_rows(errors: dict) -> list[dict]:
+    rows = []
+    for row in ROWS:
+        for part in ("body", "wrist"):
+            arr = np.array(errors[row][part]).reshape(-1, len(HORIZONS_MS))
+            rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
+                         **{f"{ms} ms": float(arr[:, i].mean()) if len(arr) else None
+                            for i, ms in enumerate(HORIZONS_MS)}})
+    return rows
 
 
 def _next_grasp(bag, scene, newest, body, t, q):

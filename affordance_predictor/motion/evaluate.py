@@ -4,7 +4,9 @@ For every placement on the table and every grasp, the prediction starts 1.5 s be
 contact from 1 s of history. Rows: zero velocity, VRED (delta = 0), ours (goal from the
 affordance models: the placeability MDN on the true target surface while carrying, the
 Gaussian grasp model for the true object while the hand is empty), and the oracle (goal =
-the true wrist position at the end of the horizon).
+the true wrist position at the end of the horizon). "ours (predicted contact step)" is what
+the online predictor does: the goal goes on the step the time-to-contact model expects, and
+no goal is used when it expects the contact after the horizon (plus the slack).
 """
 
 from __future__ import annotations
@@ -30,11 +32,13 @@ from ..data.windows import SessionView  # noqa: E402
 from ..scene import plane_features  # noqa: E402
 from .data import HISTORY, HORIZON, STEP, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
+from .contact import load_contact  # noqa: E402
 from .goal import GoalOptimizer  # noqa: E402
 from .pipeline import load_vred  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
-ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "oracle goal")
+ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
+        "oracle goal")
 PLACE_MODEL = "place_transfer_penalty.pt"
 GRASP_MODEL = "grasp_gaussian.pt"
 
@@ -84,8 +88,10 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
     _, test_people = session_people(data)
     vred = load_vred(models / "motion_vred.pt")
     goals = AffordanceGoals(models, scene)
+    contact = load_contact(models / "motion_contact.pt")
+    from ..online.estimators import CONTACT_SLACK_S
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
-    kinds = []
+    kinds, steps_used = [], []
     steps = [ms // 50 for ms in HORIZONS_MS]
     for person, take in find_sessions(data):
         if person not in test_people:
@@ -121,10 +127,24 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 g = goals.grasp_goal(view, f0, e.obj)
                 goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
             goal_world["oracle goal"] = view.links[fut_frames[-1], 9]
+            with torch.no_grad():
+                tau = float(contact(select_history(torch.from_numpy(view.links[hist_frames][None]).float(),
+                                                   carried=False),
+                                    torch.from_numpy(np.asarray(goal_world["ours (expected)"])[None]).float(),
+                                    torch.tensor([float(hist_world[-1, 5])]),
+                                    torch.tensor([1.0 if e.kind == "place" else 0.0]))[0])
+            step = int(round(tau / 0.05))
+            step = None if step < 1 or step > HORIZON + int(round(CONTACT_SLACK_S / 0.05)) else min(step, HORIZON)
+            steps_used.append(step or 0)
+            if step is None:
+                preds["ours (predicted contact step)"] = preds["VRED"]
+            else:
+                goal_world["ours (predicted contact step)"] = (goal_world["ours (expected)"], step)
             for row, gw in goal_world.items():
+                gw, k = gw if isinstance(gw, tuple) else (gw, None)
                 goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(),
                                             torch.from_numpy(ref).float())[0]
-                preds[row] = optimizer.solve_fast(hist_local, goal_local).future.numpy()
+                preds[row] = optimizer.solve_fast(hist_local, goal_local, step=k).future.numpy()
             for row in ROWS:
                 p = preds[row]
                 world = p if row == "zero velocity" else to_world(p[None], ref)[0]
@@ -152,6 +172,9 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                          f"Table III ({subset}: {int(mask.sum())} events): mean error (m) by horizon")
         if subset == "all":
             log(md)
+            used = np.array(steps_used)
+            log(f"predicted contact step: none (after the horizon) for {np.mean(used == 0):.0%} of the events, "
+                f"median step {int(np.median(used[used > 0])) if (used > 0).any() else 0} of {HORIZON}")
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for ax, part, title in zip(axes, ("body", "wrist"), ("9 key joints (sum)", "right wrist")):
         for row in ROWS:

@@ -1,7 +1,9 @@
 """Goal-conditioned prediction: controls delta bend the VRED rollout so the right wrist
-reaches a goal p* at the end of the horizon.
+reaches a goal p* at step k of the horizon (by default its end, k = T):
 
-    J(delta) = alpha1 * ||delta||^2 + alpha2 * ||FK_rWrist(x_T(delta)) - p*||^2
+    J(delta) = alpha1 * ||delta||^2 + alpha2 * ||FK_rWrist(x_k(delta)) - p*||^2
+
+Online, k is the expected contact step from the time-to-contact model (``contact.py``).
 
 Two solvers on the same objective:
 
@@ -9,7 +11,7 @@ Two solvers on the same objective:
   search over all of delta (T x 66), cold start.
 * ``solve_fast``: Gauss-Newton with Newton-chord updates. The goal term depends on delta only
   through the 3-D wrist position, so w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
-  (3 x T*66: Pinocchio's wrist Jacobian at x_T seeds one batched backward pass), and the
+  (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds one batched backward pass), and the
   regularised least squares has a closed form through a 3 x 3 system:
   delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w(delta_k) + G delta_k). The same G is reused
   for a few updates (each one forward pass); an update is kept only when it lowers the true
@@ -62,8 +64,15 @@ class GoalOptimizer:
         b = delta.shape[0]
         return self.model.decode(h.expand(b, -1), last.expand(b, -1), vel.expand(b, -1), delta)
 
-    def wrist(self, future: torch.Tensor) -> torch.Tensor:
-        return self.fk(future[:, -1])[:, 0]                   # (B, 3)
+    def _index(self, step: int | None) -> int:
+        if step is None:
+            return self.horizon - 1
+        if not 1 <= step <= self.horizon:
+            raise ValueError(f"goal step must be in 1..{self.horizon}, got {step}")
+        return step - 1
+
+    def wrist(self, future: torch.Tensor, step: int | None = None) -> torch.Tensor:
+        return self.fk(future[:, self._index(step)])[:, 0]     # (B, 3)
 
     def objective(self, delta: torch.Tensor, wrist: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         return self.alpha1 * (delta ** 2).sum((-1, -2)) + self.alpha2 * ((wrist - goal) ** 2).sum(-1)
@@ -74,7 +83,8 @@ class GoalOptimizer:
         return self.model(history[None])[0]
 
     # ------------------------------------------------------------------ reference
-    def solve_lbfgs(self, history: torch.Tensor, goal: torch.Tensor, iterations: int = 10) -> GoalResult:
+    def solve_lbfgs(self, history: torch.Tensor, goal: torch.Tensor, iterations: int = 10,
+                    step: int | None = None) -> GoalResult:
         t0 = time.perf_counter()
         start = self._start(history)
         delta = torch.zeros(1, self.horizon, history.shape[-1], requires_grad=True)
@@ -85,14 +95,14 @@ class GoalOptimizer:
             nonlocal evals
             evals += 1
             opt.zero_grad()
-            loss = self.objective(delta, self.wrist(self.rollout(start, delta)), goal[None])[0]
+            loss = self.objective(delta, self.wrist(self.rollout(start, delta), step), goal[None])[0]
             loss.backward()
             return loss
 
         opt.step(closure)
         with torch.no_grad():
             future = self.rollout(start, delta)
-            wrist = self.wrist(future)
+            wrist = self.wrist(future, step)
             obj = float(self.objective(delta, wrist, goal[None])[0])
         state = opt.state[opt._params[0]]
         return GoalResult(delta.detach()[0], future[0], obj, wrist[0], int(state.get("n_iter", 0)), evals,
@@ -106,19 +116,20 @@ class GoalOptimizer:
         jac = self.body.jacobians(q, "rWrist")[0]
         return torch.from_numpy(w).float(), torch.from_numpy(jac).float()
 
-    def _evaluate(self, start, delta: torch.Tensor, goal: torch.Tensor):
+    def _evaluate(self, start, delta: torch.Tensor, goal: torch.Tensor, index: int):
         with torch.no_grad():
             future = self.rollout(start, delta[None])[0]
-        w = self._wrist_and_jacobian(future[-1])[0]
+        w = self._wrist_and_jacobian(future[index])[0]
         obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w - goal) ** 2).sum())
         return obj, future, w
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
-                   iterations: int = 1, chord_steps: int = 5) -> GoalResult:
+                   iterations: int = 1, chord_steps: int = 5, step: int | None = None) -> GoalResult:
         """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
         an update is kept only if it lowers the objective. Returns the best controls seen."""
         t0 = time.perf_counter()
+        index = self._index(step)
         start = self._start(history)
         d = history.shape[-1]
         delta = torch.zeros(self.horizon, d) if delta0 is None else delta0.clone()
@@ -129,13 +140,13 @@ class GoalOptimizer:
         for _ in range(iterations):
             dvar = delta[None].expand(3, -1, -1).clone().requires_grad_(True)
             future = self.rollout(start, dvar)                                  # (3, T, 66)
-            w0, jac = self._wrist_and_jacobian(future[0, -1])
+            w0, jac = self._wrist_and_jacobian(future[0, index])
             if best_obj is None:
                 best_obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w0 - goal) ** 2).sum())
                 best_future, best_w = future[0].detach(), w0
             evals += 1
-            # G = dw/d delta = J_fk(x_T) dx_T/d delta: row i seeds copy i of the rollout.
-            (grad,) = torch.autograd.grad((future[:, -1] * jac).sum(), dvar)
+            # G = dw/d delta = J_fk(x_k) dx_k/d delta: row i seeds copy i of the rollout.
+            (grad,) = torch.autograd.grad((future[:, index] * jac).sum(), dvar)
             g = grad.reshape(3, -1)                                             # (3, T*66)
             solve = torch.linalg.inv(ratio * eye3 + g @ g.T)
             # Newton-chord updates with this G: each costs one forward pass.
@@ -143,7 +154,7 @@ class GoalOptimizer:
             for _ in range(chord_steps):
                 b = goal - w_cur + g @ delta.reshape(-1)
                 trial = (g.T @ (solve @ b)).reshape(self.horizon, d)
-                obj, fut, w = self._evaluate(start, trial, goal)
+                obj, fut, w = self._evaluate(start, trial, goal, index)
                 evals += 1
                 if obj >= best_obj:
                     break

@@ -21,6 +21,7 @@ from ..affordance.place import select_history
 from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
+from ..motion.contact import load_contact
 from ..motion.goal import GoalOptimizer
 from ..motion.pipeline import load_vred
 from ..scene import Scene, cell_centres, plane_features
@@ -28,6 +29,9 @@ from ..training import CheckpointError
 
 WRIST = HISTORY_LINKS.index("rWrist")
 CARRY_RADIUS_M = 0.35
+#: A contact expected up to this long after the horizon still puts the goal on its last step:
+#: the wrist is then nearly there (measured on the shipped bags, see the bag evaluation).
+CONTACT_SLACK_S = 0.5
 
 
 def require(models: Path, name: str) -> Path:
@@ -176,16 +180,25 @@ class GraspEstimator:
 class Prediction:
     future: np.ndarray          # (30, 66) world states
     conditioned: bool
+    goal_step: int | None       # horizon step (1..30) the goal was put on, None if unconditioned
     objective: float
     iterations: int
     seconds: float
 
 
 class MotionPredictor:
-    """History in, goal-optimised 1.5 s trajectory out; warm-starts from the previous delta."""
+    """History in, goal-optimised 1.5 s trajectory out; warm-starts from the previous delta.
 
-    def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = 1):
+    The goal goes on the horizon step where the time-to-contact model expects the hand to
+    reach it; a contact later than the horizon (plus ``contact_slack_s``) leaves the
+    network's prediction unconditioned.
+    """
+
+    def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = 1,
+                 contact_slack_s: float = CONTACT_SLACK_S):
         self.vred = load_vred(require(models, "motion_vred.pt"))
+        self.contact = load_contact(require(models, "motion_contact.pt"))
+        self.contact_slack_s = contact_slack_s
         self.body = body
         self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2)
         self.iterations = iterations
@@ -194,13 +207,27 @@ class MotionPredictor:
     def rebuild(self, alpha1: float, alpha2: float) -> None:
         self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
 
-    def goal_in_reach(self, q_window: np.ndarray, goal_world: np.ndarray, gate_m: float) -> bool:
-        """Whether the goal is close enough (horizontally, from the pelvis) to be reached within the
-        horizon; a goal seconds away would only pull the prediction the wrong way."""
-        pelvis = q_window[-1, :2]
-        return float(np.linalg.norm(np.asarray(goal_world)[:2] - pelvis)) <= gate_m
+    @torch.no_grad()
+    def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
+                        carrying: bool) -> float:
+        """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap)."""
+        hist = select_history(torch.from_numpy(np.asarray(links, dtype=np.float32)[None]), carried=False)
+        tau = self.contact(hist, torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
+                           torch.tensor([float(q_window[-1, 5])]), torch.tensor([1.0 if carrying else 0.0]))
+        return float(tau[0])
 
-    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None) -> Prediction:
+    def goal_step(self, tau_s: float) -> int | None:
+        """The horizon step (1..T) for a contact ``tau_s`` ahead; None when the contact is beyond
+        the horizon, or already happening (nothing left to anticipate)."""
+        horizon = self.optimizer.horizon
+        step = int(round(tau_s / 0.05))
+        if step < 1 or step > horizon + int(round(self.contact_slack_s / 0.05)):
+            return None
+        return min(step, horizon)
+
+    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None
+             ) -> Prediction:
+        """One cycle; ``goal_step`` (1..T, default T) is the step the goal applies to."""
         ref = reference(q_window[-1:])
         hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
         if goal_world is None:
@@ -209,16 +236,17 @@ class MotionPredictor:
             t0 = time.perf_counter()
             future = self.optimizer.predict(hist).numpy()
             self._delta = None
-            return Prediction(to_world(future[None], ref)[0], False, 0.0, 0, time.perf_counter() - t0)
+            return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0)
         goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
                               torch.from_numpy(ref).float())[0]
         warm = None
         if self._delta is not None:
             # The previous controls, one step on (the last step repeated).
             warm = torch.cat([self._delta[1:], self._delta[-1:]])
-        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations)
+        step = self.optimizer.horizon if goal_step is None else goal_step
+        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations, step=step)
         self._delta = res.delta
-        return Prediction(to_world(res.future.numpy()[None], ref)[0], True, res.objective, res.iterations,
+        return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds)
 
 

@@ -12,7 +12,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ..body import KEY_JOINTS, TorchFK
 from ..motion.goal import ALPHA1, ALPHA2
-from ..online.estimators import MotionPredictor
+from ..online.estimators import CONTACT_SLACK_S, MotionPredictor
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
 from .run import run_node
@@ -26,13 +26,16 @@ class PredictorNode(MocapNode):
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
         "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
         "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
-        "goal_gate_m": (1.2, "use a goal only when it is this close (horizontally) to the pelvis"),
+        "contact_slack_s": (CONTACT_SLACK_S, "a contact expected up to this long after the horizon still puts "
+                                             "the goal on the last step; later contacts leave the prediction "
+                                             "unconditioned"),
     }
 
     def __init__(self, **kwargs):
         super().__init__("predictor_node", **kwargs)
         self.predictor = MotionPredictor(self.body, self.models_dir, float(self.param("alpha1")),
-                                         float(self.param("alpha2")), int(self.param("max_iterations")))
+                                         float(self.param("alpha2")), int(self.param("max_iterations")),
+                                         float(self.param("contact_slack_s")))
         self.traj_pub = self.create_publisher(JointTrajectory, "/predicted_motion", RELIABLE_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/predicted_motion/markers", RELIABLE_QOS)
         self.goals: dict[str, tuple[float, np.ndarray]] = {}
@@ -56,6 +59,8 @@ class PredictorNode(MocapNode):
                                    float(values.get("alpha2", self.param("alpha2"))))
         if "max_iterations" in values:
             self.predictor.iterations = int(values["max_iterations"])
+        if "contact_slack_s" in values:
+            self.predictor.contact_slack_s = float(values["contact_slack_s"])
         return SetParametersResult(successful=True)
 
     def _on_goal(self, msg: PointStamped, kind: str) -> None:
@@ -80,15 +85,20 @@ class PredictorNode(MocapNode):
         win = self.start_cycle()
         if win is None:
             return
-        q, _, newest, _, _ = win
+        q, links, newest, _, _ = win
         if self._last_input == newest:
             self.publish_diagnostics(0, "no new skeleton sample since the last cycle", {})
             return
         self._last_input = newest
         goal = self.current_goal(newest) if self.predictor.iterations > 0 else None
-        if goal is not None and not self.predictor.goal_in_reach(q, goal[1], float(self.param("goal_gate_m"))):
-            goal = None
-        pred = self.predictor.step(q, None if goal is None else goal[1])
+        tau, step = None, None
+        if goal is not None:
+            # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
+            tau = self.predictor.time_to_contact(links, q, goal[1], carrying=goal[0] == "place")
+            step = self.predictor.goal_step(tau)
+            if step is None:
+                goal = None
+        pred = self.predictor.step(q, None if goal is None else goal[1], step)
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, pred.future))
@@ -98,11 +108,18 @@ class PredictorNode(MocapNode):
             keys = self.key_fk(torch.from_numpy(pred.future)).numpy()
         self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
         self.end_cycle()
-        msg = f"conditioned on the {goal[0]} goal" if goal else "no fresh goal: unconditioned network prediction"
+        if goal:
+            msg = f"conditioned on the {goal[0]} goal at step {step}"
+        elif tau is not None:
+            msg = f"goal contact expected in {tau:.2f} s, outside the horizon: unconditioned network prediction"
+        else:
+            msg = "no fresh goal: unconditioned network prediction"
         self.publish_diagnostics(0, msg, {"optimiser iterations": pred.iterations,
                                           "optimiser cost": round(pred.objective, 6),
                                           "input age s": round(self.input_age_s(newest), 3),
-                                          "goal": goal[0] if goal else "none"})
+                                          "goal": goal[0] if goal else "none",
+                                          "time to contact s": "none" if tau is None else round(tau, 3),
+                                          "goal step": step or 0})
 
 
 def main(args=None) -> int:

@@ -1,0 +1,218 @@
+"""Time to contact: how long until the right hand reaches the current goal.
+
+The affordance models say *where* the wrist will be at the next grasp or placement, not
+*when*. Online, a goal may be 4 s away (the person still walks to the shelf) or 0.3 s away
+(the hand is about to close), and pinning it to the end of the 1.5 s horizon would bend the
+prediction the wrong way in both cases. ``ContactTimeNet`` regresses the time to contact
+from the same 1 s history the affordance models read, seen from the goal in the person's
+heading frame, plus whether an object is carried. The predictor then puts the goal on the
+step where contact is expected, and leaves the network alone when contact lies beyond the
+horizon.
+
+Training samples are every 0.1 s of each phase of the training people: from the previous
+placement (or the session start) to a grasp with the hand empty, and from the grasp to the
+placement while carrying. The label is the time to that contact, capped at ``cap_s``; the
+goal is the wrist at contact, jittered during training by about the affordance models'
+error so the regressor tolerates predicted goals.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..affordance.frames import history_dim, history_features
+from ..affordance.place import select_history
+from ..data import find_sessions, load_session
+from ..data.windows import HISTORY_LINKS, SessionView
+from ..training import TrainConfig, fit, load_checkpoint
+from .data import session_people
+
+WRIST = HISTORY_LINKS.index("rWrist")
+SAMPLE_EVERY = 12            # 120 Hz frames between samples (0.1 s)
+CONTACT_EPOCHS = 30
+AFTER_GRASP_FRAMES = 48   # 0.4 s
+RELEASE_DECOY_FRAMES = 120  # 1 s
+GOAL_JITTER_M = 0.08         # per-axis std of the goal noise during training
+TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 1e6)
+
+
+@dataclass
+class ContactConfig:
+    steps: int = 10
+    points: int = 5
+    hidden: int = 256
+    cap_s: float = 3.0
+    dropout: float = 0.1
+
+
+def goal_frame(hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) world points -> relative to the goal (B, 3), x/y rotated by -yaw (B,)."""
+    rel = hist - goal[:, None, None, :]
+    c, s = torch.cos(yaw)[:, None, None], torch.sin(yaw)[:, None, None]
+    return torch.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1], rel[..., 2]], -1)
+
+
+class ContactTimeNet(nn.Module):
+    def __init__(self, config: ContactConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.net = nn.Sequential(
+            nn.Linear(history_dim(config.steps, config.points) + 2, h), nn.ReLU(), nn.Dropout(config.dropout),
+            nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 1))
+
+    def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
+                ) -> torch.Tensor:
+        """hist (B, 10, 5, 3) world positions of the model's history points, goal (B, 3) world,
+        yaw (B,) body heading, carrying (B,) 0/1 -> time to contact (B,) in s, in [0, cap_s]."""
+        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
+        return torch.sigmoid(self.net(x)[:, 0]) * self.config.cap_s
+
+
+def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
+    """Every ``every`` frames of each phase: history, goal (wrist at contact), heading, label.
+
+    Each sample also gets a *decoy*: the same history with the goal moved to another object
+    (as the affordance models would place it), labelled "no contact" (the cap), so that a
+    wrong goal online, the wrong object or the wrong shelf, reads as far away."""
+    session = view.session
+    rng = np.random.default_rng(seed + 1000 * session.person)
+    names = list(session.objects)
+    hist, goal, yaw, carrying, tau, event_id = [], [], [], [], [], []
+    start, released = 0, None
+    for k, event in enumerate(view.events()):
+        contact = event.frame
+        wrist_c = view.links[contact, WRIST]
+        offset = wrist_c - session.objects[event.obj][contact, :3]    # wrist relative to the object
+        others = [n for n in names if n != event.obj]
+        # After a grasp the object sits on its surface for a moment while the hand closes and
+        # lifts, so online the hand still looks empty: those ticks are "contact now" (0).
+        end = contact + (AFTER_GRASP_FRAMES if event.kind == "grasp" else 0)
+        for f in np.arange(start, min(end, session.frames - 1) + 1, every):
+            win = view.window_frames(int(f))
+            if win is None:
+                continue
+            decoys = [session.objects[others[rng.integers(len(others))]][f, :3] + offset]
+            if event.kind == "grasp" and released is not None and f - start < RELEASE_DECOY_FRAMES:
+                # Just after a placement the released object is right at the hand, and the hand
+                # moves away from it: a goal there is not a coming contact either.
+                decoys.append(session.objects[released][f, :3] + offset)
+            for g, label in ((wrist_c, max(contact - f, 0) / 120.0), *((d, np.inf) for d in decoys)):
+                hist.append(view.links[win])
+                goal.append(g)
+                yaw.append(session.q[f, 5])
+                carrying.append(1.0 if event.kind == "place" else 0.0)
+                tau.append(label)
+                event_id.append(k)
+        start = contact
+        released = event.obj if event.kind == "place" else None
+    if not hist:
+        return {}
+    hist_sel = select_history(torch.from_numpy(np.asarray(hist, dtype=np.float32)), carried=False).numpy()
+    return {"hist": hist_sel, "goal": np.asarray(goal, np.float32), "yaw": np.asarray(yaw, np.float32),
+            "carrying": np.asarray(carrying, np.float32), "tau": np.asarray(tau, np.float32),
+            "event": np.asarray(event_id, np.int64)}
+
+
+def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
+    from ..affordance.pipeline import dataset_scene
+
+    scene = dataset_scene(data)
+    out = {}
+    for person, take in find_sessions(data):
+        if person in people:
+            from ..body import HumanBody
+
+            body = HumanBody.from_urdf()
+            view = SessionView.build(load_session(data, person, take, joint_names=body.joint_names), scene, body)
+            out[person] = contact_samples(view)
+    return out
+
+
+def _tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    return {k: torch.from_numpy(v) for k, v in arrays.items() if k != "event"}
+
+
+def contact_loss(model: ContactTimeNet, batch: dict):
+    goal = batch["goal"]
+    if model.training:
+        goal = goal + GOAL_JITTER_M * torch.randn_like(goal)
+    pred = model(batch["hist"], goal, batch["yaw"], batch["carrying"])
+    target = batch["tau"].clamp(max=model.config.cap_s)
+    loss = F.smooth_l1_loss(pred, target, beta=0.1)
+    return loss, {"mae": float((pred - target).abs().mean().detach())}
+
+
+@torch.no_grad()
+def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list[dict]:
+    """Mean absolute error (s) of the capped time to contact, by true time to contact."""
+    model.eval()
+    t = _tensors(arrays)
+    pred = model(t["hist"], t["goal"], t["yaw"], t["carrying"]).numpy()
+    tau = arrays["tau"]
+    capped = np.minimum(tau, model.config.cap_s)
+    horizon = 1.5
+    rows = []
+    for a, b in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
+        m = (tau >= a) & (tau < b)
+        if not m.any():
+            continue
+        rows.append({"time to contact (s)": f"{a:g}-{b:g}" if b < 1e5 else f">= {a:g}", "samples": int(m.sum()),
+                     "MAE (s)": float(np.abs(pred[m] - capped[m]).mean()),
+                     "within horizon right": float(np.mean((pred[m] <= horizon) == (tau[m] <= horizon)))})
+    m = ~np.isfinite(tau)
+    if m.any():
+        rows.append({"time to contact (s)": "decoy goal", "samples": int(m.sum()),
+                     "MAE (s)": float(np.abs(pred[m] - capped[m]).mean()),
+                     "within horizon right": float(np.mean(pred[m] > horizon))})
+    return rows
+
+
+def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int = 0, device: str = "cpu",
+                  resume: bool = False, log=print) -> dict:
+    train_people, _ = session_people(data)
+    per_person = load_contact_samples(data, train_people)
+    tr, va = [], []
+    rng = np.random.default_rng(seed)
+    for person, arrays in per_person.items():
+        events = np.unique(arrays["event"])
+        held = rng.choice(events, size=max(1, len(events) // 8), replace=False)
+        is_val = np.isin(arrays["event"], held)
+        tr.append({k: v[~is_val] for k, v in arrays.items()})
+        va.append({k: v[is_val] for k, v in arrays.items()})
+    train = {k: np.concatenate([a[k] for a in tr]) for k in tr[0]}
+    val = {k: np.concatenate([a[k] for a in va]) for k in va[0]}
+    log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
+        f"(people {train_people})")
+    cfg = ContactConfig()
+    torch.manual_seed(seed)
+    model = ContactTimeNet(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "motion_contact.pt"
+    tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
+    result = fit(model, contact_loss, _tensors(train), _tensors(val), tcfg,
+                 checkpoint=path.with_name("motion_contact.state.pt"), kind="motion_contact",
+                 model_config=asdict(cfg), resume=resume)
+    torch.save({"format": 1, "kind": "motion_contact", "config": asdict(cfg), "state_dict": model.state_dict(),
+                "train_config": asdict(tcfg), "best_val": result["best_val"], "history": result["history"]}, path)
+    rows = contact_errors(model, val)
+    log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
+        + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" for r in rows))
+    (out / "contact_training.json").write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs,
+                                                          "validation": rows}, indent=1))
+    return {"contact": result["seconds"]}
+
+
+def load_contact(path: Path) -> ContactTimeNet:
+    ckpt = load_checkpoint(path, "motion_contact")
+    model = ContactTimeNet(ContactConfig(**ckpt["config"]))
+    model.load_state_dict(ckpt["state_dict"])
+    model.eval()
+    return model

@@ -1,0 +1,82 @@
+"""The time-to-contact model: its samples, the shipped model on an unseen person, training,
+and how the predictor turns a contact time into a goal step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from affordance_predictor.body import HumanBody
+from affordance_predictor.data import load_session, write_session
+from affordance_predictor.data.windows import SessionView
+from affordance_predictor.motion.contact import (ContactConfig, ContactTimeNet, contact_errors, contact_loss,
+                                                 contact_samples, load_contact)
+from affordance_predictor.online.estimators import MotionPredictor
+from affordance_predictor.resources import weights_dir
+from affordance_predictor.scene import load_scene
+from affordance_predictor.sim.person import sample_people
+from affordance_predictor.sim.session import simulate_session
+from affordance_predictor.training import TrainConfig, fit
+
+
+@pytest.fixture(scope="module")
+def samples(tmp_path_factory):
+    scene = load_scene()
+    # A person and a seed that no shipped model has seen.
+    session = simulate_session(scene, sample_people(1, 11)[0], 2.0, seed=11)
+    out = tmp_path_factory.mktemp("contact")
+    write_session(out, session)
+    body = HumanBody.from_urdf()
+    view = SessionView.build(load_session(out, 1, joint_names=body.joint_names), scene, body)
+    return contact_samples(view)
+
+
+def test_samples_count_down_to_each_contact(samples):
+    tau, event = samples["tau"], samples["event"]
+    real = np.isfinite(tau)
+    assert real.sum() > 300 and (~real).sum() >= real.sum()          # at least one decoy per sample
+    assert (tau[real] >= 0).all()
+    for e in np.unique(event):
+        t = tau[real & (event == e)]
+        assert (np.diff(t) <= 0).all(), "time to contact must fall within one phase"
+    assert samples["hist"].shape[1:] == (10, 5, 3)
+    assert set(np.unique(samples["carrying"])) == {0.0, 1.0}
+
+
+def test_shipped_model_on_an_unseen_person(samples):
+    model = load_contact(weights_dir() / "motion_contact.pt")
+    rows = {r["time to contact (s)"]: r for r in contact_errors(model, samples)}
+    tau = samples["tau"]
+    near = np.isfinite(tau) & (tau < 1.5)
+    # A constant guess (the mean of the true times within the horizon) as the bar to beat.
+    constant = np.abs(tau[near] - tau[near].mean()).mean()
+    mae_near = np.average([rows[k]["MAE (s)"] for k in ("0-0.5", "0.5-1", "1-1.5")],
+                          weights=[rows[k]["samples"] for k in ("0-0.5", "0.5-1", "1-1.5")])
+    assert mae_near < 0.5 * constant, (mae_near, constant)
+    assert rows["0-0.5"]["within horizon right"] > 0.9
+    # Goals at other objects read as "not within the horizon" most of the time.
+    assert rows["decoy goal"]["within horizon right"] > 0.8, rows["decoy goal"]
+
+
+def test_training_lowers_the_loss(samples):
+    torch.manual_seed(0)
+    model = ContactTimeNet(ContactConfig(hidden=32))
+    data = {k: torch.from_numpy(v) for k, v in samples.items() if k != "event"}
+    result = fit(model, contact_loss, data, None, TrainConfig(epochs=8, batch_size=128, lr=3e-3), progress=False)
+    losses = [h["train_loss"] for h in result["history"]]
+    assert losses[-1] < 0.6 * losses[0], losses
+    pred = model(data["hist"][:5], data["goal"][:5], data["yaw"][:5], data["carrying"][:5])
+    assert ((pred >= 0) & (pred <= model.config.cap_s)).all()
+
+
+def test_goal_step_from_the_contact_time():
+    predictor = MotionPredictor(HumanBody.from_urdf(), weights_dir(), 1.0, 30.0, contact_slack_s=0.5)
+    assert predictor.goal_step(0.01) is None               # happening now: nothing to anticipate
+    assert predictor.goal_step(0.05) == 1
+    assert predictor.goal_step(0.72) == 14
+    assert predictor.goal_step(1.5) == 30
+    assert predictor.goal_step(1.9) == 30                  # within the slack: the last step
+    assert predictor.goal_step(2.2) is None                # after the horizon and the slack
+    predictor.contact_slack_s = 0.0
+    assert predictor.goal_step(1.6) is None
