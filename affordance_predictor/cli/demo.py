@@ -4,7 +4,8 @@
 2. a small generated dataset (2 people x 3 min, seed 1) and its statistics;
 3. the shipped weights evaluated on it: placeability, graspability and Table III;
 4. the node suite on real DDS topics, fed 12 s of that recording in real time;
-5. the shipped bags scored in lock-step against their own future (``evaluate``).
+5. the shipped bags scored in lock-step against their own future (``evaluate``): offline
+   on both, and the first one also replayed tick by tick through the running suite (``--live``).
 """
 
 from __future__ import annotations
@@ -63,7 +64,13 @@ def run(args: argparse.Namespace) -> int:
 
     bags = sorted(Path(__file__).resolve().parents[2].joinpath("bags").glob("p*_*"))
     if bags:
-        evaluate_bags([str(b) for b in bags] + ["--out", str(args.out / "bags"), "--stride", "4"])
+        common = ["--out", str(args.out / "bags"), "--stride", "4"]
+        if args.skip_ros:
+            evaluate_bags([str(b) for b in bags] + common)
+        else:
+            evaluate_bags([str(bags[0]), "--live"] + common)
+            if bags[1:]:
+                evaluate_bags([str(b) for b in bags[1:]] + common)
     else:
         print("      (no bags/ folder next to the package: skipped)")
     print(f"demo finished in {time.perf_counter() - t_start:.0f} s; outputs in {args.out}")

@@ -130,7 +130,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     plain = MotionPredictor(body, models, alpha1, alpha2)
     oracle = MotionPredictor(body, models, alpha1, alpha2)
     t, q = bag["t"], bag["q"]
-    ticks = np.arange(t[0] + 1.0, t[-1] - 1.5, 0.05)
+    # 20 Hz ticks from 1 s in (built per element: a float step would drift at epoch magnitudes).
+    ticks = t[0] + (1.0 + 0.05 * np.arange(int(np.floor((t[-1] - t[0] - 2.5) / 0.05)) + 1))
     contacts = bag_contacts(bag, scene)
     contact_times = np.array([c[0] for c in contacts])
     before = {}                                          # tick index -> contact
@@ -144,9 +145,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
-    outputs = []
+    outputs, vred_outputs = [], {}
     for k, tick in enumerate(tqdm(ticks, desc=path.name, unit="tick")):
-        newest = t[_nearest(t, np.array([tick]))[0]]
+        # The newest skeleton sample a node has at the tick (lock-step replay sends those <= tick).
+        newest = t[max(int(np.searchsorted(t, tick + 1e-5, side="right")) - 1, 0)]
         times = window_times(newest)
         qw = q[_nearest(t, times)]
         links = kin.links(qw)
@@ -197,8 +199,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
             if k in before:
                 errors_before[row]["body"].append(d.sum(-1)[steps])
                 errors_before[row]["wrist"].append(d[steps, wrist_index])
-        if k % stride == 0:
-            outputs.append((newest, preds["ours"]))
+        outputs.append((newest, preds["ours"]))
+        vred_outputs[newest] = preds["VRED"]
         if held is None and poses and k % stride == 0:
             # Grasp error: the predicted wrist point of the object grasped next, against the
             # wrist when that object starts to move.
@@ -245,7 +247,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
-            "contacts": contacts}
+            "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs}
 
 
 def _motion_rows(errors: dict) -> list[dict]:
@@ -295,3 +297,77 @@ def write_predictions(out: Path, joint_names: list[str], outputs) -> None:
                 for k, f in enumerate(future)]
             msg = T["trajectory_msgs/msg/JointTrajectory"](header=header, joint_names=list(joint_names), points=points)
             w.write(conn, int(round(stamp * 1e9)), ts.serialize_cdr(msg, "trajectory_msgs/msg/JointTrajectory"))
+
+
+def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> dict:
+    """Score the predictions that came back from the running nodes in lock-step (``live``: a
+    LockstepResult) against the bag's future skeleton, next to the offline lock-step
+    computation (``offline``: what ``evaluate_bag`` returned) on the same ticks."""
+    body = HumanBody.from_urdf()
+    bag = load_bag(path, body, scene)
+    body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
+    t, q = bag["t"], bag["q"]
+    index = {n: i for i, n in enumerate(live.joint_names)}
+    order = [index[n] for n in body.joint_names] if live.joint_names else list(range(q.shape[1]))
+    offline_preds = offline["predictions"]
+    offline_stamps = np.array(sorted(offline_preds))
+    before = np.array([c[0] - BEFORE_CONTACT_S for c in offline["contacts"]])
+    steps = np.array(HORIZONS_MS) // 50 - 1
+    wrist = KEY_JOINTS.index("rWrist")
+    names = ("VRED", "ours, live nodes", "ours, offline")
+    rows_live = {r: {"body": [], "wrist": []} for r in names}
+    rows_before = {r: {"body": [], "wrist": []} for r in names}
+    same, diffs = 0, []
+    for stamp, future in live.predictions:
+        if len(offline_stamps) == 0:
+            break
+        j = int(np.argmin(np.abs(offline_stamps - stamp)))
+        if abs(offline_stamps[j] - stamp) > 1e-6 or stamp + 1.5 > t[-1]:
+            continue                                    # not a scored tick offline
+        truth = q[_nearest(t, stamp + 0.05 * np.arange(1, 31))]
+        tk = body.positions(truth, KEY_JOINTS)
+        live_future = np.ascontiguousarray(np.asarray(future)[:, order])
+        off = offline_preds[offline_stamps[j]]
+        diff = float(np.abs(live_future - off).max())
+        diffs.append(diff)
+        same += diff < 1e-4
+        is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < 0.05
+        for row, fut in (("VRED", offline["vred_predictions"][offline_stamps[j]]), ("ours, live nodes", live_future),
+                         ("ours, offline", off)):
+            d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
+            for target in ([rows_live, rows_before] if is_before else [rows_live]):
+                target[row]["body"].append(d.sum(-1)[steps])
+                target[row]["wrist"].append(d[steps, wrist])
+    out.mkdir(parents=True, exist_ok=True)
+    cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
+
+    def table(errs):
+        rows = []
+        for row, parts in errs.items():
+            for part in ("body", "wrist"):
+                arr = np.array(parts[part]).reshape(-1, len(HORIZONS_MS))
+                rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
+                             **{f"{ms} ms": float(arr[:, i].mean()) if len(arr) else None
+                                for i, ms in enumerate(HORIZONS_MS)}})
+        return rows
+
+    n = len(diffs)
+    rows, rows_b = table(rows_live), table(rows_before)
+    md = write_table(rows, cols, out / f"{path.name}_live",
+                     f"{path.name}: the running nodes in lock-step ({len(live.predictions)} predictions for "
+                     f"{live.ticks} ticks, {live.stale} on an older sample, {live.unanswered} unanswered) against the "
+                     f"offline computation, on the {n} ticks both scored")
+    md += write_table(rows_b, cols, out / f"{path.name}_live_before_contact",
+                      f"{path.name}: the same, predictions starting {BEFORE_CONTACT_S} s before each contact")
+    md += (f"\nIdentical to the offline prediction (max |difference| < 1e-4): {same} of {n} ticks; "
+           f"median max |difference| {float(np.median(diffs)) if diffs else float('nan'):.2e}.\n")
+    log(md)
+    write_predictions(out / f"{path.name}_live_predictions", body.joint_names,
+                      [(s, np.ascontiguousarray(np.asarray(f)[:, order])) for s, f in live.predictions])
+    summary = {"ticks": live.ticks, "predictions": len(live.predictions), "stale": live.stale,
+               "unanswered": live.unanswered, "compared": n, "identical": same,
+               "median_max_difference": float(np.median(diffs)) if diffs else None, "seconds": live.seconds}
+    import json
+
+    (out / f"{path.name}_live_summary.json").write_text(json.dumps(summary, indent=1))
+    return {"rows": rows, "before_contact": rows_b, **summary}

@@ -1,6 +1,12 @@
-"""evaluate: score the suite's computations on recorded bags (lock-step, deterministic).
+"""evaluate: score the suite on recorded bags, offline in lock-step (deterministic) and, with --live, through the running nodes.
 
-    evaluate BAG [BAG ...] [--models DIR] [--out DIR] [--stride 2]
+    evaluate BAG [BAG ...] [--models DIR] [--out DIR] [--stride 2] [--live [--use-running]]
+
+Offline, every 20 Hz tick of the bag runs the nodes' computations on exactly the samples the
+nodes would see, so two runs give identical numbers. With --live it also starts
+``affordance_suite`` with use_sim_time:=true (or, with --use-running, uses nodes already
+running that way), replays the bag in lock-step (each tick waits for the predictor's
+answer), records what came back in an output bag and scores it next to the offline numbers.
 """
 
 from __future__ import annotations
@@ -11,25 +17,41 @@ from pathlib import Path
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="evaluate", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="evaluate", description=__doc__.splitlines()[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="\n".join(__doc__.splitlines()[4:]))
     p.add_argument("bags", type=Path, nargs="+", help="rosbag2 directories (or .mcap files)")
     p.add_argument("--models", type=Path, default=None, help="weights folder (default: shipped)")
     p.add_argument("--scene", type=Path, default=None, help="scene file (default: the shipped room)")
     p.add_argument("--out", type=Path, default=Path("out/bag_eval"), help="tables, plots and output bags")
     p.add_argument("--stride", type=int, default=2, help="score every STRIDE-th 50 ms tick (all ticks run)")
+    p.add_argument("--live", action="store_true",
+                   help="also replay each bag in lock-step through the running suite and score its answers")
+    p.add_argument("--use-running", action="store_true",
+                   help="with --live: use nodes already running with use_sim_time:=true instead of starting them")
     args = p.parse_args(argv)
+    if args.use_running and not args.live:
+        p.error("--use-running needs --live")
     from ..bags import BagError
     from ..resources import weights_dir
     from ..scene import load_scene
-    from .bag_eval import evaluate_bag
+    from .bag_eval import evaluate_bag, score_live
 
     scene = load_scene(args.scene)
     try:
         for bag in args.bags:
-            evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride)
+            offline = evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride)
+            if args.live:
+                from ..ros.lockstep import run_live
+
+                live = run_live(bag, args.models, args.scene, use_running=args.use_running)
+                score_live(bag, scene, live, offline, args.out)
     except BagError as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2
+    except (TimeoutError, RuntimeError) as exc:
+        print(f"evaluate: error: {exc}", file=sys.stderr)
+        return 1
     print(f"tables, plots and prediction bags in {args.out}")
     return 0
 

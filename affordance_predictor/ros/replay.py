@@ -1,9 +1,13 @@
-"""replay: publish a rosbag2 (MCAP) bag with its original timing, faster, or as fast as possible.
+"""replay: publish a rosbag2 (MCAP) bag with its original timing, faster, as fast as possible, or in lock-step.
 
     replay BAG [--rate 2.0] [--clock] [--topics /mocap/skeleton ...] [--loop]
+    replay BAG --lockstep
 
 With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, for nodes
-run with use_sim_time:=true. Truncated, corrupt or foreign bags give a clear error.
+run with use_sim_time:=true. With --lockstep it publishes the bag one 20 Hz tick at a time,
+then /clock at the tick, and waits for the predictor's answer on /predicted_motion before the
+next tick (run the nodes with use_sim_time:=true). Truncated, corrupt or foreign bags give a
+clear error.
 """
 
 from __future__ import annotations
@@ -21,6 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", action="store_true", help="publish /clock from the bag's stamps")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument("--loop", action="store_true", help="start again at the end")
+    p.add_argument("--lockstep", action="store_true",
+                   help="one 20 Hz tick at a time, each waiting for /predicted_motion (implies /clock)")
+    p.add_argument("--answer-timeout", type=float, default=2.0,
+                   help="lock-step: seconds to wait for an answer before going on")
     return p
 
 
@@ -44,6 +52,8 @@ def main(argv=None) -> int:
     except BagError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
         return 2
+    if args.lockstep:
+        return _lockstep(args)
     rclpy.init()
     node = rclpy.create_node("replay")
     pubs = {t: node.create_publisher(get_message(topics[t]), t, SENSOR_QOS) for t in wanted}
@@ -77,6 +87,41 @@ def main(argv=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _lockstep(args) -> int:
+    import threading
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from ..bags.io import BagError
+    from .lockstep import LockstepPlayer
+
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    try:
+        player = LockstepPlayer(node, args.bag, args.topics, answer_timeout_s=args.answer_timeout)
+        player.wait_for_nodes()
+        r = player.run()
+        print(f"replay: {r.ticks} ticks, {len(r.predictions)} answered ({r.stale} on an older sample), "
+              f"{r.unanswered} unanswered, in {r.seconds:.1f} s")
+        return 0
+    except BagError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
+    except TimeoutError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def get_message(msgtype: str):
