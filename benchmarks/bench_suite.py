@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -77,9 +78,16 @@ def main() -> None:
     def on_traj(msg):
         received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
+    reasons, cycle_ms = {}, []
+
     def on_diag(msg):
         for st in msg.status:
             diags[st.name] = {kv.key: kv.value for kv in st.values}
+            if st.name == "predictor_node" and "cycle latency ms" in diags[st.name]:
+                cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
+            if st.name == "predictor_node":
+                key = re.sub(r"[0-9.]+ s", "N s", st.message.split(":")[0].split(" at step")[0])
+                reasons[key] = reasons.get(key, 0) + 1
 
     node.create_subscription(JointTrajectory, "/predicted_motion", on_traj, RELIABLE_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE_QOS)
@@ -114,6 +122,11 @@ def main() -> None:
     print(f"latency newest skeleton stamp -> received: p50 {np.percentile(lat, 50):.1f} ms, "
           f"p99 {np.percentile(lat, 99):.1f} ms")
     print(f"skipped cycles (predictor_node): {skipped}")
+    if cycle_ms:
+        c = np.array(cycle_ms)
+        print(f"predictor cycle compute time: p50 {np.percentile(c, 50):.1f} ms, p99 {np.percentile(c, 99):.1f} ms, "
+              f"max {c.max():.1f} ms")
+    print("predictor cycles by outcome: " + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     print(f"{'three node processes' if args.separate else 'suite'} resident memory: start {rss_start:.0f} MB, end {rss_end:.0f} MB ({rss_end - rss_start:+.0f} MB)")
     node.destroy_node()
     rclpy.shutdown()

@@ -33,8 +33,8 @@ def test_live_lockstep_evaluation_of_a_shipped_bag(tmp_path):
     assert summary["stale"] <= 0.02 * summary["ticks"], summary
     # The nodes compute what the offline lock-step computes: unconditioned ticks exactly, the
     # rest up to the goal arriving one tick later through the topics.
-    assert summary["compared"] > 250 and summary["identical"] >= 0.3 * summary["compared"], summary
-    assert summary["median_max_difference"] < 0.01, summary
+    assert summary["compared"] > 250 and summary["identical"] >= 0.4 * summary["compared"], summary
+    assert summary["median_max_difference"] < 1e-3, summary
     live = _rows(tmp_path / f"{name}_live.csv")
     assert abs(live[("ours, live nodes", "9 key joints (sum)")] - live[("ours, offline", "9 key joints (sum)")]) \
         < 0.1 * live[("ours, offline", "9 key joints (sum)")], live

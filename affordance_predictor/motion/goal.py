@@ -59,10 +59,11 @@ class GoalOptimizer:
             h = self.model.encode(history[None])
         return h, history[-1][None], (history[-1] - history[-2])[None]
 
-    def rollout(self, start, delta: torch.Tensor) -> torch.Tensor:
+    def rollout(self, start, delta: torch.Tensor, steps: int | None = None) -> torch.Tensor:
+        """The decoder unrolled with controls ``delta`` (B, T, 66), for ``steps`` steps (default T)."""
         h, last, vel = start
         b = delta.shape[0]
-        return self.model.decode(h.expand(b, -1), last.expand(b, -1), vel.expand(b, -1), delta)
+        return self.model.decode(h.expand(b, -1), last.expand(b, -1), vel.expand(b, -1), delta, steps)
 
     def _index(self, step: int | None) -> int:
         if step is None:
@@ -118,7 +119,7 @@ class GoalOptimizer:
 
     def _evaluate(self, start, delta: torch.Tensor, goal: torch.Tensor, index: int):
         with torch.no_grad():
-            future = self.rollout(start, delta[None])[0]
+            future = self.rollout(start, delta[None], index + 1)[0]
         w = self._wrist_and_jacobian(future[index])[0]
         obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w - goal) ** 2).sum())
         return obj, future, w
@@ -127,7 +128,10 @@ class GoalOptimizer:
                    iterations: int = 1, chord_steps: int = 5, step: int | None = None) -> GoalResult:
         """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
-        an update is kept only if it lowers the objective. Returns the best controls seen."""
+        an update is kept only if it lowers the objective. Returns the best controls seen.
+
+        The goal depends only on the first k steps, so the passes unroll k steps; the full
+        horizon is unrolled once at the end."""
         t0 = time.perf_counter()
         index = self._index(step)
         start = self._start(history)
@@ -139,7 +143,7 @@ class GoalOptimizer:
         best_obj, best_future, best_w = None, None, None
         for _ in range(iterations):
             dvar = delta[None].expand(3, -1, -1).clone().requires_grad_(True)
-            future = self.rollout(start, dvar)                                  # (3, T, 66)
+            future = self.rollout(start, dvar, index + 1)                       # (3, k, 66)
             w0, jac = self._wrist_and_jacobian(future[0, index])
             if best_obj is None:
                 best_obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w0 - goal) ** 2).sum())
@@ -161,4 +165,7 @@ class GoalOptimizer:
                 delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
             if not improved:
                 break
+        if best_future.shape[0] < self.horizon:
+            with torch.no_grad():
+                best_future = self.rollout(start, delta[None])[0]
         return GoalResult(delta, best_future, best_obj, best_w, iterations, evals, time.perf_counter() - t0)

@@ -42,6 +42,15 @@ def require(models: Path, name: str) -> Path:
     return path
 
 
+def apply_scale(body: HumanBody, scale: dict[str, float]) -> bool:
+    """Give ``body`` the segment lengths of ``scale`` (known names only); True if it changed."""
+    known = {k: v for k, v in scale.items() if k in body.scale}
+    if known and any(abs(body.scale[k] - v) > 1e-6 for k, v in known.items()):
+        body.set_scale(known)
+        return True
+    return False
+
+
 class Kinematics:
     """FK (Pinocchio) of the history links for 20 Hz windows; the body scale may change."""
 
@@ -53,10 +62,8 @@ class Kinematics:
         self._lock = threading.Lock()
 
     def set_scale(self, scale: dict[str, float]) -> None:
-        known = {k: v for k, v in scale.items() if k in self.body.scale}
         with self._lock:
-            if known and any(abs(self.body.scale[k] - v) > 1e-6 for k, v in known.items()):
-                self.body.set_scale(known)
+            if apply_scale(self.body, scale):
                 self._cache = None
 
     def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
@@ -102,6 +109,17 @@ class PlaceEstimator:
         self.surfaces = torch.from_numpy(surface_table(scene))
         self.types = scene.object_types
         self.point = point
+        self._planes_cache: tuple | None = None
+
+    def _planes(self, poses: dict[str, np.ndarray], obj: str) -> torch.Tensor:
+        """Plane features of every surface without the carried object. They change only when
+        another object moves (by 1 mm, or turns), so the last ones are reused."""
+        key = (obj, tuple(sorted((n, *np.round(p, 3)) for n, p in poses.items() if n != obj)))
+        if self._planes_cache is None or self._planes_cache[0] != key:
+            planes = torch.from_numpy(np.stack([plane_features(self.scene, s, poses, exclude=obj)
+                                                for s in self.scene.surfaces]))
+            self._planes_cache = (key, planes)
+        return self._planes_cache[1]
 
     @torch.no_grad()
     def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
@@ -112,8 +130,7 @@ class PlaceEstimator:
         hist_t = select_history(torch.from_numpy(hist).float(), carried=True)
         otype = F.one_hot(torch.tensor([self.types.index(spec.type)]), len(self.types)).float()
         probs = torch.softmax(self.scorer(hist_t, otype, self.surfaces), -1)[0]  # (S,)
-        planes = torch.from_numpy(np.stack([plane_features(self.scene, s, poses, exclude=obj)
-                                            for s in self.scene.surfaces]))
+        planes = self._planes(poses, obj)
         radius = torch.full((n_s,), spec.footprint.bounding_radius)
         logits, mu, log_sigma = self.mdn(hist_t.expand(n_s, -1, -1, -1), otype.expand(n_s, -1), self.surfaces,
                                          planes, radius)
@@ -250,5 +267,5 @@ class MotionPredictor:
                           res.seconds)
 
 
-__all__ = ["CheckpointError", "GraspEstimator", "Kinematics", "MotionPredictor", "PlaceEstimator",
+__all__ = ["CheckpointError", "GraspEstimator", "apply_scale", "Kinematics", "MotionPredictor", "PlaceEstimator",
            "carried_object", "point_to_world"]

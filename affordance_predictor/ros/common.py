@@ -17,7 +17,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_
 from sensor_msgs.msg import JointState
 
 from ..body import HumanBody
-from ..online.estimators import Kinematics
+from ..online.estimators import Kinematics, apply_scale
 from ..online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
 from ..resources import weights_dir
 from ..scene import load_scene
@@ -132,6 +132,10 @@ class MocapNode(Node):
             return None
         if self.inputs.scale:
             self.kin.set_scale(self.inputs.scale)
+            if self.body is not self.kin.body:
+                # In the suite the shared FK belongs to the first node; this node's own body
+                # (used by its cycle alone, e.g. the predictor's goal optimiser) follows it.
+                apply_scale(self.body, self.inputs.scale)
         poses = {n: b.newest for n, b in self.objects.items() if b.newest is not None}
         return q, self.kin.links(q, key=newest), newest, poses, times
 

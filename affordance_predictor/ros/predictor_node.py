@@ -10,7 +10,7 @@ from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from ..body import KEY_JOINTS, TorchFK
+from ..body import KEY_JOINTS
 from ..motion.goal import ALPHA1, ALPHA2
 from ..online.estimators import CONTACT_SLACK_S, MotionPredictor
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
@@ -42,7 +42,6 @@ class PredictorNode(MocapNode):
         for kind in ("place", "grasp"):
             self.create_subscription(PointStamped, f"/affordance/{kind}/goal",
                                      lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
-        self.key_fk = TorchFK(self.body, KEY_JOINTS)
         self._last_input = None
         self.add_on_set_parameters_callback(self._apply_parameters)
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
@@ -102,10 +101,7 @@ class PredictorNode(MocapNode):
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, pred.future))
-        import torch
-
-        with torch.no_grad():
-            keys = self.key_fk(torch.from_numpy(pred.future)).numpy()
+        keys = self.body.positions(pred.future, KEY_JOINTS)
         self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
         self.end_cycle()
         if goal:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -54,9 +55,11 @@ def run_node(node_cls, args=None) -> int:
 
 
 def run_nodes(node_classes, args=None) -> int:
-    """Several nodes in one process. Their cycles run on a multi-threaded executor; the
-    high-rate mocap subscriptions sit on one input node spun by a single-threaded executor in
-    its own thread (rclpy's multi-threaded executor costs about 5x more per message)."""
+    """Several nodes in one process, multi-threaded: each node is spun by its own
+    single-threaded executor in its own thread, and the high-rate mocap subscriptions sit on
+    one input node with a thread of its own. rclpy's ``MultiThreadedExecutor`` over all nodes
+    (``AFFORDANCE_EXECUTORS=shared``) costs about 5x more per message and roughly doubled the
+    predictor's median cycle time under a 120 Hz mocap stream (benchmarks/bench_suite.py)."""
     if _wants_help(args):
         print_help("affordance_suite", "place_node, grasp_node and predictor_node in one process (shared "
                    "parameters).", node_classes)
@@ -74,9 +77,23 @@ def run_nodes(node_classes, args=None) -> int:
         inputs_executor = SingleThreadedExecutor()
         inputs_executor.add_node(input_node)
         threading.Thread(target=_spin_quietly, args=(inputs_executor,), daemon=True).start()
-        executor = MultiThreadedExecutor(num_threads=int(os.environ.get("AFFORDANCE_EXECUTOR_THREADS", "2")))
-        for n in nodes:
-            executor.add_node(n)
+        # The models, messages and rclpy machinery are long-lived: move them out of the
+        # collector's way, so a full collection does not stall a cycle for tens of ms.
+        gc.collect()
+        gc.freeze()
+        if os.environ.get("AFFORDANCE_EXECUTORS", "per-node") == "per-node":
+            threads = []
+            for n in nodes[1:]:
+                ex = SingleThreadedExecutor()
+                ex.add_node(n)
+                threads.append(threading.Thread(target=_spin_quietly, args=(ex,), daemon=True))
+                threads[-1].start()
+            executor = SingleThreadedExecutor()
+            executor.add_node(nodes[0])
+        else:
+            executor = MultiThreadedExecutor(num_threads=int(os.environ.get("AFFORDANCE_EXECUTOR_THREADS", "2")))
+            for n in nodes:
+                executor.add_node(n)
         executor.spin()
     except STARTUP_ERRORS as exc:
         print(f"affordance_suite: cannot start: {exc}", file=sys.stderr)
