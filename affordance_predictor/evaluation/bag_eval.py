@@ -145,7 +145,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
-    outputs, vred_outputs = [], {}
+    outputs, vred_outputs, oracle_outputs = [], {}, {}
     for k, tick in enumerate(tqdm(ticks, desc=path.name, unit="tick")):
         # The newest skeleton sample a node has at the tick (lock-step replay sends those <= tick).
         newest = t[max(int(np.searchsorted(t, tick + 1e-5, side="right")) - 1, 0)]
@@ -201,6 +201,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
                 errors_before[row]["wrist"].append(d[steps, wrist_index])
         outputs.append((newest, preds["ours"]))
         vred_outputs[newest] = preds["VRED"]
+        oracle_outputs[newest] = preds["oracle goal"]
         if held is None and poses and k % stride == 0:
             # Grasp error: the predicted wrist point of the object grasped next, against the
             # wrist when that object starts to move.
@@ -247,7 +248,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
-            "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs}
+            "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
+            "oracle_predictions": oracle_outputs}
 
 
 def _motion_rows(errors: dict) -> list[dict]:
@@ -314,7 +316,7 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
     before = np.array([c[0] - BEFORE_CONTACT_S for c in offline["contacts"]])
     steps = np.array(HORIZONS_MS) // 50 - 1
     wrist = KEY_JOINTS.index("rWrist")
-    names = ("VRED", "ours, live nodes", "ours, offline")
+    names = ("zero velocity", "VRED", "ours, live nodes", "ours, offline", "oracle goal")
     rows_live = {r: {"body": [], "wrist": []} for r in names}
     rows_before = {r: {"body": [], "wrist": []} for r in names}
     same, diffs = 0, []
@@ -331,9 +333,12 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
         diff = float(np.abs(live_future - off).max())
         diffs.append(diff)
         same += diff < 1e-4
-        is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < 0.05
-        for row, fut in (("VRED", offline["vred_predictions"][offline_stamps[j]]), ("ours, live nodes", live_future),
-                         ("ours, offline", off)):
+        is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < 0.025
+        key = offline_stamps[j]
+        zero = np.repeat(q[_nearest(t, np.array([stamp]))], 30, 0)
+        for row, fut in (("zero velocity", zero), ("VRED", offline["vred_predictions"][key]),
+                         ("ours, live nodes", live_future), ("ours, offline", off),
+                         ("oracle goal", offline["oracle_predictions"][key])):
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
             for target in ([rows_live, rows_before] if is_before else [rows_live]):
                 target[row]["body"].append(d.sum(-1)[steps])

@@ -106,6 +106,8 @@ class PredictorNode(MocapNode):
         self.end_cycle()
         if goal:
             msg = f"conditioned on the {goal[0]} goal at step {step}"
+        elif tau is not None and tau < 0.05:
+            msg = "the hand is at the goal now: unconditioned network prediction"
         elif tau is not None:
             msg = f"goal contact expected in {tau:.2f} s, outside the horizon: unconditioned network prediction"
         else:
