@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import gc
 import os
 import sys
 import threading
@@ -77,10 +76,6 @@ def run_nodes(node_classes, args=None) -> int:
         inputs_executor = SingleThreadedExecutor()
         inputs_executor.add_node(input_node)
         threading.Thread(target=_spin_quietly, args=(inputs_executor,), daemon=True).start()
-        # The models, messages and rclpy machinery are long-lived: move them out of the
-        # collector's way, so a full collection does not stall a cycle for tens of ms.
-        gc.collect()
-        gc.freeze()
         if os.environ.get("AFFORDANCE_EXECUTORS", "per-node") == "per-node":
             threads = []
             for n in nodes[1:]:
