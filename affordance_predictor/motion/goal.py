@@ -125,10 +125,12 @@ class GoalOptimizer:
         return obj, future, w
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
-                   iterations: int = 1, chord_steps: int = 5, step: int | None = None) -> GoalResult:
+                   iterations: int = 1, chord_steps: int = 5, step: int | None = None,
+                   tol_m: float = 0.002) -> GoalResult:
         """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
-        an update is kept only if it lowers the objective. Returns the best controls seen.
+        an update is kept only if it lowers the objective; a further linearisation runs only
+        while the wrist is more than ``tol_m`` from the goal. Returns the best controls seen.
 
         The goal depends only on the first k steps, so the passes unroll k steps; the full
         horizon is unrolled once at the end."""
@@ -141,6 +143,7 @@ class GoalOptimizer:
         eye3 = torch.eye(3)
         ratio = self.alpha1 / self.alpha2
         best_obj, best_future, best_w = None, None, None
+        accepted = False
         for _ in range(iterations):
             dvar = delta[None].expand(3, -1, -1).clone().requires_grad_(True)
             future = self.rollout(start, dvar, index + 1)                       # (3, k, 66)
@@ -163,8 +166,16 @@ class GoalOptimizer:
                 if obj >= best_obj:
                     break
                 delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
-            if not improved:
+            accepted = accepted or improved
+            if not improved or float(torch.linalg.norm(best_w - goal)) <= tol_m:
                 break
+        if not accepted and delta0 is not None:
+            # The warm start could not be improved on: its linearisation no longer fits (the
+            # goal or the motion changed). Start again from delta = 0 and keep the better.
+            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m)
+            if cold.objective < best_obj:
+                return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, cold.iterations,
+                                  evals + cold.evaluations, time.perf_counter() - t0)
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
