@@ -44,11 +44,17 @@ rclpy.shutdown()
 
 
 def rss_mb(pid: int) -> float:
+    """Resident memory of a process and its children (the suite's goal-solver process)."""
+    total = 0.0
     with open(f"/proc/{pid}/status") as f:
         for line in f:
             if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
+                total += int(line.split()[1]) / 1024
+    try:
+        children = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        children = []
+    return total + sum(rss_mb(int(c)) for c in children)
 
 
 def main() -> None:
@@ -57,6 +63,8 @@ def main() -> None:
     parser.add_argument("--objects-hz", type=float, default=120.0)
     parser.add_argument("--separate", action="store_true",
                         help="run place_node, grasp_node and predictor_node as three processes instead")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="a node parameter for the suite (repeatable), e.g. solver_process:=false")
     args = parser.parse_args()
     sys.setswitchinterval(0.0002)
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -69,7 +77,8 @@ def main() -> None:
 
     bindir = os.path.dirname(sys.executable)
     exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
-    procs = [subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
+    ros_args = ["--ros-args"] + [a for p in args.param for a in ("-p", p)] if args.param else []
+    procs = [subprocess.Popen([os.path.join(bindir, e)] + ros_args, env=env, stdout=subprocess.DEVNULL,
                               stderr=open(f"/tmp/bench_suite_{e}.log", "w")) for e in exes]
     rclpy.init()
     node = rclpy.create_node("bench_listener")
