@@ -32,6 +32,7 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=200)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=1, help="Gauss-Newton linearisations of the fast path")
+    parser.add_argument("--chord-steps", type=int, default=5, help="Newton-chord updates per linearisation")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     model = load_vred(args.models / "motion_vred.pt")
@@ -55,12 +56,12 @@ def main() -> None:
             goal = opt.fk(torch.from_numpy(local[-1:]).float())[0, 0]       # the true wrist at 1.5 s
             if not warmed_up:                                                # warm-up, not timed
                 opt.solve_lbfgs(hist, goal)
-                opt.solve_fast(hist, goal, iterations=args.iterations)
+                opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps)
                 warmed_up = True
             a = opt.solve_lbfgs(hist, goal)
             warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
-            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations)
-            c = opt.solve_fast(hist, goal, None, iterations=args.iterations)
+            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps)
+            c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps)
             prev = b.delta
             ref_t.append(a.seconds)
             fast_t.append(b.seconds)
