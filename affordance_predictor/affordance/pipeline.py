@@ -17,7 +17,7 @@ import torch
 
 from ..data.events import split_people
 from ..scene import load_scene
-from ..training import TrainConfig, fit, load_checkpoint
+from ..training import TrainConfig, fit, load_checkpoint, save_checkpoint
 from .dataset import Arrays, load_arrays, surface_table
 from .grasp import build_grasp_model, grasp_loss, grasp_tensors, object_loss
 from .grasp_model import GraspConfig, ObjectConfig
@@ -63,9 +63,8 @@ def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, con
     state = path.with_name(path.stem + ".state.pt")       # resumable training state
     result = fit(model, loss_fn, train, val, cfg, checkpoint=state, kind=kind, model_config=config, resume=resume)
     # Ship the best weights under the final name (the running checkpoint holds the optimizer too).
-    torch.save({"format": 1, "kind": kind, "config": config, "state_dict": model.state_dict(),
-                "train_config": asdict(cfg), "best_val": result["best_val"], "history": result["history"]},
-               path)
+    save_checkpoint(path, kind, config, model.state_dict(), train_config=asdict(cfg), best_val=result["best_val"],
+                    history=result["history"])
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s")
     return result
 

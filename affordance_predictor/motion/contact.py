@@ -31,7 +31,7 @@ from ..affordance.frames import history_dim, history_features
 from ..affordance.place import select_history
 from ..data import find_sessions, load_session
 from ..data.windows import HISTORY_LINKS, SessionView
-from ..training import TrainConfig, fit, load_checkpoint
+from ..training import TrainConfig, fit, load_trained, save_checkpoint
 from .data import session_people
 
 WRIST = HISTORY_LINKS.index("rWrist")
@@ -200,8 +200,8 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     result = fit(model, contact_loss, _tensors(train), _tensors(val), tcfg,
                  checkpoint=path.with_name("motion_contact.state.pt"), kind="motion_contact",
                  model_config=asdict(cfg), resume=resume)
-    torch.save({"format": 1, "kind": "motion_contact", "config": asdict(cfg), "state_dict": model.state_dict(),
-                "train_config": asdict(tcfg), "best_val": result["best_val"], "history": result["history"]}, path)
+    save_checkpoint(path, "motion_contact", asdict(cfg), model.state_dict(), train_config=asdict(tcfg),
+                    best_val=result["best_val"], history=result["history"])
     rows = contact_errors(model, val)
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
         + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" for r in rows))
@@ -211,8 +211,4 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
 
 
 def load_contact(path: Path) -> ContactTimeNet:
-    ckpt = load_checkpoint(path, "motion_contact")
-    model = ContactTimeNet(ContactConfig(**ckpt["config"]))
-    model.load_state_dict(ckpt["state_dict"])
-    model.eval()
-    return model
+    return load_trained(path, "motion_contact", lambda config: ContactTimeNet(ContactConfig(**config)))

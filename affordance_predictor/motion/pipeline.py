@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..training import TrainConfig, fit, load_checkpoint
+from ..training import TrainConfig, fit, load_trained, save_checkpoint
 from .data import HISTORY, load_20hz, session_people, windows
 from .model import VRED, VREDConfig
 
@@ -48,16 +48,12 @@ def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int =
     result = fit(model, motion_loss, {"window": train}, {"window": val}, tcfg,
                  checkpoint=path.with_name("motion_vred.state.pt"), kind="motion_vred", model_config=asdict(cfg),
                  resume=resume)
-    torch.save({"format": 1, "kind": "motion_vred", "config": asdict(cfg), "state_dict": model.state_dict(),
-                "train_config": asdict(tcfg), "best_val": result["best_val"], "history": result["history"]}, path)
+    save_checkpoint(path, "motion_vred", asdict(cfg), model.state_dict(), train_config=asdict(tcfg),
+                    best_val=result["best_val"], history=result["history"])
     log(f"  {path.name}: best validation loss {result['best_val']:.5f} in {result['seconds']:.0f} s")
     (out / "motion_training.json").write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs}, indent=1))
     return {"vred": result["seconds"]}
 
 
 def load_vred(path: Path) -> VRED:
-    ckpt = load_checkpoint(path, "motion_vred")
-    model = VRED(VREDConfig(**ckpt["config"]))
-    model.load_state_dict(ckpt["state_dict"])
-    model.eval()
-    return model
+    return load_trained(path, "motion_vred", lambda config: VRED(VREDConfig(**config)))

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import torch
 
@@ -19,6 +19,15 @@ def save_checkpoint(path: str | Path, kind: str, config: dict, state_dict: dict,
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save({"format": 1, "kind": kind, "config": config, "state_dict": state_dict, **extra}, tmp)
     tmp.replace(path)                 # never leave a half-written checkpoint behind
+
+
+def load_trained(path: str | Path, kind: str, build: Callable[[dict], torch.nn.Module]) -> torch.nn.Module:
+    """A model of ``kind`` rebuilt by ``build(config)`` from its checkpoint, in eval mode."""
+    ckpt = load_checkpoint(path, kind)
+    model = build(ckpt["config"])
+    model.load_state_dict(ckpt["state_dict"])
+    model.eval()
+    return model
 
 
 def load_checkpoint(path: str | Path, kind: str | None = None) -> dict:
