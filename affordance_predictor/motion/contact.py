@@ -76,6 +76,24 @@ class ContactTimeNet(nn.Module):
         return torch.sigmoid(self.net(x)[:, 0]) * self.config.cap_s
 
 
+@torch.no_grad()
+def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool) -> float:
+    """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
+    hist = select_history(torch.from_numpy(np.asarray(links, dtype=np.float32)[None]), carried=False)
+    tau = model(hist, torch.from_numpy(np.asarray(goal, dtype=np.float32)[None]), torch.tensor([float(yaw)]),
+                torch.tensor([1.0 if carrying else 0.0]))
+    return float(tau[0])
+
+
+def goal_step(tau_s: float, horizon: int, slack_s: float, step_s: float = 0.05) -> int | None:
+    """The horizon step (1..horizon) for a contact ``tau_s`` ahead; None when the contact is more
+    than ``slack_s`` beyond the horizon, or already happening (nothing left to anticipate)."""
+    step = int(round(tau_s / step_s))
+    if step < 1 or step > horizon + int(round(slack_s / step_s)):
+        return None
+    return min(step, horizon)
+
+
 def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
     """Every ``every`` frames of each phase: history, goal (wrist at contact), heading, label.
 

@@ -32,7 +32,7 @@ from ..data.windows import SessionView  # noqa: E402
 from ..scene import plane_features  # noqa: E402
 from .data import HISTORY, HORIZON, STEP, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
-from .contact import load_contact  # noqa: E402
+from .contact import goal_step, load_contact, time_to_contact  # noqa: E402
 from .goal import GoalOptimizer  # noqa: E402
 from .pipeline import load_vred  # noqa: E402
 
@@ -127,14 +127,9 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 g = goals.grasp_goal(view, f0, e.obj)
                 goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
             goal_world["oracle goal"] = view.links[fut_frames[-1], 9]
-            with torch.no_grad():
-                tau = float(contact(select_history(torch.from_numpy(view.links[hist_frames][None]).float(),
-                                                   carried=False),
-                                    torch.from_numpy(np.asarray(goal_world["ours (expected)"])[None]).float(),
-                                    torch.tensor([float(hist_world[-1, 5])]),
-                                    torch.tensor([1.0 if e.kind == "place" else 0.0]))[0])
-            step = int(round(tau / 0.05))
-            step = None if step < 1 or step > HORIZON + int(round(CONTACT_SLACK_S / 0.05)) else min(step, HORIZON)
+            tau = time_to_contact(contact, view.links[hist_frames], goal_world["ours (expected)"], hist_world[-1, 5],
+                                  e.kind == "place")
+            step = goal_step(tau, HORIZON, CONTACT_SLACK_S)
             steps_used.append(step or 0)
             if step is None:
                 preds["ours (predicted contact step)"] = preds["VRED"]

@@ -21,7 +21,7 @@ from ..affordance.place import select_history
 from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
-from ..motion.contact import load_contact
+from ..motion.contact import goal_step, load_contact, time_to_contact
 from ..motion.goal import GoalOptimizer
 from ..motion.pipeline import load_vred
 from ..scene import Scene, cell_centres, plane_features
@@ -224,23 +224,14 @@ class MotionPredictor:
     def rebuild(self, alpha1: float, alpha2: float) -> None:
         self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
 
-    @torch.no_grad()
     def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
                         carrying: bool) -> float:
         """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap)."""
-        hist = select_history(torch.from_numpy(np.asarray(links, dtype=np.float32)[None]), carried=False)
-        tau = self.contact(hist, torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
-                           torch.tensor([float(q_window[-1, 5])]), torch.tensor([1.0 if carrying else 0.0]))
-        return float(tau[0])
+        return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
 
     def goal_step(self, tau_s: float) -> int | None:
-        """The horizon step (1..T) for a contact ``tau_s`` ahead; None when the contact is beyond
-        the horizon, or already happening (nothing left to anticipate)."""
-        horizon = self.optimizer.horizon
-        step = int(round(tau_s / 0.05))
-        if step < 1 or step > horizon + int(round(self.contact_slack_s / 0.05)):
-            return None
-        return min(step, horizon)
+        """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see ``contact.goal_step``)."""
+        return goal_step(tau_s, self.optimizer.horizon, self.contact_slack_s)
 
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None
              ) -> Prediction:
