@@ -253,10 +253,11 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
 
 
 def _motion_rows(errors: dict) -> list[dict]:
+    """{prediction: {"body": [...], "wrist": [...]}} -> table rows of mean error by horizon."""
     rows = []
-    for row in ROWS:
+    for row, parts in errors.items():
         for part in ("body", "wrist"):
-            arr = np.array(errors[row][part]).reshape(-1, len(HORIZONS_MS))
+            arr = np.array(parts[part]).reshape(-1, len(HORIZONS_MS))
             rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
                          **{f"{ms} ms": float(arr[:, i].mean()) if len(arr) else None
                             for i, ms in enumerate(HORIZONS_MS)}})
@@ -346,18 +347,8 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
     out.mkdir(parents=True, exist_ok=True)
     cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
 
-    def table(errs):
-        rows = []
-        for row, parts in errs.items():
-            for part in ("body", "wrist"):
-                arr = np.array(parts[part]).reshape(-1, len(HORIZONS_MS))
-                rows.append({"prediction": row, "joints": "9 key joints (sum)" if part == "body" else "right wrist",
-                             **{f"{ms} ms": float(arr[:, i].mean()) if len(arr) else None
-                                for i, ms in enumerate(HORIZONS_MS)}})
-        return rows
-
     n = len(diffs)
-    rows, rows_b = table(rows_live), table(rows_before)
+    rows, rows_b = _motion_rows(rows_live), _motion_rows(rows_before)
     md = write_table(rows, cols, out / f"{path.name}_live",
                      f"{path.name}: the running nodes in lock-step ({len(live.predictions)} predictions for "
                      f"{live.ticks} ticks, {live.stale} on an older sample, {live.unanswered} unanswered) against the "
