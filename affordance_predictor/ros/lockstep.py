@@ -150,39 +150,46 @@ class LockstepPlayer:
 
 
 def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, use_running: bool = False,
+             topics: list[str] | None = None, answer_timeout_s: float = 2.0, node_name: str = "evaluate_lockstep",
              progress: bool = True, log=print) -> LockstepResult:
-    """Start ``affordance_suite`` with sim time (unless ``use_running``), replay ``bag`` through
-    it in lock-step, stop it, and return its predictions."""
+    """Start ``affordance_suite`` with sim time (unless ``use_running``: nodes already run with
+    use_sim_time:=true), replay ``bag`` through it in lock-step, stop it, and return its
+    predictions."""
     import os
     import signal
     import subprocess
     import sys
+    import tempfile
 
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    suite = None
+    suite, suite_log = None, None
     if not use_running:
+        # The suite started here and this player must hear each other: keep both on this host.
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         cmd = [str(Path(sys.executable).parent / "affordance_suite"), "--ros-args", "-p", "use_sim_time:=true"]
         if models is not None:
             cmd += ["-p", f"models_dir:={Path(models).resolve()}"]
         if scene is not None:
             cmd += ["-p", f"scene_file:={Path(scene).resolve()}"]
-        suite = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        # Its log goes to a file: a pipe nobody reads during the replay could fill and block it.
+        suite_log = tempfile.TemporaryFile("w+")
+        suite = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=suite_log, text=True)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
     rclpy.init()
-    node = rclpy.create_node("evaluate_lockstep")
+    node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
-        player = LockstepPlayer(node, bag)
+        player = LockstepPlayer(node, bag, topics, answer_timeout_s=answer_timeout_s)
         try:
             player.wait_for_nodes()
         except TimeoutError:
             if suite is not None and suite.poll() is not None:
-                raise RuntimeError(f"affordance_suite exited with {suite.returncode}: {suite.stderr.read()[-2000:]}")
+                suite_log.seek(0)
+                raise RuntimeError(f"affordance_suite exited with {suite.returncode}: {suite_log.read()[-2000:]}")
             raise
         result = player.run(progress=progress)
         log(f"lock-step {Path(bag).name}: {result.ticks} ticks, {len(result.predictions)} predictions "
@@ -198,3 +205,4 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
                 suite.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 suite.kill()
+            suite_log.close()

@@ -90,25 +90,12 @@ def main(argv=None) -> int:
 
 
 def _lockstep(args) -> int:
-    import threading
-
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from ..bags.io import BagError
-    from .lockstep import LockstepPlayer
+    from .lockstep import run_live
 
-    rclpy.init()
-    node = rclpy.create_node("replay")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
     try:
-        player = LockstepPlayer(node, args.bag, args.topics, answer_timeout_s=args.answer_timeout)
-        player.wait_for_nodes()
-        r = player.run()
-        print(f"replay: {r.ticks} ticks, {len(r.predictions)} answered ({r.stale} on an older sample), "
-              f"{r.unanswered} unanswered, in {r.seconds:.1f} s")
+        run_live(args.bag, use_running=True, topics=args.topics, answer_timeout_s=args.answer_timeout,
+                 node_name="replay", log=lambda m: print(f"replay: {m}"))
         return 0
     except BagError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
@@ -118,10 +105,6 @@ def _lockstep(args) -> int:
         return 1
     except KeyboardInterrupt:
         return 0
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 def get_message(msgtype: str):
