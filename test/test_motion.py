@@ -40,6 +40,44 @@ def test_delta_zero_reproduces_the_network_exactly(shipped, history):
     assert torch.equal(opt.rollout(opt._start(history), torch.zeros(1, 30, 66))[0], plain[0])
 
 
+def _decode_with_normalisation(model, h, pos, vel, delta):
+    """The decoder written out on normalised features, step by step (no folding, no script)."""
+    out = []
+    for t in range(delta.shape[1]):
+        x = torch.cat([(pos - model.pos_mean) / model.pos_std, vel / model.vel_std], -1)
+        h = model.decoder(x, h)
+        vel = model.out(h) * model.vel_std + delta[:, t]
+        pos = pos + vel
+        out.append(pos)
+    return torch.stack(out, 1)
+
+
+def test_scripted_unroll_matches_the_normalised_decoder(shipped, history):
+    model, _ = shipped
+    h = model.encode(history[None])
+    last, vel = history[-1:], history[-1:] - history[-2:-1]
+    delta = torch.randn(1, 30, 66, generator=torch.Generator().manual_seed(0)) * 0.01
+    with torch.no_grad():
+        ours = model.decode(h, last, vel, delta)
+        plain = _decode_with_normalisation(model, h, last, vel, delta)
+    assert (ours - plain).abs().max() < 1e-4
+    # Shorter unrolls are prefixes of the long one; too few controls is an error.
+    with torch.no_grad():
+        assert torch.allclose(model.decode(h, last, vel, delta, 7), ours[:, :7])
+    with pytest.raises(ValueError, match="delta has 30 steps"):
+        model.decode(h, last, vel, delta, 31)
+
+
+def test_training_gradients_reach_every_decoder_weight():
+    model = VRED(VREDConfig(hidden=16))
+    hist = torch.randn(2, 20, 66) * 0.1
+    model(hist).square().sum().backward()
+    for name in ("decoder.weight_ih", "decoder.weight_hh", "decoder.bias_ih", "decoder.bias_hh",
+                 "out.weight", "out.bias"):
+        grad = dict(model.named_parameters())[name].grad
+        assert grad is not None and grad.abs().sum() > 0, name
+
+
 def test_optimisers_lower_the_goal_distance(shipped, history):
     model, body = shipped
     opt = GoalOptimizer(model, body)

@@ -5,11 +5,19 @@ cell started from the encoder state, predicts velocities that are integrated int
 (residual form). Additive controls delta (one 66-vector per step) enter the integration,
 x_{t+1} = x_t + v_t + delta_t, so delta = 0 reproduces the plain network exactly and
 gradients flow from a goal on the final state back to every delta and through the network.
+
+The decoder unroll is one TorchScript function (``_unroll``) with the normalisation folded
+into the weights: it runs the 30 steps in C++, without the Python interpreter lock, so a
+prediction cycle is not slowed by other Python threads of the same process (the node suite
+runs several). Training goes through the same function (it is differentiable in every input),
+so the online path and the trained network are the same computation.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import List, Optional
 
 import torch
 from torch import nn
@@ -21,6 +29,36 @@ class VREDConfig:
     hidden: int = 256
     history: int = 20      # 1 s at 20 Hz
     horizon: int = 30      # 1.5 s at 20 Hz
+
+
+def _unroll_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: Optional[torch.Tensor],
+                  steps: int, w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
+                  b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor) -> torch.Tensor:
+    """GRU-cell decoder on raw positions/velocities (normalisation folded into w_*, b_*)."""
+    w_ih = torch.cat([w_pos, w_vel], 1)
+    out: List[torch.Tensor] = []
+    for t in range(steps):
+        h = torch.gru_cell(torch.cat([pos, vel], -1), h, w_ih, w_hh, b_ih, b_hh)
+        vel = torch.addmm(b_out, h, w_out.t())
+        if delta is not None:
+            vel = vel + delta[:, t]
+        pos = pos + vel
+        out.append(pos)
+    return torch.stack(out, 1)
+
+
+def _script(fn):
+    """TorchScript ``fn`` (deprecated in recent PyTorch releases but still the way to run a loop
+    of small ops outside the interpreter lock); the plain function where scripting is missing."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return torch.jit.script(fn)
+    except Exception:       # noqa: BLE001 - a PyTorch without TorchScript: same maths, in Python
+        return fn
+
+
+_unroll = _script(_unroll_eager)
 
 
 class VRED(nn.Module):
@@ -50,20 +88,24 @@ class VRED(nn.Module):
         _, h = self.encoder(self._features(history, vel))
         return h[0]
 
+    def _folded(self):
+        """Decoder weights acting on raw positions and velocities: W [(p - m)/s, v/sv] + b =
+        W_p p + W_v v + (b - W_p m) with W_p = W[:, :d]/s, W_v = W[:, d:]/sv; the output
+        layer is scaled by sv. Built from the parameters at each call, so gradients reach them."""
+        d = self.config.state
+        w, b = self.decoder.weight_ih, self.decoder.bias_ih
+        w_pos, w_vel = w[:, :d] / self.pos_std, w[:, d:] / self.vel_std
+        b_ih = b - w_pos @ self.pos_mean
+        return (w_pos, w_vel, b_ih, self.decoder.weight_hh, self.decoder.bias_hh,
+                self.out.weight * self.vel_std[:, None], self.out.bias * self.vel_std)
+
     def decode(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor,
                delta: torch.Tensor | None = None, steps: int | None = None) -> torch.Tensor:
         """Unroll: (B, hidden), (B, 66), (B, 66), delta (B, T, 66) or None -> states (B, T, 66)."""
         steps = steps or self.config.horizon
-        pos, vel = last, last_vel
-        out = []
-        for t in range(steps):
-            h = self.decoder(self._features(pos, vel), h)
-            vel = self.out(h) * self.vel_std
-            if delta is not None:
-                vel = vel + delta[:, t]
-            pos = pos + vel
-            out.append(pos)
-        return torch.stack(out, 1)
+        if delta is not None and delta.shape[1] < steps:
+            raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
+        return _unroll(h, last, last_vel, delta, steps, *self._folded())
 
     def forward(self, history: torch.Tensor, delta: torch.Tensor | None = None) -> torch.Tensor:
         """history (B, H, 66) -> future (B, horizon, 66)."""
