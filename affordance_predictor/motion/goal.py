@@ -126,7 +126,7 @@ class GoalOptimizer:
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int = 1, chord_steps: int = 5, step: int | None = None,
-                   tol_m: float = 0.002) -> GoalResult:
+                   tol_m: float = 0.002, broyden: bool = True) -> GoalResult:
         """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
         an update is kept only if it lowers the objective; a further linearisation runs only
@@ -155,16 +155,30 @@ class GoalOptimizer:
             # G = dw/d delta = J_fk(x_k) dx_k/d delta: row i seeds copy i of the rollout.
             (grad,) = torch.autograd.grad((future[:, index] * jac).sum(), dvar)
             g = grad.reshape(3, -1)                                             # (3, T*66)
-            solve = torch.linalg.inv(ratio * eye3 + g @ g.T)
-            # Newton-chord updates with this G: each costs one forward pass.
-            improved, w_cur = False, w0
+            # Newton-chord updates with this G: each costs one forward pass; after each, a
+            # Broyden rank-one update makes G agree with the wrist motion it just observed.
+            # A step that does not lower the objective is halved (the linearisation overshot);
+            # every trial counts against ``chord_steps``.
+            improved, w_cur, scale = False, w0, 1.0
             for _ in range(chord_steps):
+                solve = torch.linalg.inv(ratio * eye3 + g @ g.T)
                 b = goal - w_cur + g @ delta.reshape(-1)
                 trial = (g.T @ (solve @ b)).reshape(self.horizon, d)
+                if scale < 1.0:
+                    trial = delta + scale * (trial - delta)
                 obj, fut, w = self._evaluate(start, trial, goal, index)
                 evals += 1
                 if obj >= best_obj:
-                    break
+                    scale *= 0.5
+                    if scale < 0.25:
+                        break
+                    continue
+                scale = 1.0
+                if broyden:
+                    s = (trial - delta).reshape(-1)
+                    ss = float(s @ s)
+                    if ss > 0.0:
+                        g = g + torch.outer(w - w_cur - g @ s, s) / ss
                 delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
             accepted = accepted or improved
             if not improved or float(torch.linalg.norm(best_w - goal)) <= tol_m:
@@ -172,7 +186,7 @@ class GoalOptimizer:
         if not accepted and delta0 is not None:
             # The warm start could not be improved on: its linearisation no longer fits (the
             # goal or the motion changed). Start again from delta = 0 and keep the better.
-            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m)
+            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m, broyden)
             if cold.objective < best_obj:
                 return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, cold.iterations,
                                   evals + cold.evaluations, time.perf_counter() - t0)
