@@ -64,7 +64,7 @@ def run_nodes(node_classes, args=None) -> int:
                    "parameters).", node_classes)
         return 0
     rclpy.init(args=args)
-    nodes, input_node = [], None
+    nodes, input_node, inputs_executor, inputs_stop, inputs_thread = [], None, None, None, None  # noqa: F841
     try:
         # Python threads share one interpreter lock: a short switch interval keeps a cycle that
         # runs many small torch calls from waiting 5 ms for the lock after each of them.
@@ -73,9 +73,11 @@ def run_nodes(node_classes, args=None) -> int:
         # The first node owns the validated mocap buffers; the others share them.
         nodes = [node_classes[0](input_node=input_node)]
         nodes += [cls(inputs=nodes[0].inputs) for cls in node_classes[1:]]
-        inputs_executor = SingleThreadedExecutor()
+        inputs_executor = _inputs_executor()
         inputs_executor.add_node(input_node)
-        threading.Thread(target=_spin_quietly, args=(inputs_executor,), daemon=True).start()
+        inputs_stop = threading.Event()
+        inputs_thread = threading.Thread(target=_spin_until, args=(inputs_executor, inputs_stop), daemon=True)
+        inputs_thread.start()
         if os.environ.get("AFFORDANCE_EXECUTORS", "per-node") == "per-node":
             threads = []
             for n in nodes[1:]:
@@ -96,10 +98,39 @@ def run_nodes(node_classes, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if inputs_thread is not None:
+            # Stop the input executor's thread first: while the C++ executor spins, destroying
+            # a node of this context blocks (and it does not leave spin() on shutdown).
+            inputs_stop.set()
+            inputs_thread.join(timeout=5.0)
+            inputs_executor.shutdown()
         for n in nodes + ([input_node] if input_node is not None else []):
             n.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _inputs_executor():
+    """The executor of the mocap input node (subscriptions only, no timers): rclpy's C++
+    ``EventsExecutor`` where this rclpy has it, since it costs a fraction of the Python
+    executors' time per message and so leaves the interpreter lock to the cycles;
+    ``AFFORDANCE_INPUT_EXECUTOR=single`` selects the ``SingleThreadedExecutor``."""
+    if os.environ.get("AFFORDANCE_INPUT_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def _spin_until(executor, stop: threading.Event) -> None:
+    try:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    except (ExternalShutdownException, RuntimeError):
+        pass        # the process is shutting down
 
 
 def _spin_quietly(executor) -> None:
