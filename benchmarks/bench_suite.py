@@ -6,7 +6,7 @@ A publisher process replays a generated session in real time (skeleton at 120 Hz
 pose at --objects-hz, stamped with the wall clock); the suite runs as its own process; this
 process subscribes to /predicted_motion and /diagnostics. Prints the achieved prediction rate,
 p50/p99 latency from the newest skeleton stamp used to reception here, skipped cycles, and the
-suite's resident memory at start and end.
+suite's resident memory when the nodes are ready, after the first 10 s of data and at the end.
 """
 
 from __future__ import annotations
@@ -87,13 +87,16 @@ def main() -> None:
     def on_traj(msg):
         received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
-    reasons, cycle_ms = {}, []
+    reasons, cycle_ms, node_ms = {}, [], {}
 
     def on_diag(msg):
         for st in msg.status:
             diags[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == "predictor_node" and "cycle latency ms" in diags[st.name]:
                 cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
+            # The affordance nodes' cycles that computed an estimate.
+            if st.message.startswith(("carrying ", "next grasp")) and "cycle latency ms" in diags[st.name]:
+                node_ms.setdefault(st.name, []).append(float(diags[st.name]["cycle latency ms"]))
             if st.name == "predictor_node":
                 key = re.sub(r"[0-9.]+ s", "N s", st.message.split(":")[0].split(" at step")[0])
                 reasons[key] = reasons.get(key, 0) + 1
@@ -110,6 +113,14 @@ def main() -> None:
                            stdout=subprocess.PIPE, text=True)
     pub.stdout.readline()
     t_start = time.time()
+    rss_track = []          # (seconds since the stream began, MB), once a second
+
+    def sample_rss():
+        while pub.poll() is None:
+            rss_track.append((time.time() - t_start, sum(rss_mb(p.pid) for p in procs)))
+            time.sleep(1.0)
+
+    threading.Thread(target=sample_rss, daemon=True).start()
     pub.wait()
     t_end = time.time()
     time.sleep(0.5)
@@ -122,12 +133,17 @@ def main() -> None:
         p.send_signal(signal.SIGINT)
     for p in procs:
         p.wait(timeout=20)
-    window = [(r, s) for r, s in received if t_start + 1.5 <= r <= t_end]
+    # The rate counts from the first prediction after the stream began (before it: DDS discovery
+    # and the first 1 s of history), or from 1.5 s in, whichever is later.
+    first = next((r for r, _ in received if r >= t_start), t_end)
+    w_start = max(t_start + 1.5, first)
+    window = [(r, s) for r, s in received if w_start <= r <= t_end]
     lat = np.array([(r - s) * 1e3 for r, s in window])
-    rate = len(window) / max(t_end - t_start - 1.5, 1e-9)
+    rate = len(window) / max(t_end - w_start, 1e-9)
     print(f"{os.cpu_count()} CPU cores; {args.seconds:.0f} s of 120 Hz skeleton, objects at "
           f"{120 / every:.0f} Hz ({len(received)} predictions received)")
-    print(f"/predicted_motion rate: {rate:.2f} Hz (target 20 Hz +- 2 %)")
+    print(f"/predicted_motion rate: {rate:.2f} Hz (target 20 Hz +- 2 %), counted over {t_end - w_start:.1f} s; "
+          f"first prediction {first - t_start:.1f} s after the stream began")
     print(f"latency newest skeleton stamp -> received: p50 {np.percentile(lat, 50):.1f} ms, "
           f"p99 {np.percentile(lat, 99):.1f} ms")
     print(f"skipped cycles (predictor_node): {skipped}")
@@ -135,8 +151,14 @@ def main() -> None:
         c = np.array(cycle_ms)
         print(f"predictor cycle compute time: p50 {np.percentile(c, 50):.1f} ms, p99 {np.percentile(c, 99):.1f} ms, "
               f"max {c.max():.1f} ms")
+    for name, values in sorted(node_ms.items()):
+        print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
+              f"p99 {np.percentile(values, 99):.1f} ms")
     print("predictor cycles by outcome: " + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
-    print(f"{'three node processes' if args.separate else 'suite'} resident memory: start {rss_start:.0f} MB, end {rss_end:.0f} MB ({rss_end - rss_start:+.0f} MB)")
+    after10 = next((mb for t, mb in rss_track if t >= 10.0), rss_end)
+    print(f"{'three node processes' if args.separate else 'suite'} resident memory: ready {rss_start:.0f} MB, "
+          f"after 10 s of data {after10:.0f} MB, end {rss_end:.0f} MB; growth from 10 s to the end "
+          f"{rss_end - after10:+.0f} MB, over the whole run {rss_end - rss_start:+.0f} MB")
     node.destroy_node()
     rclpy.shutdown()
 

@@ -93,3 +93,32 @@ def test_carried_object(scene):
     lifted["cup 1"] = cup
     assert carried_object(scene, lifted, cup[:3] + np.array([0.08, 0.0, 0.05])) == "cup 1"
     assert carried_object(scene, lifted, cup[:3] + np.array([1.0, 0.0, 0.0])) is None
+
+
+def test_warm_up_leaves_no_trace(scene):
+    """The start-up cycle on a synthetic window must not change what the first real cycle gives:
+    no warm start, no cached plane features carried over."""
+    from affordance_predictor.online.estimators import (MotionPredictor, PlaceEstimator, warm_up_window)
+    from affordance_predictor.resources import weights_dir
+
+    body = HumanBody.from_urdf()
+    q, links, poses = warm_up_window(scene, body)
+    assert q.shape == (20, 66) and links.shape[:1] == (20,) and set(poses) == {o.body_name for o in scene.objects}
+    # A real cycle: someone 0.6 m further along, with a goal 0.4 m ahead of the wrist.
+    q_real = q.copy()
+    q_real[:, 1] += 0.6
+    links_real = body.positions(q_real, ["pelvis"])     # only to move the goal with the body
+    goal = links_real[-1, 0] + np.array([0.4, 0.0, 0.2])
+    fresh = MotionPredictor(body, weights_dir(), 1.0, 30.0)
+    warmed = MotionPredictor(body, weights_dir(), 1.0, 30.0)
+    warmed.warm_up(q, links, poses)
+    a, b = fresh.step(q_real, goal, 20), warmed.step(q_real, goal, 20)
+    assert np.array_equal(a.future, b.future) and a.objective == b.objective
+
+    table = set_table(scene)
+    obj = scene.objects[0].body_name
+    track = np.repeat(table[obj][None], 20, 0)
+    p_fresh, p_warm = PlaceEstimator(scene, weights_dir()), PlaceEstimator(scene, weights_dir())
+    p_warm.warm_up(q, links, poses)
+    e1, e2 = p_fresh.estimate(links, track, table, obj), p_warm.estimate(links, track, table, obj)
+    assert np.array_equal(e1.components, e2.components)

@@ -7,6 +7,7 @@ and plain dataclasses that the ROS layer turns into messages.
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,6 +90,24 @@ def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray
     return best
 
 
+def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """A synthetic input for a start-up cycle: the neutral body standing 0.5 m in front of the
+    first surface for 1 s, and every object upright at a surface centre. Running each model
+    once on it at start-up allocates what the first real cycle would (so that cycle is not
+    slow and the process's memory does not jump when data arrives)."""
+    first = scene.surfaces[0]
+    q = np.repeat(body.neutral()[None], 20, 0)
+    centre = first.to_world(np.zeros((1, 2)))[0]
+    q[:, 0], q[:, 1] = centre[0] - 0.5 - first.size[0] / 2, centre[1]
+    links = body.positions(q, HISTORY_LINKS)
+    poses = {}
+    for i, o in enumerate(scene.objects):
+        s = scene.surfaces[i % len(scene.surfaces)]
+        xy = s.to_world(np.zeros((1, 2)))[0]
+        poses[o.body_name] = np.array([xy[0], xy[1], s.height, 0.0, 0.0, 0.0, 1.0])
+    return q, links, poses
+
+
 @dataclass
 class PlaceEstimate:
     components: np.ndarray      # (S*K, 7): x, y, z, weight, sigma_u, sigma_v, surface
@@ -120,6 +139,12 @@ class PlaceEstimator:
                                                 for s in self.scene.surfaces]))
             self._planes_cache = (key, planes)
         return self._planes_cache[1]
+
+    def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
+        """One estimate on a synthetic window (``warm_up_window``); nothing of it is kept."""
+        obj = self.scene.objects[0].body_name
+        self.estimate(links, np.repeat(poses[obj][None], len(links), 0), poses, obj)
+        self._planes_cache = None
 
     @torch.no_grad()
     def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
@@ -175,6 +200,10 @@ class GraspEstimator:
         self.types = scene.object_types
         self.head = head
 
+    def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
+        """One estimate on a synthetic window (``warm_up_window``)."""
+        self.estimate(links, poses)
+
     @torch.no_grad()
     def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray]) -> GraspEstimate:
         names = [o.body_name for o in self.scene.objects if o.body_name in poses]
@@ -221,6 +250,16 @@ class MotionPredictor:
         self.iterations = iterations
         self._delta: torch.Tensor | None = None
 
+    def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
+        """A conditioned and an unconditioned cycle on a synthetic window (``warm_up_window``);
+        the warm start is cleared afterwards."""
+        goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
+        self.time_to_contact(links, q, goal, carrying=False)
+        for _ in range(2):      # TorchScript optimises a function on its second call
+            self.step(q, goal, self.optimizer.horizon)
+            self.step(q, None)
+        self._delta = None
+
     def rebuild(self, alpha1: float, alpha2: float) -> None:
         self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
 
@@ -239,8 +278,6 @@ class MotionPredictor:
         ref = reference(q_window[-1:])
         hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
         if goal_world is None:
-            import time
-
             t0 = time.perf_counter()
             future = self.optimizer.predict(hist).numpy()
             self._delta = None
@@ -259,4 +296,4 @@ class MotionPredictor:
 
 
 __all__ = ["CheckpointError", "GraspEstimator", "apply_scale", "Kinematics", "MotionPredictor", "PlaceEstimator",
-           "carried_object", "point_to_world"]
+           "carried_object", "point_to_world", "warm_up_window"]

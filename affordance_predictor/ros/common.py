@@ -69,6 +69,7 @@ class MocapNode(Node):
 
     PARAMETERS: dict = {}      # the node's own parameters: name -> (default, description)
     USES_OBJECTS = True        # subscribe to the object pose topics
+    OWN_BODY = False           # the cycle runs FK in its own thread: needs a body of its own in the suite
 
     @classmethod
     def all_parameters(cls) -> dict:
@@ -84,7 +85,12 @@ class MocapNode(Node):
         scene_file = self.param("scene_file") or None
         self.scene = load_scene(scene_file)
         urdf = self.param("urdf") or None
-        self.body = HumanBody.from_urdf(urdf)
+        if inputs is not None and not self.OWN_BODY:
+            # In the suite a node whose cycle needs no FK of its own uses the shared body,
+            # which the input node keeps at the person's segment lengths.
+            self.body = inputs.kinematics.body
+        else:
+            self.body = HumanBody.from_urdf(urdf)
         self.models_dir = Path(self.param("models_dir") or weights_dir())
         self.counters = Counters()
         if inputs is None:

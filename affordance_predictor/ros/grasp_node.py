@@ -8,7 +8,7 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from ..online.estimators import GraspEstimator, carried_object
+from ..online.estimators import GraspEstimator, carried_object, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
 from .messages import point_cloud, point_stamped
 from .run import run_node
@@ -27,6 +27,7 @@ class GraspNode(MocapNode):
         self.estimator = GraspEstimator(self.scene, self.models_dir, head)
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/grasp/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/grasp/goal", RELIABLE_QOS)
+        self.estimator.warm_up(*warm_up_window(self.scene, self.body))
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.names = [o.body_name for o in self.scene.objects]

@@ -9,7 +9,7 @@ from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from ..online.estimators import PlaceEstimator, carried_object
+from ..online.estimators import PlaceEstimator, carried_object, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
 from .messages import occupancy_grid, point_cloud, point_stamped
 from .run import run_node
@@ -28,6 +28,7 @@ class PlaceNode(MocapNode):
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/place/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/place/goal", RELIABLE_QOS)
         self.heat_pub = self.create_publisher(OccupancyGrid, "/affordance/place/heatmap", RELIABLE_QOS)
+        self.estimator.warm_up(*warm_up_window(self.scene, self.body))
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"place_node: {len(self.scene.surfaces)} surfaces, models from {self.models_dir}")

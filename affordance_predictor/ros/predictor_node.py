@@ -12,7 +12,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ..body import KEY_JOINTS
 from ..motion.goal import ALPHA1, ALPHA2
-from ..online.estimators import CONTACT_SLACK_S, MotionPredictor
+from ..online.estimators import CONTACT_SLACK_S, MotionPredictor, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
 from .run import run_node
@@ -20,6 +20,7 @@ from .run import run_node
 
 class PredictorNode(MocapNode):
     USES_OBJECTS = False
+    OWN_BODY = True
     PARAMETERS = {
         "horizon_s": (1.5, "prediction horizon (s); the model predicts 30 steps of 50 ms"),
         "alpha1": (ALPHA1, "weight of ||delta||^2 (stay close to the network's prediction)"),
@@ -44,6 +45,7 @@ class PredictorNode(MocapNode):
                                      lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
         self._last_input = None
         self.add_on_set_parameters_callback(self._apply_parameters)
+        self.predictor.warm_up(*warm_up_window(self.scene, self.body))
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
