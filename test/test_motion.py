@@ -68,6 +68,24 @@ def test_scripted_unroll_matches_the_normalised_decoder(shipped, history):
         model.decode(h, last, vel, delta, 31)
 
 
+@pytest.mark.parametrize("steps", [30, 11, 1])
+def test_adjoint_jacobian_matches_autograd(shipped, history, steps):
+    """decode_jacobian's hand-written backward pass against autograd through decode."""
+    model, _ = shipped
+    g = torch.Generator().manual_seed(steps)
+    h = model.encode(history[None]).detach()
+    last, vel = history[-1:], history[-1:] - history[-2:-1]
+    delta = torch.randn(1, 30, 66, generator=g) * 0.01
+    seeds = torch.randn(3, 66, generator=g)
+    dvar = delta.expand(3, -1, -1).clone().requires_grad_(True)
+    states = model.decode(h.expand(3, -1), last.expand(3, -1), vel.expand(3, -1), dvar, steps)
+    (expected,) = torch.autograd.grad((states[:, steps - 1] * seeds).sum(), dvar)
+    ours_states, ours = model.decode_jacobian(h, last, vel, delta, steps, seeds)
+    assert (ours_states[0] - states[0].detach()).abs().max() < 1e-5
+    assert (ours - expected).abs().max() < 1e-5 * expected.abs().max()
+    assert ours[:, steps:].abs().max() == 0 if steps < 30 else True
+
+
 def test_training_gradients_reach_every_decoder_weight():
     model = VRED(VREDConfig(hidden=16))
     hist = torch.randn(2, 20, 66) * 0.1

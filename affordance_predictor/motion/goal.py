@@ -11,7 +11,8 @@ Two solvers on the same objective:
   search over all of delta (T x 66), cold start.
 * ``solve_fast``: Gauss-Newton with Newton-chord updates. The goal term depends on delta only
   through the 3-D wrist position, so w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
-  (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds one batched backward pass), and the
+  (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds the decoder's hand-written adjoint pass,
+  ``VRED.decode_jacobian``), and the
   regularised least squares has a closed form through a 3 x 3 system:
   delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w(delta_k) + G delta_k). The same G is reused
   for a few updates (each one forward pass); an update is kept only when it lowers the true
@@ -127,7 +128,7 @@ class GoalOptimizer:
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int = 1, chord_steps: int = 5, step: int | None = None,
                    tol_m: float = 0.002, broyden: bool = True) -> GoalResult:
-        """Gauss-Newton linearisations (one batched forward/backward pass each), each followed by
+        """Gauss-Newton linearisations (a forward and an adjoint pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
         an update is kept only if it lowers the objective; a further linearisation runs only
         while the wrist is more than ``tol_m`` from the goal. Returns the best controls seen.
@@ -145,15 +146,17 @@ class GoalOptimizer:
         best_obj, best_future, best_w = None, None, None
         accepted = False
         for _ in range(iterations):
-            dvar = delta[None].expand(3, -1, -1).clone().requires_grad_(True)
-            future = self.rollout(start, dvar, index + 1)                       # (3, k, 66)
-            w0, jac = self._wrist_and_jacobian(future[0, index])
+            # G = dw/d delta = J_fk(x_k) dx_k/d delta. J_fk needs x_k, so the unroll runs once
+            # for it, and once more with the adjoint pass seeded by J's three rows.
+            h, last, vel = start
+            future = self.rollout(start, delta[None], index + 1)[0] if best_obj is None else best_future
+            w0, jac = self._wrist_and_jacobian(future[index])
             if best_obj is None:
                 best_obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w0 - goal) ** 2).sum())
-                best_future, best_w = future[0].detach(), w0
+                best_future, best_w = future, w0
+                evals += 1
+            _, grad = self.model.decode_jacobian(h, last, vel, delta[None], index + 1, jac)
             evals += 1
-            # G = dw/d delta = J_fk(x_k) dx_k/d delta: row i seeds copy i of the rollout.
-            (grad,) = torch.autograd.grad((future[:, index] * jac).sum(), dvar)
             g = grad.reshape(3, -1)                                             # (3, T*66)
             # Newton-chord updates with this G: each costs one forward pass; after each, a
             # Broyden rank-one update makes G agree with the wrist motion it just observed.

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import torch
 from torch import nn
@@ -47,6 +47,66 @@ def _unroll_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: 
     return torch.stack(out, 1)
 
 
+def _unroll_jacobian_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: torch.Tensor, steps: int,
+                           seeds: torch.Tensor, w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor,
+                           w_hh: torch.Tensor, b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor
+                           ) -> Tuple[torch.Tensor, torch.Tensor]:
+    """One unroll of a single trajectory (h (1, H), pos/vel (1, d), delta (1, T, d)) for
+    ``steps`` steps, and the gradients of seeds_i . x_steps with respect to every control:
+    (states (1, steps, d), G (m, T, d)) for seeds (m, d). G is zero after ``steps``.
+
+    The backward pass is written out (the adjoint of the GRU cell) instead of taken by
+    autograd: the m seeds share one forward pass, and no graph is recorded."""
+    hidden = h.shape[1]
+    w_ih = torch.cat([w_pos, w_vel], 1)
+    d = pos.shape[1]
+    hs: List[torch.Tensor] = []
+    rs: List[torch.Tensor] = []
+    zs: List[torch.Tensor] = []
+    ns: List[torch.Tensor] = []
+    ghns: List[torch.Tensor] = []
+    out: List[torch.Tensor] = []
+    for t in range(steps):
+        gi = torch.addmm(b_ih, torch.cat([pos, vel], -1), w_ih.t())
+        gh = torch.addmm(b_hh, h, w_hh.t())
+        r = torch.sigmoid(gi[:, :hidden] + gh[:, :hidden])
+        z = torch.sigmoid(gi[:, hidden:2 * hidden] + gh[:, hidden:2 * hidden])
+        ghn = gh[:, 2 * hidden:]
+        n = torch.tanh(gi[:, 2 * hidden:] + r * ghn)
+        hs.append(h)
+        rs.append(r)
+        zs.append(z)
+        ns.append(n)
+        ghns.append(ghn)
+        h = (1.0 - z) * n + z * h
+        vel = torch.addmm(b_out, h, w_out.t()) + delta[:, t]
+        pos = pos + vel
+        out.append(pos)
+    m = seeds.shape[0]
+    grad = torch.zeros(m, delta.shape[1], d, dtype=seeds.dtype)
+    a_pos = seeds.clone()                                  # adjoint of pos_{t+1}
+    a_vel = torch.zeros(m, d, dtype=seeds.dtype)           # of vel_{t+1} through its later use
+    a_h = torch.zeros(m, hidden, dtype=seeds.dtype)        # of h_{t+1} through its later use
+    for t in range(steps - 1, -1, -1):
+        a_v = a_vel + a_pos                                # pos_{t+1} = pos_t + vel_{t+1}
+        grad[:, t] = a_v                                   # vel_{t+1} = out(h_{t+1}) + delta_t
+        a_hn = a_h + a_v @ w_out                           # through the output layer
+        r, z, n, ghn, hp = rs[t], zs[t], ns[t], ghns[t], hs[t]
+        a_n = a_hn * (1.0 - z)
+        a_z = a_hn * (hp - n)
+        a_npre = a_n * (1.0 - n * n)
+        a_r = a_npre * ghn
+        a_rpre = a_r * r * (1.0 - r)
+        a_zpre = a_z * z * (1.0 - z)
+        a_gi = torch.cat([a_rpre, a_zpre, a_npre], 1)
+        a_gh = torch.cat([a_rpre, a_zpre, a_npre * r], 1)
+        a_x = a_gi @ w_ih
+        a_h = a_hn * z + a_gh @ w_hh
+        a_pos = a_pos + a_x[:, :d]                         # x_t = [pos_t, vel_t]
+        a_vel = a_x[:, d:]
+    return torch.stack(out, 1), grad
+
+
 def _script(fn):
     """TorchScript ``fn`` (deprecated in recent PyTorch releases but still the way to run a loop
     of small ops outside the interpreter lock); the plain function where scripting is missing."""
@@ -59,6 +119,7 @@ def _script(fn):
 
 
 _unroll = _script(_unroll_eager)
+_unroll_jacobian = _script(_unroll_jacobian_eager)
 
 
 class VRED(nn.Module):
@@ -106,6 +167,15 @@ class VRED(nn.Module):
         if delta is not None and delta.shape[1] < steps:
             raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
         return _unroll(h, last, last_vel, delta, steps, *self._folded())
+
+    @torch.no_grad()
+    def decode_jacobian(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,
+                        steps: int, seeds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One unroll (batch 1) and d(seeds_i . x_steps)/d delta for each row of seeds (m, 66):
+        states (1, steps, 66) and G (m, T, 66)."""
+        if delta.shape[1] < steps:
+            raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
+        return _unroll_jacobian(h, last, last_vel, delta, steps, seeds, *self._folded())
 
     def forward(self, history: torch.Tensor, delta: torch.Tensor | None = None) -> torch.Tensor:
         """history (B, H, 66) -> future (B, horizon, 66)."""
