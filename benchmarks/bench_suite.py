@@ -87,13 +87,15 @@ def main() -> None:
     def on_traj(msg):
         received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
-    reasons, cycle_ms, node_ms = {}, [], {}
+    reasons, cycle_ms, node_ms, input_age_ms = {}, [], {}, []
 
     def on_diag(msg):
         for st in msg.status:
             diags[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == "predictor_node" and "cycle latency ms" in diags[st.name]:
                 cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
+            if st.name == "predictor_node" and "input age s" in diags[st.name]:
+                input_age_ms.append(1e3 * float(diags[st.name]["input age s"]))
             # The affordance nodes' cycles that computed an estimate.
             if st.message.startswith(("carrying ", "next grasp")) and "cycle latency ms" in diags[st.name]:
                 node_ms.setdefault(st.name, []).append(float(diags[st.name]["cycle latency ms"]))
@@ -151,6 +153,9 @@ def main() -> None:
         c = np.array(cycle_ms)
         print(f"predictor cycle compute time: p50 {np.percentile(c, 50):.1f} ms, p99 {np.percentile(c, 99):.1f} ms, "
               f"max {c.max():.1f} ms")
+    if input_age_ms:
+        print(f"predictor input age (newest skeleton stamp to its diagnostics, after the trajectory and markers): p50 "
+              f"{np.percentile(input_age_ms, 50):.1f} ms, p99 {np.percentile(input_age_ms, 99):.1f} ms")
     for name, values in sorted(node_ms.items()):
         print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
               f"p99 {np.percentile(values, 99):.1f} ms")

@@ -54,8 +54,9 @@ class PlaceNode(MocapNode):
                                                       "sigma_u": c[:, 4], "sigma_v": c[:, 5], "surface": c[:, 6]}))
         self.goal_pub.publish(point_stamped(header, est.goal))
         surface = self.scene.surfaces[est.surface]
-        self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution, surface.world_T_surface,
-                                             surface.size))
+        if self.heat_pub.get_subscription_count() > 0:      # visualisation only
+            self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution,
+                                                 surface.world_T_surface, surface.size))
         self.end_cycle()
         self.publish_diagnostics(0, f"carrying {obj}: most likely {surface.name} "
                                     f"(p={est.surface_probs[est.surface]:.2f})",

@@ -37,6 +37,9 @@ class PredictorNode(MocapNode):
         self.predictor = MotionPredictor(self.body, self.models_dir, float(self.param("alpha1")),
                                          float(self.param("alpha2")), int(self.param("max_iterations")),
                                          float(self.param("contact_slack_s")))
+        # Before the output exists: whoever waits for /predicted_motion (the lock-step player)
+        # then finds a node that is ready.
+        self.predictor.warm_up(*warm_up_window(self.scene, self.body))
         self.traj_pub = self.create_publisher(JointTrajectory, "/predicted_motion", RELIABLE_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/predicted_motion/markers", RELIABLE_QOS)
         self.goals: dict[str, tuple[float, np.ndarray]] = {}
@@ -45,7 +48,6 @@ class PredictorNode(MocapNode):
                                      lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
         self._last_input = None
         self.add_on_set_parameters_callback(self._apply_parameters)
-        self.predictor.warm_up(*warm_up_window(self.scene, self.body))
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
@@ -103,8 +105,10 @@ class PredictorNode(MocapNode):
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, pred.future))
-        keys = self.body.positions(pred.future, KEY_JOINTS)
-        self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
+        if self.marker_pub.get_subscription_count() > 0:
+            # Visualisation only: built (FK of 30 states, 30 sphere lists) only when someone listens.
+            keys = self.body.positions(pred.future, KEY_JOINTS)
+            self.marker_pub.publish(key_joint_markers(header, keys, pred.conditioned))
         self.end_cycle()
         if goal:
             msg = f"conditioned on the {goal[0]} goal at step {step}"
