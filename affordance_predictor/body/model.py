@@ -9,6 +9,8 @@ exactly the state vector. ``set_scale`` rebuilds that reduced model.
 
 from __future__ import annotations
 
+import ctypes
+
 import re
 from importlib import resources
 from pathlib import Path
@@ -25,6 +27,16 @@ _SCALE_JOINT = re.compile(r"^(?!base).+Trans[XYZ]$")
 def shipped_urdf_path() -> Path:
     """Path of the human URDF shipped with the package."""
     return Path(str(resources.files("affordance_predictor") / "resources" / "human.urdf"))
+
+
+def _return_freed_memory() -> None:
+    """Hand the heap's free pages back to the system (glibc ``malloc_trim``). A rebuilt reduced
+    model frees the old one (about 10 MB); without this the process keeps those pages, so a
+    node's memory would jump when the person's segment lengths first arrive."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass        # not glibc: nothing to do
 
 
 class HumanBody:
@@ -109,6 +121,7 @@ class HumanBody:
                 raise ValueError(f"scale joint {name} = {value} is not finite")
             self._scale[name] = value
         self._build_reduced()
+        _return_freed_memory()
 
     # ------------------------------------------------------------------ queries
     @property
