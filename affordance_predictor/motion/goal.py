@@ -12,11 +12,12 @@ Two solvers on the same objective:
 * ``solve_fast``: Gauss-Newton with Newton-chord updates. The goal term depends on delta only
   through the 3-D wrist position, so w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
   (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds the decoder's hand-written adjoint pass,
-  ``VRED.decode_jacobian``), and the
-  regularised least squares has a closed form through a 3 x 3 system:
-  delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w(delta_k) + G delta_k). The same G is reused
-  for a few updates (each one forward pass); an update is kept only when it lowers the true
-  objective. Warm-starts from the previous cycle's delta.
+  ``VRED.decode_jacobian``), and the regularised least squares has a closed form through a
+  3 x 3 system: delta = G^T (alpha1/alpha2 I + G G^T)^-1 (p* - w(delta_k) + G delta_k).
+  G is then reused for a few updates (one forward pass each), corrected after each by a
+  Broyden rank-one update from the wrist motion it produced; an update is kept only when it
+  lowers the true objective, and a rejected one is halved. Warm-starts from the previous
+  cycle's delta.
 """
 
 from __future__ import annotations
