@@ -228,8 +228,11 @@ def _env():
     return dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 100), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
 
 
-def test_node_process_starts_and_stops_on_sigint():
-    exe = os.path.join(os.path.dirname(sys.executable), "predictor_node")
+@pytest.mark.parametrize("name", ["predictor_node", "affordance_suite"])
+def test_node_process_starts_and_stops_on_sigint(name):
+    """The suite's C++ input executor must be stopped before its nodes are destroyed, or the
+    process hangs on SIGINT."""
+    exe = os.path.join(os.path.dirname(sys.executable), name)
     proc = subprocess.Popen([exe], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         time.sleep(6.0)
