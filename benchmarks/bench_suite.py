@@ -159,6 +159,8 @@ def main() -> None:
     for name, values in sorted(node_ms.items()):
         print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
               f"p99 {np.percentile(values, 99):.1f} ms")
+    cuts = diags.get("predictor_node", {}).get("solves cut by the time budget", "?")
+    print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts}")
     print("predictor cycles by outcome: " + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     after10 = next((mb for t, mb in rss_track if t >= 10.0), rss_end)
     print(f"{'three node processes' if args.separate else 'suite'} resident memory: ready {rss_start:.0f} MB, "

@@ -160,6 +160,21 @@ def test_training_lowers_the_loss():
     assert losses[-1] < 0.5 * losses[0], losses
 
 
+def test_time_budget_stops_the_updates(shipped, history):
+    model, body = shipped
+    opt = GoalOptimizer(model, body)
+    with torch.no_grad():
+        w0 = opt.wrist(model(history[None]))[0]
+    goal = w0 + torch.tensor([0.15, -0.1, 0.1])
+    free = opt.solve_fast(history, goal)
+    cut = opt.solve_fast(history, goal, budget_s=0.0)
+    assert not free.cut and cut.cut
+    # Only the linearisation ran (a forward and an adjoint pass); the result is the start.
+    assert cut.evaluations == 2 and torch.equal(cut.delta, torch.zeros(30, 66))
+    assert free.objective < cut.objective
+    assert opt.solve_fast(history, goal, budget_s=10.0).objective == free.objective
+
+
 def test_goal_on_an_inner_step(shipped, history):
     """The online predictor puts the goal on the expected contact step k: the wrist gets there at
     step k, and the controls after k stay zero (they cannot help the goal)."""

@@ -43,6 +43,7 @@ class GoalResult:
     iterations: int
     evaluations: int
     seconds: float
+    cut: bool = False          # the time budget ended the updates early
 
 
 class GoalOptimizer:
@@ -128,15 +129,20 @@ class GoalOptimizer:
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int = 1, chord_steps: int = 5, step: int | None = None,
-                   tol_m: float = 0.002, broyden: bool = True) -> GoalResult:
+                   tol_m: float = 0.002, broyden: bool = True, budget_s: float | None = None) -> GoalResult:
         """Gauss-Newton linearisations (a forward and an adjoint pass each), each followed by
         up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
         an update is kept only if it lowers the objective; a further linearisation runs only
         while the wrist is more than ``tol_m`` from the goal. Returns the best controls seen.
 
         The goal depends only on the first k steps, so the passes unroll k steps; the full
-        horizon is unrolled once at the end."""
+        horizon is unrolled once at the end.
+
+        ``budget_s`` (the node's real-time budget; None offline) stops the updates once that
+        much time has passed since the call; the best controls so far are returned."""
         t0 = time.perf_counter()
+        deadline = None if budget_s is None else t0 + budget_s
+        cut = False
         index = self._index(step)
         start = self._start(history)
         d = history.shape[-1]
@@ -165,6 +171,9 @@ class GoalOptimizer:
             # every trial counts against ``chord_steps``.
             improved, w_cur, scale = False, w0, 1.0
             for _ in range(chord_steps):
+                if deadline is not None and time.perf_counter() > deadline:
+                    cut = True
+                    break
                 solve = torch.linalg.inv(ratio * eye3 + g @ g.T)
                 b = goal - w_cur + g @ delta.reshape(-1)
                 trial = (g.T @ (solve @ b)).reshape(self.horizon, d)
@@ -185,16 +194,17 @@ class GoalOptimizer:
                         g = g + torch.outer(w - w_cur - g @ s, s) / ss
                 delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
             accepted = accepted or improved
-            if not improved or float(torch.linalg.norm(best_w - goal)) <= tol_m:
+            if cut or not improved or float(torch.linalg.norm(best_w - goal)) <= tol_m:
                 break
-        if not accepted and delta0 is not None:
+        if not accepted and delta0 is not None and not cut:
             # The warm start could not be improved on: its linearisation no longer fits (the
             # goal or the motion changed). Start again from delta = 0 and keep the better.
-            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m, broyden)
+            left = None if deadline is None else max(0.0, deadline - time.perf_counter())
+            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m, broyden, left)
             if cold.objective < best_obj:
                 return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, cold.iterations,
-                                  evals + cold.evaluations, time.perf_counter() - t0)
+                                  evals + cold.evaluations, time.perf_counter() - t0, cold.cut)
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
-        return GoalResult(delta, best_future, best_obj, best_w, iterations, evals, time.perf_counter() - t0)
+        return GoalResult(delta, best_future, best_obj, best_w, iterations, evals, time.perf_counter() - t0, cut)

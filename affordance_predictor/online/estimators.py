@@ -230,6 +230,7 @@ class Prediction:
     objective: float
     iterations: int
     seconds: float
+    cut: bool = False           # the optimiser's time budget ended its updates early
 
 
 class MotionPredictor:
@@ -248,6 +249,8 @@ class MotionPredictor:
         self.body = body
         self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2)
         self.iterations = iterations
+        #: Real-time budget of one goal solve (s); None (offline, the default) for no limit.
+        self.budget_s: float | None = None
         self._delta: torch.Tensor | None = None
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
@@ -289,10 +292,10 @@ class MotionPredictor:
             # The previous controls, one step on (the last step repeated).
             warm = torch.cat([self._delta[1:], self._delta[-1:]])
         step = self.optimizer.horizon if goal_step is None else goal_step
-        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations, step=step)
+        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations, step=step, budget_s=self.budget_s)
         self._delta = res.delta
         return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
-                          res.seconds)
+                          res.seconds, res.cut)
 
 
 __all__ = ["CheckpointError", "GraspEstimator", "apply_scale", "Kinematics", "MotionPredictor", "PlaceEstimator",

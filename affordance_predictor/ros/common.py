@@ -113,6 +113,8 @@ class MocapNode(Node):
         for p in params:
             if p.name in ("rate_hz", "history_s") and (not isinstance(p.value, (int, float)) or p.value <= 0):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be > 0")
+            if p.name == "solve_budget_ms" and (not isinstance(p.value, (int, float)) or p.value < 0):
+                return SetParametersResult(successful=False, reason="solve_budget_ms must be >= 0 (0 = no budget)")
             if p.name in ("alpha1", "alpha2") and (not isinstance(p.value, (int, float)) or p.value < 0):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be >= 0")
             if p.name == "max_iterations" and (not isinstance(p.value, int) or p.value < 0):

@@ -27,6 +27,8 @@ class PredictorNode(MocapNode):
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
         "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
         "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
+        "solve_budget_ms": (20.0, "time budget of one goal solve: the optimiser's updates stop after it and the "
+                                  "best controls so far are used (0 = no budget; not applied with use_sim_time)"),
         "contact_slack_s": (CONTACT_SLACK_S, "a contact expected up to this long after the horizon still puts "
                                              "the goal on the last step; later contacts leave the prediction "
                                              "unconditioned"),
@@ -40,6 +42,8 @@ class PredictorNode(MocapNode):
         # Before the output exists: whoever waits for /predicted_motion (the lock-step player)
         # then finds a node that is ready.
         self.predictor.warm_up(*warm_up_window(self.scene, self.body))
+        self._set_budget(float(self.param("solve_budget_ms")))
+        self.budget_cuts = 0
         self.traj_pub = self.create_publisher(JointTrajectory, "/predicted_motion", RELIABLE_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, "/predicted_motion/markers", RELIABLE_QOS)
         self.goals: dict[str, tuple[float, np.ndarray]] = {}
@@ -64,7 +68,14 @@ class PredictorNode(MocapNode):
             self.predictor.iterations = int(values["max_iterations"])
         if "contact_slack_s" in values:
             self.predictor.contact_slack_s = float(values["contact_slack_s"])
+        if "solve_budget_ms" in values:
+            self._set_budget(float(values["solve_budget_ms"]))
         return SetParametersResult(successful=True)
+
+    def _set_budget(self, ms: float) -> None:
+        """A real-time budget; on simulated time (lock-step replays wait for every answer) none."""
+        sim = self.get_parameter("use_sim_time").value
+        self.predictor.budget_s = ms / 1e3 if ms > 0 and not sim else None
 
     def _on_goal(self, msg: PointStamped, kind: str) -> None:
         p = np.array([msg.point.x, msg.point.y, msg.point.z])
@@ -102,6 +113,7 @@ class PredictorNode(MocapNode):
             if step is None:
                 goal = None
         pred = self.predictor.step(q, None if goal is None else goal[1], step)
+        self.budget_cuts += pred.cut
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, pred.future))
@@ -123,7 +135,8 @@ class PredictorNode(MocapNode):
                                           "input age s": round(self.input_age_s(newest), 3),
                                           "goal": goal[0] if goal else "none",
                                           "time to contact s": "none" if tau is None else round(tau, 3),
-                                          "goal step": step or 0})
+                                          "goal step": step or 0,
+                                          "solves cut by the time budget": self.budget_cuts})
 
 
 def main(args=None) -> int:
