@@ -87,13 +87,15 @@ def main() -> None:
     def on_traj(msg):
         received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
-    reasons, cycle_ms, node_ms, input_age_ms = {}, [], {}, []
+    reasons, cycle_ms, node_ms, input_age_ms, cuts = {}, [], {}, [], [0]
 
     def on_diag(msg):
         for st in msg.status:
             diags[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == "predictor_node" and "cycle latency ms" in diags[st.name]:
                 cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
+            if st.name == "predictor_node" and "solves cut by the time budget" in diags[st.name]:
+                cuts[0] = max(cuts[0], int(diags[st.name]["solves cut by the time budget"]))
             if st.name == "predictor_node" and "input age s" in diags[st.name]:
                 input_age_ms.append(1e3 * float(diags[st.name]["input age s"]))
             # The affordance nodes' cycles that computed an estimate.
@@ -159,8 +161,7 @@ def main() -> None:
     for name, values in sorted(node_ms.items()):
         print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
               f"p99 {np.percentile(values, 99):.1f} ms")
-    cuts = diags.get("predictor_node", {}).get("solves cut by the time budget", "?")
-    print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts}")
+    print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts[0]}")
     print("predictor cycles by outcome: " + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     after10 = next((mb for t, mb in rss_track if t >= 10.0), rss_end)
     print(f"{'three node processes' if args.separate else 'suite'} resident memory: ready {rss_start:.0f} MB, "
