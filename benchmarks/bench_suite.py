@@ -87,7 +87,7 @@ def main() -> None:
     def on_traj(msg):
         received.append((time.time(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9))
 
-    reasons, cycle_ms, node_ms, input_age_ms, cuts = {}, [], {}, [], [0]
+    reasons, cycle_ms, node_ms, input_age_ms, cuts, costs = {}, [], {}, [], [0], []
 
     def on_diag(msg):
         for st in msg.status:
@@ -96,6 +96,8 @@ def main() -> None:
                 cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
             if st.name == "predictor_node" and "solves cut by the time budget" in diags[st.name]:
                 cuts[0] = max(cuts[0], int(diags[st.name]["solves cut by the time budget"]))
+            if st.name == "predictor_node" and st.message.startswith("conditioned"):
+                costs.append(float(diags[st.name].get("optimiser cost", "nan")))
             if st.name == "predictor_node" and "input age s" in diags[st.name]:
                 input_age_ms.append(1e3 * float(diags[st.name]["input age s"]))
             # The affordance nodes' cycles that computed an estimate.
@@ -161,7 +163,9 @@ def main() -> None:
     for name, values in sorted(node_ms.items()):
         print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
               f"p99 {np.percentile(values, 99):.1f} ms")
-    print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts[0]}")
+    print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts[0]} of {len(costs)} conditioned")
+    if costs:
+        print(f"optimiser objective of the conditioned cycles: median {np.median(costs):.6f}, mean {np.mean(costs):.5f}")
     print("predictor cycles by outcome: " + ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     after10 = next((mb for t, mb in rss_track if t >= 10.0), rss_end)
     print(f"{'three node processes' if args.separate else 'suite'} resident memory: ready {rss_start:.0f} MB, "
