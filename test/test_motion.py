@@ -31,6 +31,16 @@ def history(shipped):
     return torch.from_numpy(to_local(q[None], reference(q[-1:]))[0]).float()
 
 
+@pytest.fixture(scope="module")
+def reach(shipped, history):
+    """An optimiser, the unconditioned wrist at the horizon and a goal 0.2 m away from it."""
+    model, body = shipped
+    opt = GoalOptimizer(model, body)
+    with torch.no_grad():
+        w0 = opt.wrist(model(history[None]))[0]
+    return opt, w0, w0 + torch.tensor([0.15, -0.1, 0.1])
+
+
 def test_delta_zero_reproduces_the_network_exactly(shipped, history):
     model, body = shipped
     plain = model(history[None])
@@ -96,12 +106,8 @@ def test_training_gradients_reach_every_decoder_weight():
         assert grad is not None and grad.abs().sum() > 0, name
 
 
-def test_optimisers_lower_the_goal_distance(shipped, history):
-    model, body = shipped
-    opt = GoalOptimizer(model, body)
-    with torch.no_grad():
-        w0 = opt.wrist(model(history[None]))[0]
-    goal = w0 + torch.tensor([0.15, -0.1, 0.1])
+def test_optimisers_lower_the_goal_distance(reach, history):
+    opt, w0, goal = reach
     for result in (opt.solve_lbfgs(history, goal), opt.solve_fast(history, goal)):
         d0 = float(torch.linalg.norm(w0 - goal))
         d1 = float(torch.linalg.norm(result.wrist - goal))
@@ -160,12 +166,8 @@ def test_training_lowers_the_loss():
     assert losses[-1] < 0.5 * losses[0], losses
 
 
-def test_time_budget_stops_the_updates(shipped, history):
-    model, body = shipped
-    opt = GoalOptimizer(model, body)
-    with torch.no_grad():
-        w0 = opt.wrist(model(history[None]))[0]
-    goal = w0 + torch.tensor([0.15, -0.1, 0.1])
+def test_time_budget_stops_the_updates(reach, history):
+    opt, _, goal = reach
     free = opt.solve_fast(history, goal)
     cut = opt.solve_fast(history, goal, budget_s=0.0)
     assert not free.cut and cut.cut
