@@ -64,7 +64,7 @@ def run_nodes(node_classes, args=None) -> int:
                    "parameters).", node_classes)
         return 0
     rclpy.init(args=args)
-    nodes, input_node, inputs_executor, inputs_stop, inputs_thread = [], None, None, None, None  # noqa: F841
+    nodes, input_node, inputs_executor, inputs_stop, inputs_thread = [], None, None, None, None
     try:
         # Python threads share one interpreter lock: a short switch interval keeps a cycle that
         # runs many small torch calls from waiting 5 ms for the lock after each of them.
