@@ -124,8 +124,7 @@ class GoalOptimizer:
         with torch.no_grad():
             future = self.rollout(start, delta[None], index + 1)[0]
         w = self._wrist_and_jacobian(future[index])[0]
-        obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w - goal) ** 2).sum())
-        return obj, future, w
+        return float(self.objective(delta, w, goal)), future, w
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int = 1, chord_steps: int = 5, step: int | None = None,
@@ -152,14 +151,14 @@ class GoalOptimizer:
         ratio = self.alpha1 / self.alpha2
         best_obj, best_future, best_w = None, None, None
         accepted = False
+        h, last, vel = start
         for _ in range(iterations):
             # G = dw/d delta = J_fk(x_k) dx_k/d delta. J_fk needs x_k, so the unroll runs once
             # for it, and once more with the adjoint pass seeded by J's three rows.
-            h, last, vel = start
             future = self.rollout(start, delta[None], index + 1)[0] if best_obj is None else best_future
             w0, jac = self._wrist_and_jacobian(future[index])
             if best_obj is None:
-                best_obj = float(self.alpha1 * (delta ** 2).sum() + self.alpha2 * ((w0 - goal) ** 2).sum())
+                best_obj = float(self.objective(delta, w0, goal))
                 best_future, best_w = future, w0
                 evals += 1
             _, grad = self.model.decode_jacobian(h, last, vel, delta[None], index + 1, jac)
