@@ -44,7 +44,7 @@ rclpy.shutdown()
 
 
 def rss_mb(pid: int) -> float:
-    """Resident memory of a process and its children (the suite's goal-solver process)."""
+    """Resident memory of a process and of its child processes, if it has any."""
     total = 0.0
     with open(f"/proc/{pid}/status") as f:
         for line in f:
@@ -64,7 +64,7 @@ def main() -> None:
     parser.add_argument("--separate", action="store_true",
                         help="run place_node, grasp_node and predictor_node as three processes instead")
     parser.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
-                        help="a node parameter for the suite (repeatable), e.g. solver_process:=false")
+                        help="a node parameter for the suite (repeatable), e.g. solve_budget_ms:=0.0")
     args = parser.parse_args()
     sys.setswitchinterval(0.0002)
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -91,21 +91,21 @@ def main() -> None:
 
     def on_diag(msg):
         for st in msg.status:
-            diags[st.name] = {kv.key: kv.value for kv in st.values}
-            if st.name == "predictor_node" and "cycle latency ms" in diags[st.name]:
-                cycle_ms.append(float(diags[st.name]["cycle latency ms"]))
-            if st.name == "predictor_node" and "solves cut by the time budget" in diags[st.name]:
-                cuts[0] = max(cuts[0], int(diags[st.name]["solves cut by the time budget"]))
-            if st.name == "predictor_node" and st.message.startswith("conditioned"):
-                costs.append(float(diags[st.name].get("optimiser cost", "nan")))
-            if st.name == "predictor_node" and "input age s" in diags[st.name]:
-                input_age_ms.append(1e3 * float(diags[st.name]["input age s"]))
-            # The affordance nodes' cycles that computed an estimate.
-            if st.message.startswith(("carrying ", "next grasp")) and "cycle latency ms" in diags[st.name]:
-                node_ms.setdefault(st.name, []).append(float(diags[st.name]["cycle latency ms"]))
+            values = diags[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == "predictor_node":
+                if "cycle latency ms" in values:
+                    cycle_ms.append(float(values["cycle latency ms"]))
+                if "solves cut by the time budget" in values:
+                    cuts[0] = max(cuts[0], int(values["solves cut by the time budget"]))
+                if st.message.startswith("conditioned"):
+                    costs.append(float(values.get("optimiser cost", "nan")))
+                if "input age s" in values:
+                    input_age_ms.append(1e3 * float(values["input age s"]))
                 key = re.sub(r"[0-9.]+ s", "N s", st.message.split(":")[0].split(" at step")[0])
                 reasons[key] = reasons.get(key, 0) + 1
+            elif st.message.startswith(("carrying ", "next grasp")) and "cycle latency ms" in values:
+                # The affordance nodes' cycles that computed an estimate.
+                node_ms.setdefault(st.name, []).append(float(values["cycle latency ms"]))
 
     node.create_subscription(JointTrajectory, "/predicted_motion", on_traj, RELIABLE_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE_QOS)
