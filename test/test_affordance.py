@@ -16,6 +16,7 @@ from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, O
 from affordance_predictor.affordance.place import sdf_penalty, valid
 from affordance_predictor.affordance.place_model import (
     AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer,
+    FREE_SPACE_MARGIN_M, free_space_means,
 )
 from affordance_predictor.training import CheckpointError, TrainConfig, fit, load_checkpoint, save_checkpoint
 
@@ -153,6 +154,43 @@ def test_validity_and_penalty():
     logits, mu = torch.zeros(2, 7), torch.zeros(2, 7, 2)
     pen = sdf_penalty(logits, mu, batch)
     assert pen[0] == pytest.approx(0.09) and pen[1] == 0
+
+
+def test_free_space_means_leave_room_for_the_object():
+    g = torch.Generator().manual_seed(3)
+    b, k, m = 64, 7, 5
+    half = torch.full((b, 1, 2), 0.5)
+    radius = torch.rand(b, generator=g) * 0.08 + 0.03
+    others = torch.cat([torch.rand(b, m, 2, generator=g) - 0.5, torch.rand(b, m, 1, generator=g) * 0.08 + 0.03], -1)
+    others[:, -2:, 2] = 0.0                                      # padding rows are ignored
+    mu = (torch.rand(b, k, 2, generator=g) - 0.5).requires_grad_(True)
+    out = free_space_means(mu, others, radius, half)
+    assert (out.abs() <= 0.5 + 1e-6).all()
+    d = torch.linalg.norm(out[:, :, None] - others[:, None, :, :2], dim=-1)
+    need = others[:, None, :, 2] + radius[:, None, None]
+    live = others[:, None, :, 2] > 0
+    clear = ((d >= need - 1e-6) | ~live).all(-1)
+    assert clear.float().mean() > 0.97, "means must mostly end clear of every footprint"
+    before = torch.linalg.norm(mu[:, :, None] - others[:, None, :, :2], dim=-1)
+    untouched = ((before >= need + FREE_SPACE_MARGIN_M) | ~live).all(-1)
+    assert untouched.any() and torch.equal(out[untouched].detach(), mu[untouched].detach())
+    out.sum().backward()
+    assert torch.isfinite(mu.grad).all() and (mu.grad != 0).any()
+    # One object in the way: the mean moves radially out to its edge plus the margin.
+    one = free_space_means(torch.tensor([[[0.01, 0.0]]]), torch.tensor([[[0.0, 0.0, 0.1]]]), torch.tensor([0.05]),
+                           torch.full((1, 1, 2), 0.5))
+    assert one[0, 0].tolist() == pytest.approx([0.155, 0.0])
+
+
+def test_free_space_model_needs_the_objects_on_the_surface():
+    model = PlaceMDN(PlaceConfig(plane="none", free_space=True))
+    batch = _place_batch(4)
+    batch["others"][:, 0] = torch.tensor([0.0, 0.0, 0.2])
+    with pytest.raises(ValueError, match="others"):
+        model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"])
+    _, mu, _ = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"],
+                     batch["others"])
+    assert (torch.linalg.norm(mu, dim=-1) >= 0.2 + 0.04 - 1e-6).all()
 
 
 def test_tiny_training_lowers_the_loss():

@@ -24,6 +24,14 @@ GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
 MAX_OTHERS = 12
 
 
+def others_table(scene: Scene, surface, poses, exclude: str | None = None) -> np.ndarray:
+    """(MAX_OTHERS, 3): u, v, footprint radius of the objects on a surface (radius 0 pads)."""
+    others = np.zeros((MAX_OTHERS, 3), dtype=np.float32)
+    for k, fp in enumerate(objects_on(scene, surface, poses, exclude=exclude)[:MAX_OTHERS]):
+        others[k] = (fp.uv[0], fp.uv[1], fp.spec.footprint.bounding_radius)
+    return others
+
+
 def surface_table(scene: Scene) -> np.ndarray:
     """(S, 7): centre x, y, yaw, height, size u, size v, is_table."""
     return np.array([[s.center[0], s.center[1], s.yaw, s.height, s.size[0], s.size[1], float(s.kind == "table")]
@@ -62,10 +70,7 @@ def _place_arrays(view: SessionView) -> dict[str, list]:
     for s in place_samples(view):
         surface = scene.surfaces[s["surface"]]
         hist = np.concatenate([s["skeleton"], s["carried"][:, None]], 1)            # (20, 15, 3)
-        others = np.zeros((MAX_OTHERS, 3), dtype=np.float32)
-        placed = objects_on(scene, surface, view.poses_at(s["frame"]), exclude=s["object"])
-        for k, fp in enumerate(placed[:MAX_OTHERS]):
-            others[k] = (fp.uv[0], fp.uv[1], fp.spec.footprint.bounding_radius)
+        others = others_table(scene, surface, view.poses_at(s["frame"]), exclude=s["object"])
         out["hist"].append(hist)
         out["otype"].append(types.index(s["object_type"]))
         out["surface"].append(s["surface"])

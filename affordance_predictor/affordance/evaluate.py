@@ -18,7 +18,18 @@ from .place import VARIANTS, heuristic_baseline, place_tensors, predict, squared
 from .report import write_table  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
-          "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty"}
+          "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
+          "transfer_penalty_free": "MDN + transfer + penalty + free-space means"}
+
+
+DEFAULT_VARIANT = "transfer_penalty_free"      # the placeability model the nodes load by default
+
+
+def furniture_of(scene) -> list[int]:
+    """An index per surface: surfaces with the same footprint (the levels of one shelf) share it."""
+    keys = [(round(float(s.center[0]), 3), round(float(s.center[1]), 3), round(float(s.yaw), 3), s.size)
+            for s in scene.surfaces]
+    return [sorted(set(keys), key=keys.index).index(k) for k in keys]
 
 
 def _by_tte(values: torch.Tensor, tte: torch.Tensor):
@@ -82,24 +93,34 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         test = sets["test"]
         with torch.no_grad():
             logits = scorer(test["hist"], test["otype"], surfaces)
-        correct = logits.argmax(-1) == test["surface_idx"]
+        pred = logits.argmax(-1)
+        correct = pred == test["surface_idx"]
+        # The levels of one shelf share a footprint: the piece of furniture may be right when the level is not.
+        piece = torch.tensor(furniture_of(scene))
+        same_piece = piece[pred] == piece[test["surface_idx"]]
         t, acc = _by_tte(correct, test["tte"])
-        surface_rows = [{"time before placement (s)": float(a), "surface accuracy": float(b)} for a, b in zip(t, acc)]
-        write_table(surface_rows, ["time before placement (s)", "surface accuracy"], out / "surface_accuracy",
+        _, acc_piece = _by_tte(same_piece, test["tte"])
+        cols = ["time before placement (s)", "surface accuracy", "piece of furniture accuracy"]
+        surface_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, acc_piece)]
+        write_table(surface_rows, cols, out / "surface_accuracy",
                     "Which surface: accuracy of the surface head on the held-out people")
-        at1 = float(acc[np.argmin(np.abs(t - 1.0))])
-        log(f"surface accuracy at 1.0 s before placement: {at1:.3f} (overall {float(correct.float().mean()):.3f})")
+        i1 = int(np.argmin(np.abs(t - 1.0)))
+        log(f"surface accuracy at 1.0 s before placement: {acc[i1]:.3f} (overall {float(correct.float().mean()):.3f}); "
+            f"piece of furniture: {acc_piece[i1]:.3f}")
         fig, ax = plt.subplots(figsize=(5.5, 3.5), constrained_layout=True)
-        ax.plot(t, acc, marker="o", ms=3)
+        ax.plot(t, acc, marker="o", ms=3, label="surface (level)")
+        ax.plot(t, acc_piece, marker="o", ms=3, label="piece of furniture")
+        ax.axhline(0.9, color="k", lw=0.6, ls="--")
         ax.invert_xaxis()
         ax.set_xlabel("time before placement (s)")
-        ax.set_ylabel("surface accuracy")
+        ax.set_ylabel("accuracy")
+        ax.legend(fontsize=8)
         fig.savefig(out / "surface_accuracy.png", dpi=120)
         plt.close(fig)
-    best = min((r for r in rows[1:]), key=lambda r: r["MSE test"], default=None)
     if results:
-        best_name = next(n for n in results if LABELS[n] == best["model"]) if best else next(iter(results))
-        density_figure(scene, sets["test"], load_model(models / f"place_{best_name}.pt"), out / "mdn_densities.png")
+        # The figure shows the model the nodes use by default, else the first one there is.
+        shown = DEFAULT_VARIANT if DEFAULT_VARIANT in results else next(iter(results))
+        density_figure(scene, sets["test"], load_model(models / f"place_{shown}.pt"), out / "mdn_densities.png")
     return {"rows": rows, "surface": surface_rows}
 
 
@@ -128,7 +149,7 @@ def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) 
         batch = {k: v[r:r + 1] for k, v in test.items()}
         with torch.no_grad():
             logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"],
-                                          batch["radius"])
+                                          batch["radius"], batch["others"])
         from .densities import mdn_log_prob
 
         pts = torch.from_numpy(grid.reshape(-1, 2)).float()

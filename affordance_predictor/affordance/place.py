@@ -20,6 +20,8 @@ VARIANTS = {
     "conv_penalty": PlaceConfig(plane="conv", penalty=PENALTY_WEIGHT),
     "transfer": PlaceConfig(plane="transfer"),
     "transfer_penalty": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT),
+    # Beyond the paper: kernel means kept off the objects already on the surface.
+    "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
 }
 
 
@@ -81,7 +83,8 @@ def sdf_penalty(logits, mu, batch) -> torch.Tensor:
 
 
 def mdn_loss(model: PlaceMDN, batch: dict):
-    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"])
+    logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"],
+                                  batch["others"])
     nll = -mdn_log_prob(batch["target"], logits, mu, log_sigma)
     loss = nll.mean()
     if model.config.penalty > 0:
@@ -122,7 +125,8 @@ def predict(model: PlaceMDN, batch: dict, batch_size: int = 2048) -> dict[str, t
     n = len(batch["target"])
     for a in range(0, n, batch_size):
         sl = {k: v[a:a + batch_size] for k, v in batch.items()}
-        logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"], sl["radius"])
+        logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"], sl["radius"],
+                                      sl["others"])
         outs["logits"].append(logits)
         outs["mu"].append(mu)
         outs["log_sigma"].append(log_sigma)

@@ -1,9 +1,10 @@
 """Placeability: a Mixture Density Network over the 2-D place position in a surface frame.
 
-One model family, variants by flag (``PlaceConfig.plane`` and ``PlaceConfig.penalty``):
+One model family, variants by flag (``PlaceConfig.plane``, ``penalty``, ``free_space``):
 ``none`` (history MLP only), ``conv`` (two conv layers over the four plane maps), ``transfer``
 (the frozen encoder of a map autoencoder); a positive ``penalty`` adds the SDF penalty on
-kernels in invalid regions during training. ``SurfaceScorer`` gives the probability of each
+kernels in invalid regions during training; ``free_space`` moves the kernel means off the
+footprints of the objects already on the surface (beyond the paper). ``SurfaceScorer`` gives the probability of each
 candidate surface.
 """
 
@@ -30,6 +31,7 @@ class PlaceConfig:
     penalty: float = 0.0       # weight of the SDF penalty (0 = off)
     grid: int = 24
     dropout: float = 0.2
+    free_space: bool = False   # move kernel means off the footprints of objects already there
 
     def __post_init__(self):
         if self.plane not in PLANE_KINDS:
@@ -122,10 +124,12 @@ class PlaceMDN(nn.Module):
         return self
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surface: torch.Tensor,
-                plane: torch.Tensor | None, radius: torch.Tensor | None = None
+                plane: torch.Tensor | None, radius: torch.Tensor | None = None, others: torch.Tensor | None = None
                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """hist_world (B, T, P, 3), otype (B, n_types), surface (B, 7), plane (B, 4, H, W),
-        radius (B,) of the carried object's footprint (keeps kernels where it fits inside the edges)
+        radius (B,) of the carried object's footprint (keeps kernels where it fits inside the edges),
+        others (B, M, 3): u, v, radius of the objects already on the surface (radius 0 = none),
+        needed with ``free_space``
         -> logits (B, K), mu (B, K, 2) in the surface frame (m), log_sigma (B, K, 2)."""
         local = to_surface_frame(hist_world, surface)
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
@@ -142,8 +146,38 @@ class PlaceMDN(nn.Module):
         # kept on the surface.
         carried_uv = local[:, -1, -1, None, :2]                  # (B, 1, 2)
         mu = torch.maximum(torch.minimum(carried_uv + out[..., 1:3] * 0.5, half), -half)
+        if self.config.free_space:
+            if others is None or radius is None:
+                raise ValueError("a free_space model needs the carried object's radius and the objects on the "
+                                 "surface (others)")
+            mu = free_space_means(mu, others, radius, half)
         log_sigma = out[..., 3:5].clamp(-3.1, 2.0) - 1.5             # sigma in [1 cm, 1.6 m]
         return logits, mu, log_sigma
+
+
+FREE_SPACE_MARGIN_M = 0.005
+FREE_SPACE_PASSES = 3
+
+
+def free_space_means(mu: torch.Tensor, others: torch.Tensor, radius: torch.Tensor, half: torch.Tensor
+                     ) -> torch.Tensor:
+    """Move kernel means (B, K, 2) that overlap an object already on the surface radially out to
+    its footprint's edge (plus a 5 mm margin), then back inside the edges ``half`` (B, 1, 2).
+
+    The carried object (``radius``, (B,)) must fit beside each of ``others`` (B, M, 3). A few
+    passes handle means pushed from one footprint into the next; differentiable almost everywhere,
+    so the network learns with the move in place."""
+    live = others[:, None, :, 2] > 0                                          # (B, 1, M)
+    need = others[:, None, :, 2] + radius[:, None, None] + FREE_SPACE_MARGIN_M
+    for _ in range(FREE_SPACE_PASSES):
+        for k in range(others.shape[1]):
+            centre = others[:, None, k, :2]                                  # (B, 1, 2)
+            d = mu - centre
+            n = torch.linalg.norm(d, dim=-1, keepdim=True).clamp_min(1e-6)
+            inside = (n[..., 0] < need[..., k]) & live[..., k]
+            mu = torch.where(inside[..., None], centre + d / n * need[..., k, None], mu)
+        mu = torch.maximum(torch.minimum(mu, half), -half)
+    return mu
 
 
 @dataclass

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..affordance.dataset import surface_table
+from ..affordance.dataset import others_table, surface_table
 from ..affordance.densities import mdn_log_prob
 from ..affordance.pipeline import load_model
 from ..affordance.place import select_history
@@ -120,7 +120,7 @@ class PlaceEstimate:
 
 
 class PlaceEstimator:
-    def __init__(self, scene: Scene, models: Path, model_name: str = "place_transfer_penalty.pt",
+    def __init__(self, scene: Scene, models: Path, model_name: str = "place_transfer_penalty_free.pt",
                  point: str = "expected"):
         self.scene = scene
         self.mdn = load_model(require(models, model_name))
@@ -130,15 +130,18 @@ class PlaceEstimator:
         self.point = point
         self._planes_cache: tuple | None = None
 
-    def _planes(self, poses: dict[str, np.ndarray], obj: str) -> torch.Tensor:
-        """Plane features of every surface without the carried object. They change only when
-        another object moves (by 1 mm, or turns), so the last ones are reused."""
+    def _planes(self, poses: dict[str, np.ndarray], obj: str) -> tuple[torch.Tensor, torch.Tensor]:
+        """Plane features and the other objects' footprints (``others_table``) of every surface
+        without the carried object. They change only when another object moves (by 1 mm, or
+        turns), so the last ones are reused."""
         key = (obj, tuple(sorted((n, *np.round(p, 3)) for n, p in poses.items() if n != obj)))
         if self._planes_cache is None or self._planes_cache[0] != key:
             planes = torch.from_numpy(np.stack([plane_features(self.scene, s, poses, exclude=obj)
                                                 for s in self.scene.surfaces]))
-            self._planes_cache = (key, planes)
-        return self._planes_cache[1]
+            others = torch.from_numpy(np.stack([others_table(self.scene, s, poses, exclude=obj)
+                                                for s in self.scene.surfaces]))
+            self._planes_cache = (key, planes, others)
+        return self._planes_cache[1], self._planes_cache[2]
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
         """One estimate on a synthetic window (``warm_up_window``); nothing of it is kept."""
@@ -155,10 +158,10 @@ class PlaceEstimator:
         hist_t = select_history(torch.from_numpy(hist).float(), carried=True)
         otype = F.one_hot(torch.tensor([self.types.index(spec.type)]), len(self.types)).float()
         probs = torch.softmax(self.scorer(hist_t, otype, self.surfaces), -1)[0]  # (S,)
-        planes = self._planes(poses, obj)
+        planes, others = self._planes(poses, obj)
         radius = torch.full((n_s,), spec.footprint.bounding_radius)
         logits, mu, log_sigma = self.mdn(hist_t.expand(n_s, -1, -1, -1), otype.expand(n_s, -1), self.surfaces,
-                                         planes, radius)
+                                         planes, radius, others)
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
         comps = []
         for s_idx, surface in enumerate(self.scene.surfaces):
