@@ -25,7 +25,11 @@ from .place import (VARIANTS, ae_loss, build_place_model, mdn_loss, place_tensor
                     variant_config)
 from .place_model import AutoencoderConfig, SurfaceConfig
 
-PLACE_EPOCHS = 20
+# Epochs chosen on the validation events of the training people. MDN (transfer + penalty +
+# free space): 20, 40, 60, 80 epochs gave validation NLL -1.69, -1.76, -1.81, -1.80. Surface
+# head: cross-entropy 0.790 after 40 epochs, 0.800 after 120.
+PLACE_EPOCHS = 60
+SURFACE_EPOCHS = 40
 AE_EPOCHS = 80
 GRASP_EPOCHS = 60
 
@@ -70,7 +74,7 @@ def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, con
 
 
 def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
-                resume: bool = False, log=print) -> dict:
+                resume: bool = False, log=print, surface_epochs: int | None = None) -> dict:
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
     train_people, _ = people_of(arrays)
@@ -102,9 +106,12 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
     torch.manual_seed(seed)
     surfaces = torch.from_numpy(surface_table(scene))
     timings["surface"] = _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces),
-                                    train, val, 2 * epochs, seed, device, out / "place_surface.pt", "place_surface",
+                                    train, val, surface_epochs or SURFACE_EPOCHS, seed, device,
+                                    out / "place_surface.pt", "place_surface",
                                     asdict(cfg), resume, log)["seconds"]
-    (out / "place_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
+    (out / "place_training.json").write_text(json.dumps(
+        {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs or SURFACE_EPOCHS, "seed": seed},
+        indent=1))
     return timings
 
 

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, args.seed, args.device,
-                              args.resume)
+                              args.resume, surface_epochs=args.epochs)
     elif args.what == "grasp":
         from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
 

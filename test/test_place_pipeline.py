@@ -1,0 +1,40 @@
+"""``train place`` and ``evaluate place`` end to end on a tiny generated dataset."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from affordance_predictor.cli.main import main
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny_place")
+    data = out / "data"
+    # Four people: the first three train, the fourth is held out.
+    assert main(["simulate", "--out", str(data), "--participants", "4", "--minutes", "1.5", "--seed", "3"]) == 0
+    return out
+
+
+def test_train_and_evaluate_place(tiny_data):
+    data, models, ev = tiny_data / "data", tiny_data / "models", tiny_data / "eval"
+    assert main(["train", "place", "--data", str(data), "--out", str(models), "--epochs", "2",
+                 "--variants", "transfer_penalty_free", "--threads", "1"]) == 0
+    for name in ("place_autoencoder", "place_transfer_penalty_free", "place_surface"):
+        assert (models / f"{name}.pt").is_file(), name
+    assert json.loads((models / "place_training.json").read_text())["epochs"] == 2
+    assert main(["evaluate", "place", "--data", str(data), "--models", str(models), "--out", str(ev)]) == 0
+    place = ev / "place"
+    rows = {r["model"]: r for r in csv.DictReader(open(place / "table1_placeability.csv"))}
+    assert set(rows) == {"heuristic baseline", "MDN + transfer + penalty + free-space means"}
+    free = rows["MDN + transfer + penalty + free-space means"]
+    assert 0.0 < float(free["MSE test"]) < 1.0 and float(free["NLL test"]) == float(free["NLL test"])
+    # The model keeps its kernel means clear of the objects on the surface, trained or not.
+    assert float(free["valid test"]) > 0.9
+    surface = list(csv.DictReader(open(place / "surface_accuracy.csv")))
+    assert surface and all(float(r["piece of furniture accuracy"]) >= float(r["surface accuracy"]) for r in surface)
+    for png in ("valid_rate_over_time.png", "surface_accuracy.png", "mdn_densities.png"):
+        assert (place / png).stat().st_size > 1000, png
