@@ -38,3 +38,15 @@ def test_train_and_evaluate_place(tiny_data):
     assert surface and all(float(r["piece of furniture accuracy"]) >= float(r["surface accuracy"]) for r in surface)
     for png in ("valid_rate_over_time.png", "surface_accuracy.png", "mdn_densities.png"):
         assert (place / png).stat().st_size > 1000, png
+
+
+def test_evaluate_motion_with_the_shipped_weights(tiny_data):
+    """The Table III evaluation runs every shipped model, the placeability one with the objects on
+    the surface, through to its tables."""
+    ev = tiny_data / "eval_motion"
+    assert main(["evaluate", "motion", "--data", str(tiny_data / "data"), "--out", str(ev), "--max-events", "2",
+                 "--threads", "1"]) == 0
+    rows = list(csv.DictReader(open(ev / "motion" / "table3_all.csv")))
+    names = {r["prediction"] for r in rows}
+    assert {"VRED", "ours (expected)", "oracle goal"} <= names
+    assert all(float(r["1500 ms"]) >= 0.0 for r in rows)

@@ -12,6 +12,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", type=Path, default=None, help="checkpoint folder (default: the shipped weights)")
     p.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for tables and plots")
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
+    p.add_argument("--max-events", type=int, default=None,
+                   help="motion: only the first N events of each held-out person (a quick check)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,6 +35,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         from ..motion.evaluate import evaluate_motion
 
-        evaluate_motion(args.data, models, out)
+        evaluate_motion(args.data, models, out, max_events=args.max_events)
     print(f"tables and plots in {out}")
     return 0

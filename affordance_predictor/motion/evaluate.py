@@ -22,7 +22,7 @@ import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from ..affordance.dataset import surface_table  # noqa: E402
+from ..affordance.dataset import others_table, surface_table  # noqa: E402
 from ..affordance.pipeline import dataset_scene, load_model  # noqa: E402
 from ..affordance.place import select_history  # noqa: E402
 from ..affordance.report import write_table  # noqa: E402
@@ -62,9 +62,10 @@ class AffordanceGoals:
         plane = plane_features(self.scene, surface, view.poses_at(frame), exclude=obj)
         otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
         radius = torch.tensor([self.scene.object(obj).footprint.bounding_radius])
+        others = torch.from_numpy(others_table(self.scene, surface, view.poses_at(frame), exclude=obj)[None])
         logits, mu, _ = self.place(select_history(torch.from_numpy(hist[None]).float(), carried=True), otype,
                                    self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]),
-                                   radius)
+                                   radius, others)
         w = torch.softmax(logits, -1)[0]
         # The wrist goal: where the wrist is when the carried object stands at the place point.
         wrist_minus_obj = view.links[frame, 9] - view.session.objects[obj][frame, :3]
