@@ -20,7 +20,7 @@ import torch
 from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
 from affordance_predictor.motion.frames import reference, to_local
-from affordance_predictor.motion.goal import GoalOptimizer
+from affordance_predictor.motion.goal import CONTROL_PROFILES, CONTROLS, GoalOptimizer
 from affordance_predictor.motion.pipeline import load_vred
 from affordance_predictor.resources import weights_dir
 
@@ -33,11 +33,13 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=1, help="Gauss-Newton linearisations of the fast path")
     parser.add_argument("--chord-steps", type=int, default=5, help="Newton-chord updates per linearisation")
+    parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
+                        help="weights of ||delta_t||^2 over the horizon (both solvers)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     model = load_vred(args.models / "motion_vred.pt")
     body = HumanBody.from_urdf()
-    opt = GoalOptimizer(model, body)
+    opt = GoalOptimizer(model, body, controls=args.controls)
     _, test = session_people(args.data)
     q = np.concatenate(list(load_20hz(args.data, test).values()))
     rng = np.random.default_rng(0)
@@ -75,7 +77,7 @@ def main() -> None:
     ref_t, fast_t, cold_t = np.array(ref_t) * 1e3, np.array(fast_t) * 1e3, np.array(cold_t) * 1e3
     ref_obj, fast_obj, cold_obj = np.array(ref_obj), np.array(fast_obj), np.array(cold_obj)
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
-          f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}")
+          f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}")
     print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")
     print(f"{'delta = 0 (no optimisation)':32s} {'':>8s} {'':>8s} {np.mean(zero_obj):15.5f}")
     print(f"{'reference L-BFGS (10 it, Wolfe)':32s} {np.percentile(ref_t, 50):8.1f} {np.percentile(ref_t, 99):8.1f} "

@@ -194,3 +194,27 @@ def test_goal_on_an_inner_step(shipped, history):
     for bad in (0, 31):
         with pytest.raises(ValueError, match="goal step"):
             opt.solve_fast(history, goal, step=bad)
+
+
+def test_ramp_controls_bend_the_prediction_late(shipped, history, reach):
+    """``controls="ramp"`` weighs ||delta_t||^2 by (T + 1) / 2t: the same total compliance as the
+    uniform weights, spent late in the horizon, where the network's own prediction is weakest."""
+    model, body = shipped
+    _, _, goal = reach
+    late_over_early = {}
+    for controls in ("uniform", "ramp"):
+        opt = GoalOptimizer(model, body, controls=controls)
+        assert float((1.0 / opt.weights).mean()) == pytest.approx(1.0)
+        fast = opt.solve_fast(history, goal)
+        early, late = (float(fast.delta[a:a + 10].norm()) for a in (0, 20))
+        late_over_early[controls] = late / early
+        for result in (fast, opt.solve_lbfgs(history, goal)):
+            with torch.no_grad():
+                w = opt.wrist(opt.rollout(opt._start(history), result.delta[None]))[0]
+            weighted = float(opt.alpha1 * (result.delta.square().sum(-1) * opt.weights).sum()
+                             + opt.alpha2 * (w - goal).square().sum())
+            assert result.objective == pytest.approx(weighted, rel=1e-3, abs=1e-6)
+    assert late_over_early["ramp"] > 2.0 * late_over_early["uniform"] and late_over_early["ramp"] > 1.5, \
+        late_over_early
+    with pytest.raises(ValueError, match="controls"):
+        GoalOptimizer(model, body, controls="late")
