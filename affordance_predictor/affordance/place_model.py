@@ -169,8 +169,10 @@ def free_space_means(mu: torch.Tensor, others: torch.Tensor, radius: torch.Tenso
     so the network learns with the move in place."""
     live = others[:, None, :, 2] > 0                                          # (B, 1, M)
     need = others[:, None, :, 2] + radius[:, None, None] + FREE_SPACE_MARGIN_M
+    # Only the columns that hold an object somewhere in the batch (padding is mostly at the end).
+    columns = torch.nonzero(live[:, 0].any(0))[:, 0].tolist()
     for _ in range(FREE_SPACE_PASSES):
-        for k in range(others.shape[1]):
+        for k in columns:
             centre = others[:, None, k, :2]                                  # (B, 1, 2)
             d = mu - centre
             n = torch.linalg.norm(d, dim=-1, keepdim=True).clamp_min(1e-6)
