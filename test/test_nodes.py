@@ -270,3 +270,36 @@ def test_shipped_bag_replayed_through_the_live_suite(graph):
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), "stamps follow the bag's time"
     assert min(stamps) > 1_600_000_000, "stamps come from the bag, not the test stream"
     assert all(len(m.points) == 30 and len(m.joint_names) == 66 for m in new)
+
+
+def test_predictor_parameters_are_checked_over_the_parameter_service(graph):
+    """What ``ros2 param set /predictor_node ...`` does: a bad value is refused with a reason, a
+    good one is taken (and the node goes on predicting)."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    probe = graph["probe"]
+    client = probe.create_client(SetParameters, "/predictor_node/set_parameters")
+    try:
+        assert client.wait_for_service(timeout_sec=20.0)
+
+        def set_param(name, string=None, double=None):
+            value = (ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=string) if string is not None
+                     else ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=double))
+            future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=value)]))
+            deadline = time.time() + 20
+            while not future.done() and time.time() < deadline:
+                time.sleep(0.05)
+            assert future.done(), f"no answer to setting {name}"
+            return future.result().results[0]
+
+        bad = set_param("controls", string="late")
+        assert not bad.successful and "ramp" in bad.reason and "uniform" in bad.reason
+        assert not set_param("solve_budget_ms", double=-1.0).successful
+        assert set_param("controls", string="uniform").successful
+        assert set_param("controls", string="ramp").successful
+        before = probe.count("/predicted_motion")
+        stream(graph, 2400, 3.0, t_offset=2.0e9)           # later stamps than every test before (and the bag)
+        assert probe.count("/predicted_motion") > before
+    finally:
+        probe.destroy_client(client)

@@ -23,7 +23,7 @@ from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.contact import goal_step, load_contact, time_to_contact
-from ..motion.goal import GoalOptimizer
+from ..motion.goal import CONTROLS, GoalOptimizer
 from ..motion.pipeline import load_vred
 from ..scene import Scene, cell_centres, plane_features
 from ..training import CheckpointError
@@ -245,12 +245,12 @@ class MotionPredictor:
     """
 
     def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = 1,
-                 contact_slack_s: float = CONTACT_SLACK_S):
+                 contact_slack_s: float = CONTACT_SLACK_S, controls: str = CONTROLS):
         self.vred = load_vred(require(models, "motion_vred.pt"))
         self.contact = load_contact(require(models, "motion_contact.pt"))
         self.contact_slack_s = contact_slack_s
         self.body = body
-        self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2)
+        self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2, controls)
         self.iterations = iterations
         #: Real-time budget of one goal solve (s); None (offline, the default) for no limit.
         self.budget_s: float | None = None
@@ -266,8 +266,8 @@ class MotionPredictor:
             self.step(q, None)
         self._delta = None
 
-    def rebuild(self, alpha1: float, alpha2: float) -> None:
-        self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2)
+    def rebuild(self, alpha1: float, alpha2: float, controls: str = CONTROLS) -> None:
+        self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2, controls)
 
     def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
                         carrying: bool) -> float:

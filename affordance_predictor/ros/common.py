@@ -17,6 +17,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_
 from sensor_msgs.msg import JointState
 
 from ..body import HumanBody
+from ..motion.goal import CONTROL_PROFILES
 from ..online.estimators import Kinematics, apply_scale
 from ..online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
 from ..resources import weights_dir
@@ -80,7 +81,7 @@ class MocapNode(Node):
         params = self.all_parameters()
         for pname, (default, description) in params.items():
             self.declare_parameter(pname, default, ParameterDescriptor(description=description))
-        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         torch.set_num_threads(max(1, int(self.param("threads"))))
         scene_file = self.param("scene_file") or None
         self.scene = load_scene(scene_file)
@@ -109,6 +110,22 @@ class MocapNode(Node):
     def param(self, name: str):
         return self.get_parameter(name).value
 
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """One callback: check every new value first, and apply them only when all are good (rclpy
+        calls the most recently added callback first, so a separate apply callback would run
+        before the checks)."""
+        result = self._check_parameters(params)
+        if result.successful:
+            try:
+                self._apply_parameters(params)
+            except Exception as exc:      # an exception here would leave the caller without an answer
+                self.get_logger().error(f"could not apply parameters: {exc}")
+                return SetParametersResult(successful=False, reason=f"could not apply: {exc}")
+        return result
+
+    def _apply_parameters(self, params) -> None:
+        """Act on checked new parameter values (nodes with live-tunable parameters override this)."""
+
     def _check_parameters(self, params) -> SetParametersResult:
         for p in params:
             if p.name in ("rate_hz", "history_s") and (not isinstance(p.value, (int, float)) or p.value <= 0):
@@ -117,6 +134,8 @@ class MocapNode(Node):
                 return SetParametersResult(successful=False, reason="solve_budget_ms must be >= 0 (0 = no budget)")
             if p.name in ("alpha1", "alpha2") and (not isinstance(p.value, (int, float)) or p.value < 0):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be >= 0")
+            if p.name == "controls" and p.value not in CONTROL_PROFILES:
+                return SetParametersResult(successful=False, reason=f"controls must be one of {CONTROL_PROFILES}")
             if p.name == "max_iterations" and (not isinstance(p.value, int) or p.value < 0):
                 return SetParametersResult(successful=False, reason="max_iterations must be an integer >= 0")
         return SetParametersResult(successful=True)

@@ -11,7 +11,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..body import KEY_JOINTS
-from ..motion.goal import ALPHA1, ALPHA2
+from ..motion.goal import ALPHA1, ALPHA2, CONTROLS
 from ..online.estimators import CONTACT_SLACK_S, MotionPredictor, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
@@ -25,6 +25,8 @@ class PredictorNode(MocapNode):
         "horizon_s": (1.5, "prediction horizon (s); the model predicts 30 steps of 50 ms"),
         "alpha1": (ALPHA1, "weight of ||delta||^2 (stay close to the network's prediction)"),
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
+        "controls": (CONTROLS, "weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the bend "
+                               "grows towards the goal) or uniform (the paper's ||delta||^2)"),
         "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
         "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
         "solve_budget_ms": (20.0, "time budget of one goal solve: the optimiser's updates stop after it and the "
@@ -38,7 +40,7 @@ class PredictorNode(MocapNode):
         super().__init__("predictor_node", **kwargs)
         self.predictor = MotionPredictor(self.body, self.models_dir, float(self.param("alpha1")),
                                          float(self.param("alpha2")), int(self.param("max_iterations")),
-                                         float(self.param("contact_slack_s")))
+                                         float(self.param("contact_slack_s")), str(self.param("controls")))
         # Before the output exists: whoever waits for /predicted_motion (the lock-step player)
         # then finds a node that is ready.
         self.predictor.warm_up(*warm_up_window(self.scene, self.body))
@@ -51,26 +53,23 @@ class PredictorNode(MocapNode):
             self.create_subscription(PointStamped, f"/affordance/{kind}/goal",
                                      lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
         self._last_input = None
-        self.add_on_set_parameters_callback(self._apply_parameters)
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
-                               f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}")
+                               f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}, controls={self.param('controls')}")
 
-    def _apply_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
+    def _apply_parameters(self, params) -> None:
         values = {p.name: p.value for p in params}
-        if "alpha1" in values or "alpha2" in values:
+        if {"alpha1", "alpha2", "controls"} & set(values):
             self.predictor.rebuild(float(values.get("alpha1", self.param("alpha1"))),
-                                   float(values.get("alpha2", self.param("alpha2"))))
+                                   float(values.get("alpha2", self.param("alpha2"))),
+                                   str(values.get("controls", self.param("controls"))))
         if "max_iterations" in values:
             self.predictor.iterations = int(values["max_iterations"])
         if "contact_slack_s" in values:
             self.predictor.contact_slack_s = float(values["contact_slack_s"])
         if "solve_budget_ms" in values:
             self._set_budget(float(values["solve_budget_ms"]))
-        return SetParametersResult(successful=True)
 
     def _set_budget(self, ms: float) -> None:
         """A real-time budget; on simulated time (lock-step replays wait for every answer) none."""
