@@ -56,7 +56,8 @@ class PredictorNode(MocapNode):
         self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
-                               f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}, controls={self.param('controls')}")
+                               f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}, "
+                               f"controls={self.param('controls')}")
 
     def _apply_parameters(self, params) -> None:
         values = {p.name: p.value for p in params}
