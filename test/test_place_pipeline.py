@@ -22,18 +22,20 @@ def tiny_data(tmp_path_factory):
 def test_train_and_evaluate_place(tiny_data):
     data, models, ev = tiny_data / "data", tiny_data / "models", tiny_data / "eval"
     assert main(["train", "place", "--data", str(data), "--out", str(models), "--epochs", "2",
-                 "--variants", "transfer_penalty_free", "--threads", "1"]) == 0
-    for name in ("place_autoencoder", "place_transfer_penalty_free", "place_surface"):
+                 "--variants", "transfer_penalty_free", "mlp_penalty_free", "--threads", "1"]) == 0
+    for name in ("place_autoencoder", "place_transfer_penalty_free", "place_mlp_penalty_free", "place_surface"):
         assert (models / f"{name}.pt").is_file(), name
     assert json.loads((models / "place_training.json").read_text())["epochs"] == 2
     assert main(["evaluate", "place", "--data", str(data), "--models", str(models), "--out", str(ev)]) == 0
     place = ev / "place"
     rows = {r["model"]: r for r in csv.DictReader(open(place / "table1_placeability.csv"))}
-    assert set(rows) == {"heuristic baseline", "MDN + transfer + penalty + free-space means"}
-    free = rows["MDN + transfer + penalty + free-space means"]
-    assert 0.0 < float(free["MSE test"]) < 1.0 and float(free["NLL test"]) == float(free["NLL test"])
-    # The model keeps its kernel means clear of the objects on the surface, trained or not.
-    assert float(free["valid test"]) > 0.9
+    free_models = {"MDN + transfer + penalty + free-space means", "MDN, no plane features + penalty + free-space means"}
+    assert set(rows) == {"heuristic baseline"} | free_models
+    for name in free_models:
+        free = rows[name]
+        assert 0.0 < float(free["MSE test"]) < 1.0 and float(free["NLL test"]) == float(free["NLL test"])
+        # The model keeps its kernel means clear of the objects on the surface, trained or not.
+        assert float(free["valid test"]) > 0.9, name
     surface = list(csv.DictReader(open(place / "surface_accuracy.csv")))
     assert surface and all(float(r["piece of furniture accuracy"]) >= float(r["surface accuracy"]) for r in surface)
     for png in ("valid_rate_over_time.png", "surface_accuracy.png", "mdn_densities.png"):

@@ -19,10 +19,11 @@ from .report import write_table  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
           "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
-          "transfer_penalty_free": "MDN + transfer + penalty + free-space means"}
+          "transfer_penalty_free": "MDN + transfer + penalty + free-space means",
+          "mlp_penalty_free": "MDN, no plane features + penalty + free-space means"}
 
 
-DEFAULT_VARIANT = "transfer_penalty_free"      # the placeability model the nodes load by default
+DEFAULT_VARIANT = "mlp_penalty_free"      # the placeability model the nodes load by default
 
 
 def furniture_of(scene) -> list[int]:

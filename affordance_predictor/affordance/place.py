@@ -22,6 +22,7 @@ VARIANTS = {
     "transfer_penalty": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT),
     # Beyond the paper: kernel means kept off the objects already on the surface.
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
+    "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
 }
 
 

@@ -15,7 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
     p.add_argument("--variants", nargs="+", default=None,
-                   help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free (default all); "
+                   help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free "
+                        "mlp_penalty_free (default all); "
                         "grasp: gaussian vmf (default both)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
     p.add_argument("--seed", type=int, default=0)

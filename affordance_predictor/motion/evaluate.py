@@ -39,7 +39,7 @@ from .pipeline import load_vred  # noqa: E402
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
         "oracle goal")
-PLACE_MODEL = "place_transfer_penalty_free.pt"
+PLACE_MODEL = "place_mlp_penalty_free.pt"
 GRASP_MODEL = "grasp_gaussian.pt"
 
 

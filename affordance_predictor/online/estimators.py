@@ -120,7 +120,7 @@ class PlaceEstimate:
 
 
 class PlaceEstimator:
-    def __init__(self, scene: Scene, models: Path, model_name: str = "place_transfer_penalty_free.pt",
+    def __init__(self, scene: Scene, models: Path, model_name: str = "place_mlp_penalty_free.pt",
                  point: str = "expected"):
         self.scene = scene
         self.mdn = load_model(require(models, model_name))

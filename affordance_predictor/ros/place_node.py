@@ -17,7 +17,7 @@ from .run import run_node
 
 class PlaceNode(MocapNode):
     PARAMETERS = {
-        "place_model": ("place_transfer_penalty_free.pt", "placeability checkpoint in models_dir"),
+        "place_model": ("place_mlp_penalty_free.pt", "placeability checkpoint in models_dir"),
         "point_estimate": ("expected", "goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)"),
     }
 
