@@ -14,7 +14,7 @@ import torch  # noqa: E402
 from .dataset import load_arrays, surface_table  # noqa: E402
 from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset  # noqa: E402
 from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
-from .place import VARIANTS, heuristic_baseline, place_tensors, predict, squared_error, valid  # noqa: E402
+from .place import DEFAULT_VARIANT, VARIANTS, heuristic_baseline, place_tensors, predict, squared_error, valid  # noqa: E402
 from .report import write_table  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
@@ -23,14 +23,11 @@ LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty":
           "mlp_penalty_free": "MDN, no plane features + penalty + free-space means"}
 
 
-DEFAULT_VARIANT = "mlp_penalty_free"      # the placeability model the nodes load by default
-
-
 def furniture_of(scene) -> list[int]:
     """An index per surface: surfaces with the same footprint (the levels of one shelf) share it."""
-    keys = [(round(float(s.center[0]), 3), round(float(s.center[1]), 3), round(float(s.yaw), 3), s.size)
-            for s in scene.surfaces]
-    return [sorted(set(keys), key=keys.index).index(k) for k in keys]
+    first: dict = {}
+    return [first.setdefault((round(float(s.center[0]), 3), round(float(s.center[1]), 3), round(float(s.yaw), 3),
+                              tuple(s.size)), len(first)) for s in scene.surfaces]
 
 
 def _by_tte(values: torch.Tensor, tte: torch.Tensor):

@@ -75,6 +75,7 @@ def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, con
 
 def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
                 resume: bool = False, log=print, surface_epochs: int | None = None) -> dict:
+    surface_epochs = surface_epochs or SURFACE_EPOCHS
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
     train_people, _ = people_of(arrays)
@@ -106,11 +107,11 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
     torch.manual_seed(seed)
     surfaces = torch.from_numpy(surface_table(scene))
     timings["surface"] = _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces),
-                                    train, val, surface_epochs or SURFACE_EPOCHS, seed, device,
+                                    train, val, surface_epochs, seed, device,
                                     out / "place_surface.pt", "place_surface",
                                     asdict(cfg), resume, log)["seconds"]
     (out / "place_training.json").write_text(json.dumps(
-        {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs or SURFACE_EPOCHS, "seed": seed},
+        {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs, "seed": seed},
         indent=1))
     return timings
 

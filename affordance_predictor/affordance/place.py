@@ -24,6 +24,9 @@ VARIANTS = {
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
     "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
 }
+#: The variant the nodes and the motion evaluation use (chosen on validation NLL), and its file.
+DEFAULT_VARIANT = "mlp_penalty_free"
+DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
 
 
 def variant_config(name: str, n_types: int) -> PlaceConfig:

@@ -24,7 +24,7 @@ from tqdm import tqdm  # noqa: E402
 
 from ..affordance.dataset import others_table, surface_table  # noqa: E402
 from ..affordance.pipeline import dataset_scene, load_model  # noqa: E402
-from ..affordance.place import select_history  # noqa: E402
+from ..affordance.place import DEFAULT_MODEL_FILE, select_history  # noqa: E402
 from ..affordance.report import write_table  # noqa: E402
 from ..body import KEY_JOINTS, HumanBody, TorchFK  # noqa: E402
 from ..data import find_sessions, load_session  # noqa: E402
@@ -39,7 +39,7 @@ from .pipeline import load_vred  # noqa: E402
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
         "oracle goal")
-PLACE_MODEL = "place_mlp_penalty_free.pt"
+PLACE_MODEL = DEFAULT_MODEL_FILE
 GRASP_MODEL = "grasp_gaussian.pt"
 
 
@@ -59,10 +59,11 @@ class AffordanceGoals:
         frames = view.window_frames(frame)
         hist = np.concatenate([view.links[frames], view.session.objects[obj][frames, None, :3]], 1)
         surface = self.scene.surfaces[surface_index]
-        plane = plane_features(self.scene, surface, view.poses_at(frame), exclude=obj)
+        poses = view.poses_at(frame)
+        plane = plane_features(self.scene, surface, poses, exclude=obj)
         otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
         radius = torch.tensor([self.scene.object(obj).footprint.bounding_radius])
-        others = torch.from_numpy(others_table(self.scene, surface, view.poses_at(frame), exclude=obj)[None])
+        others = torch.from_numpy(others_table(self.scene, surface, poses, exclude=obj)[None])
         logits, mu, _ = self.place(select_history(torch.from_numpy(hist[None]).float(), carried=True), otype,
                                    self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]),
                                    radius, others)

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from ..affordance.dataset import others_table, surface_table
 from ..affordance.densities import mdn_log_prob
 from ..affordance.pipeline import load_model
-from ..affordance.place import select_history
+from ..affordance.place import DEFAULT_MODEL_FILE, select_history
 from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
@@ -120,7 +120,7 @@ class PlaceEstimate:
 
 
 class PlaceEstimator:
-    def __init__(self, scene: Scene, models: Path, model_name: str = "place_mlp_penalty_free.pt",
+    def __init__(self, scene: Scene, models: Path, model_name: str = DEFAULT_MODEL_FILE,
                  point: str = "expected"):
         self.scene = scene
         self.mdn = load_model(require(models, model_name))

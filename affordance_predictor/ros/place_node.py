@@ -9,6 +9,7 @@ from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from ..affordance.place import DEFAULT_MODEL_FILE
 from ..online.estimators import PlaceEstimator, carried_object, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
 from .messages import occupancy_grid, point_cloud, point_stamped
@@ -17,7 +18,7 @@ from .run import run_node
 
 class PlaceNode(MocapNode):
     PARAMETERS = {
-        "place_model": ("place_mlp_penalty_free.pt", "placeability checkpoint in models_dir"),
+        "place_model": (DEFAULT_MODEL_FILE, "placeability checkpoint in models_dir"),
         "point_estimate": ("expected", "goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)"),
     }
 
