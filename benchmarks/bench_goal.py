@@ -20,7 +20,7 @@ import torch
 from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
 from affordance_predictor.motion.frames import reference, to_local
-from affordance_predictor.motion.goal import CONTROL_PROFILES, CONTROLS, GoalOptimizer
+from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, GoalOptimizer
 from affordance_predictor.motion.pipeline import load_vred
 from affordance_predictor.resources import weights_dir
 
@@ -31,8 +31,11 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=Path("data/default"))
     parser.add_argument("--cycles", type=int, default=200)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--iterations", type=int, default=1, help="Gauss-Newton linearisations of the fast path")
-    parser.add_argument("--chord-steps", type=int, default=5, help="Newton-chord updates per linearisation")
+    parser.add_argument("--iterations", type=int, default=ITERATIONS,
+                        help="most linearisations (adjoint passes) of the fast path")
+    parser.add_argument("--chord-steps", type=int, default=CHORD_STEPS, help="accepted updates per linearisation")
+    parser.add_argument("--budget-ms", type=float, default=0.0,
+                        help="time budget of each fast solve, as the predictor node's solve_budget_ms (0 = none)")
     parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
                         help="weights of ||delta_t||^2 over the horizon (both solvers)")
     args = parser.parse_args()
@@ -48,6 +51,8 @@ def main() -> None:
     starts = rng.choice(len(q) - HISTORY - HORIZON - run, size=max(1, args.cycles // run), replace=False)
     ref_t, fast_t, cold_t, ref_obj, fast_obj, cold_obj, zero_obj = [], [], [], [], [], [], []
     warmed_up = False
+    budget = args.budget_ms / 1e3 if args.budget_ms > 0 else None
+    cuts = 0
     for s0 in starts:
         prev = None
         for s in range(s0, s0 + run):
@@ -62,8 +67,11 @@ def main() -> None:
                 warmed_up = True
             a = opt.solve_lbfgs(hist, goal)
             warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
-            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps)
-            c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps)
+            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps,
+                               budget_s=budget)
+            c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps,
+                               budget_s=budget)
+            cuts += b.cut
             prev = b.delta
             ref_t.append(a.seconds)
             fast_t.append(b.seconds)
@@ -78,6 +86,8 @@ def main() -> None:
     ref_obj, fast_obj, cold_obj = np.array(ref_obj), np.array(fast_obj), np.array(cold_obj)
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
           f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}")
+    print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, "
+          f"budget {f'{args.budget_ms:g} ms' if budget else 'none'} (warm solves cut by it: {cuts})")
     print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")
     print(f"{'delta = 0 (no optimisation)':32s} {'':>8s} {'':>8s} {np.mean(zero_obj):15.5f}")
     print(f"{'reference L-BFGS (10 it, Wolfe)':32s} {np.percentile(ref_t, 50):8.1f} {np.percentile(ref_t, 99):8.1f} "
@@ -91,7 +101,7 @@ def main() -> None:
     ratio = fast_obj / np.maximum(ref_obj, 1e-12)
     print(f"speed-up (p50, warm): {np.percentile(ref_t, 50) / np.percentile(fast_t, 50):.1f}x; "
           f"warm fast/reference objective: mean {ratio.mean():.4f}, median {np.median(ratio):.4f}, "
-          f"fast <= 1.01 x reference in {np.mean(ratio <= 1.01) * 100:.0f} % of cycles")
+          f"fast <= 1.01 x reference in {np.mean(ratio <= 1.01) * 100:.1f} % of cycles (worst {ratio.max():.3f})")
 
 
 if __name__ == "__main__":

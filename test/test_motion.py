@@ -171,8 +171,8 @@ def test_time_budget_stops_the_updates(reach, history):
     free = opt.solve_fast(history, goal)
     cut = opt.solve_fast(history, goal, budget_s=0.0)
     assert not free.cut and cut.cut
-    # Only the linearisation ran (a forward and an adjoint pass); the result is the start.
-    assert cut.evaluations == 2 and torch.equal(cut.delta, torch.zeros(30, 66))
+    # Only the start was evaluated (one forward pass, no linearisation); the result is the start.
+    assert cut.evaluations == 1 and cut.iterations == 0 and torch.equal(cut.delta, torch.zeros(30, 66))
     assert free.objective < cut.objective
     assert opt.solve_fast(history, goal, budget_s=10.0).objective == free.objective
 

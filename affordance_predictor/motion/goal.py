@@ -16,15 +16,23 @@ Two solvers on the same objective:
 
 * ``solve_lbfgs``: the straightforward reference, ``torch.optim.LBFGS`` with strong-Wolfe line
   search over all of delta (T x 66), cold start.
-* ``solve_fast``: Gauss-Newton with Newton-chord updates. The goal term depends on delta only
-  through the 3-D wrist position, so w(delta) ~ w0 + G (delta - delta0) with G = dw/d delta
-  (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds the decoder's hand-written adjoint pass,
-  ``VRED.decode_jacobian``), and the regularised least squares has a closed form through a
-  3 x 3 system: delta = W^-1 G^T (alpha1/alpha2 I + G W^-1 G^T)^-1 (p* - w(delta_k) + G delta_k).
-  G is then reused for a few updates (one forward pass each), corrected after each by a
-  Broyden rank-one update from the wrist motion it produced; an update is kept only when it
-  lowers the true objective, and a rejected one is halved. Warm-starts from the previous
-  cycle's delta.
+* ``solve_fast``: Levenberg-Marquardt with the Gauss-Newton model of the wrist. The goal term
+  depends on delta only through the 3-D wrist position, so w(delta) ~ w_k + G (delta - delta_k)
+  with G = dw/d delta (3 x T*66: Pinocchio's wrist Jacobian at x_k seeds the decoder's
+  hand-written adjoint pass, ``VRED.adjoint``), and the damped least squares (damping
+  mu ||delta - delta_k||_W^2) has a closed form through a 3 x 3 system. G is reused for a few
+  updates (Newton-chord, one forward pass each), corrected after each by a Broyden rank-one
+  update from the wrist motion it produced. Each update tries two dampings in one batched
+  forward pass (a batch of two costs about 1.1 of one); an update is kept only when it lowers
+  the true objective, and the damping follows the ratio of actual to predicted decrease
+  (Nielsen's rule). The solve stops when a fresh linearisation predicts little left to gain.
+  Warm-starts from the previous cycle's delta, or from delta = 0 when that is better.
+
+  The damping matters: the network answers large bends nonlinearly, and the previous cycle's
+  controls often fit the next history badly (in the benchmark, their median objective on the
+  next history is about 250 x the median a solve ends at). Undamped steps from there overshoot; with only step halving, a fast path
+  of one linearisation and five chord updates ended within 1 % of the reference in 86 % of
+  the benchmark's cycles, this one in all of them (``benchmarks/bench_goal.py``).
 """
 
 from __future__ import annotations
@@ -41,6 +49,14 @@ ALPHA1 = 1.0
 ALPHA2 = 30.0
 CONTROL_PROFILES = ("uniform", "ramp")
 CONTROLS = "ramp"            # chosen on the training people, see above
+ITERATIONS = 4               # linearisations (adjoint passes) per fast solve, at most
+CHORD_STEPS = 2              # accepted updates per linearisation
+RTOL = 0.5                   # stop when a fresh linearisation predicts < RTOL x objective left
+MU_START = 0.1               # the fast path's first Levenberg-Marquardt damping (x alpha1)
+MU_MIN = 0.01                # its smallest damping after a rejected step
+MU_DOWN = 0.7                # the most it shrinks after a good step (Nielsen's rule, floored)
+MU_UP = 4.0                  # its first growth after a rejected step
+MU_MAX = 1e4                 # the damping at which it gives up a linearisation
 
 
 @dataclass
@@ -137,19 +153,28 @@ class GoalOptimizer:
         jac = self.body.jacobians(q, "rWrist")[0]
         return torch.from_numpy(w).float(), torch.from_numpy(jac).float()
 
-    def _evaluate(self, start, delta: torch.Tensor, goal: torch.Tensor, index: int):
-        with torch.no_grad():
-            future = self.rollout(start, delta[None], index + 1)[0]
-        w = self._wrist_and_jacobian(future[index])[0]
-        return float(self.objective(delta, w, goal)), future, w
+    def _evaluate(self, start, deltas: torch.Tensor, goal: torch.Tensor, index: int) -> list[tuple]:
+        """Objectives of B candidate controls (B, T, 66), from one batched taped unroll of k
+        steps (a batch of two costs little more than one): per candidate (objective, states
+        (k, 66), wrist, wrist Jacobian, tape)."""
+        h, last, vel = start
+        future, tapes = self.model.decode_taped(h, last, vel, deltas, index + 1)
+        out = []
+        for i in range(deltas.shape[0]):
+            w, jac = self._wrist_and_jacobian(future[i, index])
+            out.append((float(self.objective(deltas[i], w, goal)), future[i], w, jac, tapes[i]))
+        return out
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
-                   iterations: int = 1, chord_steps: int = 5, step: int | None = None,
-                   tol_m: float = 0.002, broyden: bool = True, budget_s: float | None = None) -> GoalResult:
-        """Gauss-Newton linearisations (a forward and an adjoint pass each), each followed by
-        up to ``chord_steps`` Newton-chord updates that reuse its Jacobian (a forward pass each);
-        an update is kept only if it lowers the objective; a further linearisation runs only
-        while the wrist is more than ``tol_m`` from the goal. Returns the best controls seen.
+                   iterations: int = ITERATIONS, chord_steps: int = CHORD_STEPS, step: int | None = None,
+                   rtol: float = RTOL,
+                   broyden: bool = True, budget_s: float | None = None) -> GoalResult:
+        """Levenberg-Marquardt on the exact objective, with the Gauss-Newton model of the
+        wrist: up to ``iterations`` linearisations (an adjoint pass each, at the best controls
+        so far), each used for ``chord_steps`` accepted updates (Newton-chord, Broyden-
+        corrected). Each update tries two dampings in one batched forward pass and keeps the
+        better if it lowers the objective. The solve stops when a fresh linearisation predicts
+        less than ``rtol`` of the objective left to gain. Returns the best controls seen.
 
         The goal depends only on the first k steps, so the passes unroll k steps; the full
         horizon is unrolled once at the end.
@@ -162,67 +187,89 @@ class GoalOptimizer:
         index = self._index(step)
         start = self._start(history)
         d = history.shape[-1]
-        delta = torch.zeros(self.horizon, d) if delta0 is None else delta0.clone()
-        evals = 0
         eye3 = torch.eye(3)
         ratio = self.alpha1 / self.alpha2
         w_inv = (1.0 / self.weights)[:, None].expand(self.horizon, d).reshape(-1)      # (T*66,)
-        best_obj, best_future, best_w = None, None, None
-        accepted = False
-        h, last, vel = start
-        for _ in range(iterations):
-            # G = dw/d delta = J_fk(x_k) dx_k/d delta. J_fk needs x_k, so the unroll runs once
-            # for it, and once more with the adjoint pass seeded by J's three rows.
-            future = self.rollout(start, delta[None], index + 1)[0] if best_obj is None else best_future
-            w0, jac = self._wrist_and_jacobian(future[index])
-            if best_obj is None:
-                best_obj = float(self.objective(delta, w0, goal))
-                best_future, best_w = future, w0
-                evals += 1
-            _, grad = self.model.decode_jacobian(h, last, vel, delta[None], index + 1, jac)
-            evals += 1
-            g = grad.reshape(3, -1)                                             # (3, T*66)
-            # Newton-chord updates with this G: each costs one forward pass; after each, a
-            # Broyden rank-one update makes G agree with the wrist motion it just observed.
-            # A step that does not lower the objective is halved (the linearisation overshot);
-            # every trial counts against ``chord_steps``.
-            improved, w_cur, scale = False, w0, 1.0
-            for _ in range(chord_steps):
-                if deadline is not None and time.perf_counter() > deadline:
-                    cut = True
-                    break
-                gw = g * w_inv
-                solve = torch.linalg.inv(ratio * eye3 + gw @ g.T)
-                b = goal - w_cur + g @ delta.reshape(-1)
-                trial = (gw.T @ (solve @ b)).reshape(self.horizon, d)
-                if scale < 1.0:
-                    trial = delta + scale * (trial - delta)
-                obj, fut, w = self._evaluate(start, trial, goal, index)
-                evals += 1
-                if obj >= best_obj:
-                    scale *= 0.5
-                    if scale < 0.25:
-                        break
-                    continue
-                scale = 1.0
-                if broyden:
-                    s = (trial - delta).reshape(-1)
-                    ss = float(s @ s)
-                    if ss > 0.0:
-                        g = g + torch.outer(w - w_cur - g @ s, s) / ss
-                delta, best_obj, best_future, best_w, w_cur, improved = trial, obj, fut, w, w, True
-            accepted = accepted or improved
-            if cut or not improved or float(torch.linalg.norm(best_w - goal)) <= tol_m:
+        w_full = self.weights[:, None].expand(self.horizon, d).reshape(-1)
+        # Start from the warm start or from delta = 0, whichever is better (one batched pass).
+        zero = torch.zeros(1, self.horizon, d)
+        starts = zero if delta0 is None else torch.stack([delta0, zero[0]])
+        firsts = self._evaluate(start, starts, goal, index)
+        pick = min(range(len(firsts)), key=lambda i: firsts[i][0])
+        delta = starts[pick].clone()
+        best_obj, best_future, best_w, best_jac, best_tape = firsts[pick]
+        evals, done, accepted, mu, nu = 1, 0, False, MU_START * self.alpha1, MU_UP
+        g, chords, fresh = None, 0, False
+        while True:
+            if deadline is not None and time.perf_counter() > deadline:
+                cut = True
                 break
+            if g is None:
+                # G = dw/d delta = J_fk(x_k) dx_k/d delta: the adjoint pass of the taped
+                # unroll at the best controls, seeded by the three rows of the wrist Jacobian.
+                g = self.model.adjoint(best_tape, best_jac).reshape(3, -1)      # (3, T*66)
+                evals += 1
+                done += 1
+                chords, fresh = 0, True
+            # Levenberg-Marquardt step on the linearised objective plus mu ||delta - delta_k||_W^2.
+            # With c = alpha1 + mu it is delta = (1 - alpha1/c) delta_k + (alpha2/c) W^-1 G^T lam,
+            # lam = (c/alpha2 I + G W^-1 G^T)^-1 (c/alpha2 (p* - w_k) + (alpha1/alpha2) G delta_k):
+            # a 3 x 3 system. mu = 0 is the Gauss-Newton step. Two dampings, mu and a larger one.
+            gw = g * w_inv
+            ggt = gw @ g.T
+            flat = delta.reshape(-1)
+            gd = g @ flat
+            mus = (mu, max(mu * MU_UP * MU_UP, MU_MIN * self.alpha1))
+            trials, predicted = [], []
+            for m in mus:
+                c = self.alpha1 + m
+                lam = torch.linalg.solve(c / self.alpha2 * eye3 + ggt, c / self.alpha2 * (goal - best_w) + ratio * gd)
+                trial = flat * (1.0 - self.alpha1 / c) + (self.alpha2 / c) * (gw.T @ lam)
+                predicted.append(best_obj - (self.alpha1 * float((trial * trial * w_full).sum())
+                                             + self.alpha2 * float(((goal - best_w - g @ (trial - flat)) ** 2).sum())))
+                trials.append(trial.reshape(self.horizon, d))
+            if fresh:
+                # The model at an exact linearisation says how much is left to gain: stop once
+                # that is under ``rtol`` of the objective.
+                fresh = False
+                if predicted[0] <= rtol * best_obj:
+                    break
+            results = self._evaluate(start, torch.stack(trials), goal, index)
+            evals += 1
+            pick = min(range(2), key=lambda i: results[i][0])
+            obj, fut, w, jac, tape = results[pick]
+            if obj >= best_obj:
+                # The linearisation overshot: more damping, a shorter step with the same G.
+                mu, nu = mus[1] * nu, 2.0 * nu
+                if mu > MU_MAX * self.alpha1:
+                    break
+                continue
+            # Damping from the ratio of the actual to the predicted decrease (Nielsen's rule).
+            rho = (best_obj - obj) / predicted[pick] if predicted[pick] > 0 else 1.0
+            mu, nu = mus[pick] * max(MU_DOWN, 1.0 - (2.0 * rho - 1.0) ** 3), MU_UP
+            step_ = (trials[pick] - delta).reshape(-1)
+            if broyden:
+                # Newton-chord: G is reused for the next step, corrected by a Broyden rank-one
+                # update so that it agrees with the wrist motion this step produced.
+                ss = float(step_ @ step_)
+                if ss > 0.0:
+                    g = g + torch.outer(w - best_w - g @ step_, step_) / ss
+            delta, best_obj, best_future, best_w, best_jac, best_tape = trials[pick], obj, fut, w, jac, tape
+            accepted = True
+            chords += 1
+            if chords >= chord_steps:
+                if done >= iterations:
+                    break
+                g = None
         if not accepted and delta0 is not None and not cut:
             # The warm start could not be improved on: its linearisation no longer fits (the
             # goal or the motion changed). Start again from delta = 0 and keep the better.
             left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, tol_m, broyden, left)
+            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, rtol, broyden, left)
             if cold.objective < best_obj:
-                return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, cold.iterations,
+                return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, done + cold.iterations,
                                   evals + cold.evaluations, time.perf_counter() - t0, cold.cut)
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
-        return GoalResult(delta, best_future, best_obj, best_w, iterations, evals, time.perf_counter() - t0, cut)
+        return GoalResult(delta, best_future, best_obj, best_w, done, evals, time.perf_counter() - t0, cut)

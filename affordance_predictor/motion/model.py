@@ -47,64 +47,74 @@ def _unroll_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: 
     return torch.stack(out, 1)
 
 
-def _unroll_jacobian_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: torch.Tensor, steps: int,
-                           seeds: torch.Tensor, w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor,
-                           w_hh: torch.Tensor, b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor
-                           ) -> Tuple[torch.Tensor, torch.Tensor]:
-    """One unroll of a single trajectory (h (1, H), pos/vel (1, d), delta (1, T, d)) for
-    ``steps`` steps, and the gradients of seeds_i . x_steps with respect to every control:
-    (states (1, steps, d), G (m, T, d)) for seeds (m, d). G is zero after ``steps``.
-
-    The backward pass is written out (the adjoint of the GRU cell) instead of taken by
-    autograd: the m seeds share one forward pass, and no graph is recorded."""
-    hidden = h.shape[1]
+def _unroll_taped_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: torch.Tensor, steps: int,
+                        w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
+                        b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor
+                        ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``_unroll`` (h (B, H), pos/vel (B, d), delta (B, T, d)) that also keeps what the adjoint
+    of each trajectory needs: states (B, steps, d), the cell inputs (B, steps, 2d) and the
+    hidden states entering each step (B, steps, H)."""
     w_ih = torch.cat([w_pos, w_vel], 1)
-    d = pos.shape[1]
+    xs: List[torch.Tensor] = []
     hs: List[torch.Tensor] = []
-    rs: List[torch.Tensor] = []
-    zs: List[torch.Tensor] = []
-    ns: List[torch.Tensor] = []
-    ghns: List[torch.Tensor] = []
     out: List[torch.Tensor] = []
     for t in range(steps):
-        gi = torch.addmm(b_ih, torch.cat([pos, vel], -1), w_ih.t())
-        gh = torch.addmm(b_hh, h, w_hh.t())
-        r = torch.sigmoid(gi[:, :hidden] + gh[:, :hidden])
-        z = torch.sigmoid(gi[:, hidden:2 * hidden] + gh[:, hidden:2 * hidden])
-        ghn = gh[:, 2 * hidden:]
-        n = torch.tanh(gi[:, 2 * hidden:] + r * ghn)
+        x = torch.cat([pos, vel], -1)
+        xs.append(x)
         hs.append(h)
-        rs.append(r)
-        zs.append(z)
-        ns.append(n)
-        ghns.append(ghn)
-        h = (1.0 - z) * n + z * h
+        h = torch.gru_cell(x, h, w_ih, w_hh, b_ih, b_hh)
         vel = torch.addmm(b_out, h, w_out.t()) + delta[:, t]
         pos = pos + vel
         out.append(pos)
+    return torch.stack(out, 1), torch.stack(xs, 1), torch.stack(hs, 1)
+
+
+def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, horizon: int, w_pos: torch.Tensor,
+                   w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor,
+                   w_out: torch.Tensor, b_out: torch.Tensor) -> torch.Tensor:
+    """The gradients of seeds_i . x_steps (seeds (m, d)) with respect to every control of the
+    taped unroll (``_unroll_taped``): G (m, horizon, d), zero after its ``steps`` steps.
+
+    The backward pass is written out (the adjoint of the GRU cell) instead of taken by
+    autograd: the m seeds share one pass, and no graph is recorded. The gate values are
+    recomputed from the tape for all steps at once and folded into per-step coefficients, so
+    the sequential loop is a few small operations per step."""
+    hidden = hp.shape[1]
+    steps = hp.shape[0]
+    d = w_out.shape[0]
+    w_ih = torch.cat([w_pos, w_vel], 1)
+    gi = torch.addmm(b_ih, xs, w_ih.t())
+    gh = torch.addmm(b_hh, hp, w_hh.t())
+    r = torch.sigmoid(gi[:, :hidden] + gh[:, :hidden])
+    z = torch.sigmoid(gi[:, hidden:2 * hidden] + gh[:, hidden:2 * hidden])
+    ghn = gh[:, 2 * hidden:]
+    n = torch.tanh(gi[:, 2 * hidden:] + r * ghn)
+    # h' = (1 - z) n + z h, n = tanh(gi_n + r gh_n). With a the adjoint of h', the adjoints of
+    # the gate pre-activations are a * c_n, a * c_r, a * c_z.
+    c_n = (1.0 - z) * (1.0 - n * n)
+    c_r = c_n * ghn * r * (1.0 - r)
+    c_z = (hp - n) * z * (1.0 - z)
+    c_gi = torch.cat([c_r, c_z, c_n], 1)                   # per step: d gi / d h' (diagonal)
+    c_gh = torch.cat([c_r, c_z, c_n * r], 1)               # per step: d gh / d h'
     m = seeds.shape[0]
-    grad = torch.zeros(m, delta.shape[1], d, dtype=seeds.dtype)
+    grads: List[torch.Tensor] = []
     a_pos = seeds.clone()                                  # adjoint of pos_{t+1}
     a_vel = torch.zeros(m, d, dtype=seeds.dtype)           # of vel_{t+1} through its later use
     a_h = torch.zeros(m, hidden, dtype=seeds.dtype)        # of h_{t+1} through its later use
     for t in range(steps - 1, -1, -1):
         a_v = a_vel + a_pos                                # pos_{t+1} = pos_t + vel_{t+1}
-        grad[:, t] = a_v                                   # vel_{t+1} = out(h_{t+1}) + delta_t
-        a_hn = a_h + a_v @ w_out                           # through the output layer
-        r, z, n, ghn, hp = rs[t], zs[t], ns[t], ghns[t], hs[t]
-        a_n = a_hn * (1.0 - z)
-        a_z = a_hn * (hp - n)
-        a_npre = a_n * (1.0 - n * n)
-        a_r = a_npre * ghn
-        a_rpre = a_r * r * (1.0 - r)
-        a_zpre = a_z * z * (1.0 - z)
-        a_gi = torch.cat([a_rpre, a_zpre, a_npre], 1)
-        a_gh = torch.cat([a_rpre, a_zpre, a_npre * r], 1)
-        a_x = a_gi @ w_ih
-        a_h = a_hn * z + a_gh @ w_hh
+        grads.append(a_v)                                  # vel_{t+1} = out(h_{t+1}) + delta_t
+        a_hn = torch.addmm(a_h, a_v, w_out)                # through the output layer
+        a3 = a_hn.repeat(1, 3)
+        a_x = (a3 * c_gi[t]) @ w_ih
+        a_h = torch.addmm(a_hn * z[t], a3 * c_gh[t], w_hh)
         a_pos = a_pos + a_x[:, :d]                         # x_t = [pos_t, vel_t]
         a_vel = a_x[:, d:]
-    return torch.stack(out, 1), grad
+    grads.reverse()
+    grad = torch.stack(grads, 1)
+    if steps < horizon:
+        grad = torch.cat([grad, torch.zeros(m, horizon - steps, d, dtype=seeds.dtype)], 1)
+    return grad
 
 
 def _script(fn):
@@ -119,7 +129,8 @@ def _script(fn):
 
 
 _unroll = _script(_unroll_eager)
-_unroll_jacobian = _script(_unroll_jacobian_eager)
+_unroll_taped = _script(_unroll_taped_eager)
+_adjoint = _script(_adjoint_eager)
 
 
 class VRED(nn.Module):
@@ -169,13 +180,31 @@ class VRED(nn.Module):
         return _unroll(h, last, last_vel, delta, steps, *self._folded())
 
     @torch.no_grad()
+    def decode_taped(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,
+                     steps: int) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor]]]:
+        """Unroll of B trajectories from one start (h (1, hidden), last/last_vel (1, 66), delta
+        (B, T, 66)): states (B, steps, 66) and, per trajectory, the tape ``adjoint`` needs."""
+        if delta.shape[1] < steps:
+            raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
+        b = delta.shape[0]
+        states, xs, hs = _unroll_taped(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps,
+                                       *self._folded())
+        return states, [(xs[i], hs[i]) for i in range(b)]
+
+    @torch.no_grad()
+    def adjoint(self, tape: tuple[torch.Tensor, torch.Tensor], seeds: torch.Tensor) -> torch.Tensor:
+        """d(seeds_i . x_steps)/d delta of one taped trajectory, for each row of seeds (m, 66): (m, T, 66)."""
+        return _adjoint(tape[0], tape[1], seeds, self.config.horizon, *self._folded())
+
     def decode_jacobian(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,
                         steps: int, seeds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """One unroll (batch 1) and d(seeds_i . x_steps)/d delta for each row of seeds (m, 66):
         states (1, steps, 66) and G (m, T, 66)."""
-        if delta.shape[1] < steps:
-            raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
-        return _unroll_jacobian(h, last, last_vel, delta, steps, seeds, *self._folded())
+        states, tapes = self.decode_taped(h, last, last_vel, delta, steps)
+        grad = self.adjoint(tapes[0], seeds)
+        if delta.shape[1] != self.config.horizon:
+            grad = grad[:, :delta.shape[1]]
+        return states, grad
 
     def forward(self, history: torch.Tensor, delta: torch.Tensor | None = None) -> torch.Tensor:
         """history (B, H, 66) -> future (B, horizon, 66)."""

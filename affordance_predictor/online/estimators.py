@@ -23,7 +23,7 @@ from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.contact import goal_step, load_contact, time_to_contact
-from ..motion.goal import CONTROLS, GoalOptimizer
+from ..motion.goal import CONTROLS, ITERATIONS, GoalOptimizer
 from ..motion.pipeline import load_vred
 from ..scene import Scene, cell_centres, plane_features
 from ..training import CheckpointError
@@ -244,7 +244,7 @@ class MotionPredictor:
     network's prediction unconditioned.
     """
 
-    def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = 1,
+    def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = ITERATIONS,
                  contact_slack_s: float = CONTACT_SLACK_S, controls: str = CONTROLS):
         self.vred = load_vred(require(models, "motion_vred.pt"))
         self.contact = load_contact(require(models, "motion_contact.pt"))

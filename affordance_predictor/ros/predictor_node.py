@@ -11,7 +11,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..body import KEY_JOINTS
-from ..motion.goal import ALPHA1, ALPHA2, CONTROLS
+from ..motion.goal import ALPHA1, ALPHA2, CONTROLS, ITERATIONS
 from ..online.estimators import CONTACT_SLACK_S, MotionPredictor, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
@@ -27,7 +27,8 @@ class PredictorNode(MocapNode):
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
         "controls": (CONTROLS, "weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the bend "
                                "grows towards the goal) or uniform (the paper's ||delta||^2)"),
-        "max_iterations": (1, "Gauss-Newton linearisations per cycle (0 = never condition on goals)"),
+        "max_iterations": (ITERATIONS, "most Gauss-Newton linearisations (adjoint passes) per cycle "
+                                       "(0 = never condition on goals)"),
         "goal_timeout_s": (0.5, "a goal older than this (by its stamp) is not used"),
         "solve_budget_ms": (20.0, "time budget of one goal solve: the optimiser's updates stop after it and the "
                                   "best controls so far are used (0 = no budget; not applied with use_sim_time)"),
