@@ -32,7 +32,7 @@ bench: $(STAMP)
 data: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/default --seed 0
 
-SHIPPED = place_mlp_penalty_free place_surface grasp_gaussian grasp_vmf grasp_object motion_vred motion_contact
+SHIPPED = place_mlp_penalty_free place_surface grasp_gaussian grasp_vmf grasp_object motion_vred motion_contact motion_stance
 weights: data
 	$(BIN)/affordance-predictor train grasp --data data/default --out models
 	$(BIN)/affordance-predictor train place --data data/default --out models

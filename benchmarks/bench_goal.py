@@ -34,6 +34,8 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=ITERATIONS,
                         help="most linearisations (adjoint passes) of the fast path")
     parser.add_argument("--chord-steps", type=int, default=CHORD_STEPS, help="accepted updates per linearisation")
+    parser.add_argument("--stance", action="store_true",
+                        help="also pull the base to its true position at 1.5 s (the stance term, alpha3)")
     parser.add_argument("--budget-ms", type=float, default=0.0,
                         help="time budget of each fast solve, as the predictor node's solve_budget_ms (0 = none)")
     parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
@@ -61,16 +63,17 @@ def main() -> None:
             local = to_local(w[None], r)[0]
             hist = torch.from_numpy(local[:HISTORY]).float()
             goal = opt.fk(torch.from_numpy(local[-1:]).float())[0, 0]       # the true wrist at 1.5 s
+            stance = torch.from_numpy(local[-1, :2]).float() if args.stance else None
             if not warmed_up:                                                # warm-up, not timed
-                opt.solve_lbfgs(hist, goal)
-                opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps)
+                opt.solve_lbfgs(hist, goal, stance=stance)
+                opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps, stance=stance)
                 warmed_up = True
-            a = opt.solve_lbfgs(hist, goal)
+            a = opt.solve_lbfgs(hist, goal, stance=stance)
             warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
             b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps,
-                               budget_s=budget)
+                               budget_s=budget, stance=stance)
             c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps,
-                               budget_s=budget)
+                               budget_s=budget, stance=stance)
             cuts += b.cut
             prev = b.delta
             ref_t.append(a.seconds)
@@ -79,13 +82,15 @@ def main() -> None:
             ref_obj.append(a.objective)
             fast_obj.append(b.objective)
             cold_obj.append(c.objective)
-            with torch.no_grad():
-                z = opt.wrist(opt.model(hist[None]))
-            zero_obj.append(float(opt.objective(torch.zeros(1, HORIZON, 66), z, goal[None])[0]))
+            zero = opt.predict(hist)[None]
+            target = opt._target(goal, stance)
+            res = opt._residual(zero, None, stance is not None)
+            zero_obj.append(float(opt.objective(torch.zeros(1, HORIZON, 66), res, target[None])[0]))
     ref_t, fast_t, cold_t = np.array(ref_t) * 1e3, np.array(fast_t) * 1e3, np.array(cold_t) * 1e3
     ref_obj, fast_obj, cold_obj = np.array(ref_obj), np.array(fast_obj), np.array(cold_obj)
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
-          f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}")
+          f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}, "
+          f"{'wrist goal and stance' if args.stance else 'wrist goal'}")
     print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, "
           f"budget {f'{args.budget_ms:g} ms' if budget else 'none'} (warm solves cut by it: {cuts})")
     print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")

@@ -76,4 +76,6 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     rows = {(x["prediction"], x["joints"]): x["1500 ms"] for x in r["before_contact"]}
     for part in ("9 key joints (sum)", "right wrist"):
         assert rows[("ours", part)] < rows[("VRED", part)], (part, rows)
-        assert rows[("oracle goal", part)] < rows[("ours", part)]
+    # The oracle knows the true wrist, so its wrist is better; it knows nothing of the stance,
+    # which "ours" also predicts, so its body need not be.
+    assert rows[("oracle goal", "right wrist")] < rows[("ours", "right wrist")]

@@ -172,6 +172,11 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
     assert names == {"place_node", "grasp_node", "predictor_node"}
     keys = {kv.key for d in got["/diagnostics"] for st in d.status for kv in st.values}
     assert {"cycle latency ms", "rejected messages", "skipped cycles", "input age s"} <= keys
+    # When the predictor conditions on a goal it also says where it expects the person to stand.
+    pred = [{kv.key: kv.value for kv in st.values} for d in got["/diagnostics"] for st in d.status
+            if st.name == "predictor_node"]
+    conditioned = [v for v in pred if v.get("goal", "none") != "none"]
+    assert conditioned and all(len(v["stance"].split(",")) == 2 for v in conditioned), pred[-3:]
 
 
 joint_states = st.builds(
@@ -296,6 +301,11 @@ def test_predictor_parameters_are_checked_over_the_parameter_service(graph):
         bad = set_param("controls", string="late")
         assert not bad.successful and "ramp" in bad.reason and "uniform" in bad.reason
         assert not set_param("solve_budget_ms", double=-1.0).successful
+        assert not set_param("alpha3", double=-1.0).successful
+        zero_goal_weight = set_param("alpha2", double=0.0)
+        assert not zero_goal_weight.successful and "alpha2" in zero_goal_weight.reason
+        assert set_param("alpha3", double=0.0).successful           # the wrist goal alone
+        assert set_param("alpha3", double=30.0).successful
         assert set_param("controls", string="uniform").successful
         assert set_param("controls", string="ramp").successful
         before = probe.count("/predicted_motion")

@@ -1,17 +1,17 @@
-"""``affordance-predictor train place|grasp|motion|contact``: train the models."""
+"""``affordance-predictor train place|grasp|motion|contact|stance``: train the models."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-TARGETS = ("place", "grasp", "motion", "contact")
+TARGETS = ("place", "grasp", "motion", "contact", "stance")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", choices=TARGETS,
-                   help="which models to train (motion: the VRED model and then the time-to-contact model; "
-                        "contact: only the latter)")
+                   help="which models to train (motion: the VRED model, then the time-to-contact and the "
+                        "stance models; contact, stance: only that one)")
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
     p.add_argument("--variants", nargs="+", default=None,
@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
                               args.resume)
     else:
         from ..motion.contact import CONTACT_EPOCHS, train_contact
+        from ..motion.stance import STANCE_EPOCHS, train_stance
 
         timings = {}
         if args.what == "motion":
@@ -54,7 +55,12 @@ def run(args: argparse.Namespace) -> int:
 
             timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS, args.seed, args.device,
                                    args.resume)
-        timings.update(train_contact(args.data, args.out, CONTACT_EPOCHS if args.what == "motion" else
-                                     (args.epochs or CONTACT_EPOCHS), args.seed, args.device, args.resume))
+        own = args.what != "motion"          # --epochs is for the model named, not for the ones after VRED
+        if args.what in ("motion", "contact"):
+            timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, args.seed,
+                                         args.device, args.resume))
+        if args.what in ("motion", "stance"):
+            timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, args.seed,
+                                        args.device, args.resume))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

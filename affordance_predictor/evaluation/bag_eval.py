@@ -126,7 +126,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
     kin = Kinematics(body)
     place, grasp = PlaceEstimator(scene, models), GraspEstimator(scene, models)
-    ours = MotionPredictor(body, models, alpha1, alpha2, contact_slack_s=contact_slack_s)
+    ours = MotionPredictor(body, models, alpha1, alpha2, contact_slack_s=contact_slack_s, scene=scene)
     plain = MotionPredictor(body, models, alpha1, alpha2)
     oracle = MotionPredictor(body, models, alpha1, alpha2)
     t, q = bag["t"], bag["q"]
@@ -170,20 +170,22 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
         elif poses:
             est_g = grasp.estimate(links, poses)
             goal = est_g.goal
-        step = None
+        step, stance = None, None
         if goal is not None:
             step = ours.goal_step(ours.time_to_contact(links, qw, goal, held is not None))
             if step is None:
                 goal = None                          # contact beyond the horizon, or happening now
+            else:
+                stance = ours.stance(links, qw, goal, held is not None)
         if k % stride and k not in before:
             if goal is not None:
-                ours.step(qw, goal, step)            # keep the warm start as the node does
+                ours.step(qw, goal, step, stance)    # keep the warm start as the node does
             continue
         future_t = newest + 0.05 * np.arange(1, 31)
         truth = q[_nearest(t, future_t)]
         wrist_true = body.positions(truth[-1:], fk_links)[0, 0]
         preds = {"zero velocity": np.repeat(qw[-1:], 30, 0), "VRED": plain.step(qw, None).future,
-                 "ours": ours.step(qw, goal, step).future if goal is not None else plain.step(qw, None).future,
+                 "ours": ours.step(qw, goal, step, stance).future if goal is not None else plain.step(qw, None).future,
                  "oracle goal": oracle.step(qw, wrist_true).future}
         tk = body.positions(truth, KEY_JOINTS)
         steps = np.array(HORIZONS_MS) // 50 - 1

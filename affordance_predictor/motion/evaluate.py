@@ -7,6 +7,11 @@ Gaussian grasp model for the true object while the hand is empty), and the oracl
 the true wrist position at the end of the horizon). "ours (predicted contact step)" is what
 the online predictor does: the goal goes on the step the time-to-contact model expects, and
 no goal is used when it expects the contact after the horizon (plus the slack).
+
+Beyond the paper, the "ours" rows also pull the base towards the stance model's prediction of
+where the person stands at contact (``stance.py``, from the predicted goal); "ours (wrist goal
+only)" is the paper's method with the same goal, and "oracle goal and stance" adds the true
+base at the end of the horizon to the oracle wrist goal.
 """
 
 from __future__ import annotations
@@ -33,12 +38,16 @@ from ..scene import plane_features  # noqa: E402
 from .data import HISTORY, HORIZON, STEP, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
 from .contact import goal_step, load_contact, time_to_contact  # noqa: E402
+from .stance import load_stance, predict_stance  # noqa: E402
 from .goal import GoalOptimizer  # noqa: E402
 from .pipeline import load_vred  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
-        "oracle goal")
+        "ours (wrist goal only)", "oracle goal", "oracle goal and stance")
+#: Rows whose solve also has a stance target (the others: the wrist goal alone).
+STANCE_ROWS = ("ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
+               "oracle goal and stance")
 PLACE_MODEL = DEFAULT_MODEL_FILE
 GRASP_MODEL = "grasp_gaussian.pt"
 
@@ -91,6 +100,7 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
     vred = load_vred(models / "motion_vred.pt")
     goals = AffordanceGoals(models, scene)
     contact = load_contact(models / "motion_contact.pt")
+    stance_model = load_stance(models / "motion_stance.pt")
     from ..online.estimators import CONTACT_SLACK_S
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     kinds, steps_used = [], []
@@ -128,7 +138,9 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
             else:
                 g = goals.grasp_goal(view, f0, e.obj)
                 goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
+            goal_world["ours (wrist goal only)"] = goal_world["ours (expected)"]
             goal_world["oracle goal"] = view.links[fut_frames[-1], 9]
+            goal_world["oracle goal and stance"] = goal_world["oracle goal"]
             tau = time_to_contact(contact, view.links[hist_frames], goal_world["ours (expected)"], hist_world[-1, 5],
                                   e.kind == "place")
             step = goal_step(tau, HORIZON, CONTACT_SLACK_S)
@@ -137,11 +149,18 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 preds["ours (predicted contact step)"] = preds["VRED"]
             else:
                 goal_world["ours (predicted contact step)"] = (goal_world["ours (expected)"], step)
+            ref_t = torch.from_numpy(ref).float()
             for row, gw in goal_world.items():
                 gw, k = gw if isinstance(gw, tuple) else (gw, None)
-                goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(),
-                                            torch.from_numpy(ref).float())[0]
-                preds[row] = optimizer.solve_fast(hist_local, goal_local, step=k).future.numpy()
+                goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(), ref_t)[0]
+                stance = None
+                if row == "oracle goal and stance":
+                    stance = torch.from_numpy(to_local(truth[-1:][None], ref)[0, 0, :2]).float()
+                elif row in STANCE_ROWS:
+                    b = predict_stance(stance_model, scene, view.links[hist_frames], gw, hist_world[-1, 5],
+                                       e.kind == "place")
+                    stance = point_to_local(torch.tensor([[b[0], b[1], 0.0]], dtype=torch.float32), ref_t)[0, :2]
+                preds[row] = optimizer.solve_fast(hist_local, goal_local, step=k, stance=stance).future.numpy()
             for row in ROWS:
                 p = preds[row]
                 world = p if row == "zero velocity" else to_world(p[None], ref)[0]

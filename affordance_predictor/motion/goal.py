@@ -47,6 +47,7 @@ from .model import VRED
 
 ALPHA1 = 1.0
 ALPHA2 = 30.0
+ALPHA3 = 30.0                # weight of the squared stance (base x, y) distance at the goal step
 CONTROL_PROFILES = ("uniform", "ramp")
 CONTROLS = "ramp"            # chosen on the training people, see above
 ITERATIONS = 4               # linearisations (adjoint passes) per fast solve, at most
@@ -55,8 +56,9 @@ RTOL = 0.5                   # stop when a fresh linearisation predicts < RTOL x
 MU_START = 0.1               # the fast path's first Levenberg-Marquardt damping (x alpha1)
 MU_MIN = 0.01                # its smallest damping after a rejected step
 MU_DOWN = 0.7                # the most it shrinks after a good step (Nielsen's rule, floored)
-MU_UP = 4.0                  # its first growth after a rejected step
-MU_MAX = 1e4                 # the damping at which it gives up a linearisation
+MU_UP = 4.0                  # the second damping of each update is MU_UP^2 x the first; after a
+                             # rejected update the first becomes MU_UP x that second one
+MU_MAX = 1e8                 # the damping at which it gives up a linearisation
 
 
 @dataclass
@@ -73,15 +75,19 @@ class GoalResult:
 
 class GoalOptimizer:
     def __init__(self, model: VRED, body, alpha1: float = ALPHA1, alpha2: float = ALPHA2,
-                 controls: str = CONTROLS):
+                 controls: str = CONTROLS, alpha3: float = ALPHA3):
         if controls not in CONTROL_PROFILES:
             raise ValueError(f"controls must be one of {CONTROL_PROFILES}, not {controls!r}")
+        if not alpha2 > 0 or alpha1 < 0 or alpha3 < 0:
+            raise ValueError(f"need alpha1 >= 0, alpha2 > 0, alpha3 >= 0; got {alpha1}, {alpha2}, {alpha3}")
         self.model = model.eval()
         for p in self.model.parameters():
             p.requires_grad_(False)
         self.body = body
         self.fk = TorchFK(body, ["rWrist"], dtype=torch.float32)
-        self.alpha1, self.alpha2 = alpha1, alpha2
+        self.alpha1, self.alpha2, self.alpha3 = alpha1, alpha2, alpha3
+        # The stance term rides on the wrist term's weight: alpha2 ||s (b_k - b*)||^2.
+        self._stance_scale = (alpha3 / alpha2) ** 0.5
         self.horizon = model.config.horizon
         self.controls = controls
         t = torch.arange(1, self.horizon + 1, dtype=torch.float32)
@@ -111,8 +117,24 @@ class GoalOptimizer:
         return self.fk(future[:, self._index(step)])[:, 0]     # (B, 3)
 
     def objective(self, delta: torch.Tensor, wrist: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """J for controls (..., T, 66) and the residual vector (..., m) against its target: the
+        wrist (m = 3), or the wrist and the scaled stance (m = 5, see ``_target``)."""
         return (self.alpha1 * ((delta ** 2).sum(-1) * self.weights).sum(-1)
                 + self.alpha2 * ((wrist - goal) ** 2).sum(-1))
+
+    def _target(self, goal: torch.Tensor, stance: torch.Tensor | None) -> torch.Tensor:
+        """The residual target: the wrist goal (3,), and with a stance b* (2,) also s b*, so that
+        alpha2 ||s (b_k - b*)||^2 = alpha3 ||b_k - b*||^2."""
+        if stance is None:
+            return goal
+        return torch.cat([goal, self._stance_scale * stance.to(goal.dtype)])
+
+    def _residual(self, future: torch.Tensor, step: int | None, stance: bool) -> torch.Tensor:
+        """(B, T, 66) -> the wrist at the goal step (B, 3), and with ``stance`` the scaled base x, y (B, 5)."""
+        w = self.wrist(future, step)
+        if not stance:
+            return w
+        return torch.cat([w, self._stance_scale * future[:, self._index(step), :2]], -1)
 
     @torch.no_grad()
     def predict(self, history: torch.Tensor) -> torch.Tensor:
@@ -121,8 +143,9 @@ class GoalOptimizer:
 
     # ------------------------------------------------------------------ reference
     def solve_lbfgs(self, history: torch.Tensor, goal: torch.Tensor, iterations: int = 10,
-                    step: int | None = None) -> GoalResult:
+                    step: int | None = None, stance: torch.Tensor | None = None) -> GoalResult:
         t0 = time.perf_counter()
+        target = self._target(goal, stance)
         start = self._start(history)
         delta = torch.zeros(1, self.horizon, history.shape[-1], requires_grad=True)
         opt = torch.optim.LBFGS([delta], lr=1.0, max_iter=iterations, line_search_fn="strong_wolfe")
@@ -132,26 +155,33 @@ class GoalOptimizer:
             nonlocal evals
             evals += 1
             opt.zero_grad()
-            loss = self.objective(delta, self.wrist(self.rollout(start, delta), step), goal[None])[0]
+            loss = self.objective(delta, self._residual(self.rollout(start, delta), step, stance is not None),
+                                  target[None])[0]
             loss.backward()
             return loss
 
         opt.step(closure)
         with torch.no_grad():
             future = self.rollout(start, delta)
-            wrist = self.wrist(future, step)
-            obj = float(self.objective(delta, wrist, goal[None])[0])
+            res = self._residual(future, step, stance is not None)
+            obj = float(self.objective(delta, res, target[None])[0])
+            wrist = res[:, :3]
         state = opt.state[opt._params[0]]
         return GoalResult(delta.detach()[0], future[0], obj, wrist[0], int(state.get("n_iter", 0)), evals,
                           time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ fast path
-    def _wrist_and_jacobian(self, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Pinocchio FK and translational Jacobian of the right wrist at one state (66,)."""
+    def _wrist_and_jacobian(self, state: torch.Tensor, stance: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pinocchio FK and translational Jacobian of the right wrist at one state (66,): (3,),
+        (3, 66); with ``stance`` also the scaled base x, y and their (constant) rows: (5,), (5, 66)."""
         q = state.detach().double().numpy()[None]
-        w = self.body.positions(q, ["rWrist"])[0, 0]
-        jac = self.body.jacobians(q, "rWrist")[0]
-        return torch.from_numpy(w).float(), torch.from_numpy(jac).float()
+        w = torch.from_numpy(self.body.positions(q, ["rWrist"])[0, 0]).float()
+        jac = torch.from_numpy(self.body.jacobians(q, "rWrist")[0]).float()
+        if not stance:
+            return w, jac
+        rows = torch.zeros(2, jac.shape[1])
+        rows[0, 0] = rows[1, 1] = self._stance_scale           # baseTransX, baseTransY
+        return torch.cat([w, self._stance_scale * state[:2].float()]), torch.cat([jac, rows])
 
     def _evaluate(self, start, deltas: torch.Tensor, goal: torch.Tensor, index: int) -> list[tuple]:
         """Objectives of B candidate controls (B, T, 66), from one batched taped unroll of k
@@ -161,14 +191,14 @@ class GoalOptimizer:
         future, tapes = self.model.decode_taped(h, last, vel, deltas, index + 1)
         out = []
         for i in range(deltas.shape[0]):
-            w, jac = self._wrist_and_jacobian(future[i, index])
+            w, jac = self._wrist_and_jacobian(future[i, index], goal.shape[0] > 3)
             out.append((float(self.objective(deltas[i], w, goal)), future[i], w, jac, tapes[i]))
         return out
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int = ITERATIONS, chord_steps: int = CHORD_STEPS, step: int | None = None,
-                   rtol: float = RTOL,
-                   broyden: bool = True, budget_s: float | None = None) -> GoalResult:
+                   rtol: float = RTOL, broyden: bool = True, budget_s: float | None = None,
+                   stance: torch.Tensor | None = None) -> GoalResult:
         """Levenberg-Marquardt on the exact objective, with the Gauss-Newton model of the
         wrist: up to ``iterations`` linearisations (an adjoint pass each, at the best controls
         so far), each used for ``chord_steps`` accepted updates (Newton-chord, Broyden-
@@ -180,25 +210,29 @@ class GoalOptimizer:
         horizon is unrolled once at the end.
 
         ``budget_s`` (the node's real-time budget; None offline) stops the updates once that
-        much time has passed since the call; the best controls so far are returned."""
+        much time has passed since the call; the best controls so far are returned.
+
+        ``stance`` (base x, y in the local frame, from ``stance.py``) adds alpha3 ||b_k - b*||^2:
+        where the body stands at the goal step, besides where the wrist is."""
         t0 = time.perf_counter()
         deadline = None if budget_s is None else t0 + budget_s
         cut = False
+        target = self._target(goal, stance)     # (3,) or, with a stance, (5,)
         index = self._index(step)
         start = self._start(history)
         d = history.shape[-1]
-        eye3 = torch.eye(3)
+        eye = torch.eye(target.shape[0])               # one row per residual coordinate
         ratio = self.alpha1 / self.alpha2
         w_inv = (1.0 / self.weights)[:, None].expand(self.horizon, d).reshape(-1)      # (T*66,)
         w_full = self.weights[:, None].expand(self.horizon, d).reshape(-1)
         # Start from the warm start or from delta = 0, whichever is better (one batched pass).
         zero = torch.zeros(1, self.horizon, d)
         starts = zero if delta0 is None else torch.stack([delta0, zero[0]])
-        firsts = self._evaluate(start, starts, goal, index)
+        firsts = self._evaluate(start, starts, target, index)
         pick = min(range(len(firsts)), key=lambda i: firsts[i][0])
         delta = starts[pick].clone()
         best_obj, best_future, best_w, best_jac, best_tape = firsts[pick]
-        evals, done, accepted, mu, nu = 1, 0, False, MU_START * self.alpha1, MU_UP
+        evals, done, accepted, mu = 1, 0, False, MU_START * self.alpha1
         g, chords, fresh = None, 0, False
         while True:
             if deadline is not None and time.perf_counter() > deadline:
@@ -206,15 +240,15 @@ class GoalOptimizer:
                 break
             if g is None:
                 # G = dw/d delta = J_fk(x_k) dx_k/d delta: the adjoint pass of the taped
-                # unroll at the best controls, seeded by the three rows of the wrist Jacobian.
-                g = self.model.adjoint(best_tape, best_jac).reshape(3, -1)      # (3, T*66)
+                # unroll at the best controls, seeded by the rows of the wrist (and stance) Jacobian.
+                g = self.model.adjoint(best_tape, best_jac).reshape(target.shape[0], -1)  # (m, T*66)
                 evals += 1
                 done += 1
                 chords, fresh = 0, True
             # Levenberg-Marquardt step on the linearised objective plus mu ||delta - delta_k||_W^2.
             # With c = alpha1 + mu it is delta = (1 - alpha1/c) delta_k + (alpha2/c) W^-1 G^T lam,
             # lam = (c/alpha2 I + G W^-1 G^T)^-1 (c/alpha2 (p* - w_k) + (alpha1/alpha2) G delta_k):
-            # a 3 x 3 system. mu = 0 is the Gauss-Newton step. Two dampings, mu and a larger one.
+            # an m x m system (m = 3, or 5 with a stance). mu = 0 is the Gauss-Newton step. Two dampings, mu and a larger one.
             gw = g * w_inv
             ggt = gw @ g.T
             flat = delta.reshape(-1)
@@ -223,10 +257,10 @@ class GoalOptimizer:
             trials, predicted = [], []
             for m in mus:
                 c = self.alpha1 + m
-                lam = torch.linalg.solve(c / self.alpha2 * eye3 + ggt, c / self.alpha2 * (goal - best_w) + ratio * gd)
+                lam = torch.linalg.solve(c / self.alpha2 * eye + ggt, c / self.alpha2 * (target - best_w) + ratio * gd)
                 trial = flat * (1.0 - self.alpha1 / c) + (self.alpha2 / c) * (gw.T @ lam)
                 predicted.append(best_obj - (self.alpha1 * float((trial * trial * w_full).sum())
-                                             + self.alpha2 * float(((goal - best_w - g @ (trial - flat)) ** 2).sum())))
+                                             + self.alpha2 * float(((target - best_w - g @ (trial - flat)) ** 2).sum())))
                 trials.append(trial.reshape(self.horizon, d))
             if fresh:
                 # The model at an exact linearisation says how much is left to gain: stop once
@@ -234,19 +268,19 @@ class GoalOptimizer:
                 fresh = False
                 if predicted[0] <= rtol * best_obj:
                     break
-            results = self._evaluate(start, torch.stack(trials), goal, index)
+            results = self._evaluate(start, torch.stack(trials), target, index)
             evals += 1
             pick = min(range(2), key=lambda i: results[i][0])
             obj, fut, w, jac, tape = results[pick]
             if obj >= best_obj:
                 # The linearisation overshot: more damping, a shorter step with the same G.
-                mu, nu = mus[1] * nu, 2.0 * nu
+                mu = mus[1] * MU_UP
                 if mu > MU_MAX * self.alpha1:
                     break
                 continue
             # Damping from the ratio of the actual to the predicted decrease (Nielsen's rule).
             rho = (best_obj - obj) / predicted[pick] if predicted[pick] > 0 else 1.0
-            mu, nu = mus[pick] * max(MU_DOWN, 1.0 - (2.0 * rho - 1.0) ** 3), MU_UP
+            mu = mus[pick] * max(MU_DOWN, 1.0 - (2.0 * rho - 1.0) ** 3)
             step_ = (trials[pick] - delta).reshape(-1)
             if broyden:
                 # Newton-chord: G is reused for the next step, corrected by a Broyden rank-one
@@ -265,11 +299,11 @@ class GoalOptimizer:
             # The warm start could not be improved on: its linearisation no longer fits (the
             # goal or the motion changed). Start again from delta = 0 and keep the better.
             left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, rtol, broyden, left)
+            cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, rtol, broyden, left, stance)
             if cold.objective < best_obj:
                 return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, done + cold.iterations,
                                   evals + cold.evaluations, time.perf_counter() - t0, cold.cut)
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
-        return GoalResult(delta, best_future, best_obj, best_w, done, evals, time.perf_counter() - t0, cut)
+        return GoalResult(delta, best_future, best_obj, best_w[:3], done, evals, time.perf_counter() - t0, cut)

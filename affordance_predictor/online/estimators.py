@@ -23,7 +23,8 @@ from ..body import HumanBody
 from ..data.windows import HISTORY_LINKS
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.contact import goal_step, load_contact, time_to_contact
-from ..motion.goal import CONTROLS, ITERATIONS, GoalOptimizer
+from ..motion.goal import ALPHA3, CONTROLS, ITERATIONS, GoalOptimizer
+from ..motion.stance import load_stance, predict_stance
 from ..motion.pipeline import load_vred
 from ..scene import Scene, cell_centres, plane_features
 from ..training import CheckpointError
@@ -245,12 +246,16 @@ class MotionPredictor:
     """
 
     def __init__(self, body: HumanBody, models: Path, alpha1: float, alpha2: float, iterations: int = ITERATIONS,
-                 contact_slack_s: float = CONTACT_SLACK_S, controls: str = CONTROLS):
+                 contact_slack_s: float = CONTACT_SLACK_S, controls: str = CONTROLS, alpha3: float = ALPHA3,
+                 scene=None):
         self.vred = load_vred(require(models, "motion_vred.pt"))
         self.contact = load_contact(require(models, "motion_contact.pt"))
         self.contact_slack_s = contact_slack_s
         self.body = body
-        self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2, controls)
+        self.optimizer = GoalOptimizer(self.vred, body, alpha1, alpha2, controls, alpha3)
+        #: The stance model needs the furniture: without a scene the goal is the wrist alone.
+        self.scene = scene
+        self.stance_model = load_stance(require(models, "motion_stance.pt")) if scene is not None else None
         self.iterations = iterations
         #: Real-time budget of one goal solve (s); None (offline, the default) for no limit.
         self.budget_s: float | None = None
@@ -261,13 +266,22 @@ class MotionPredictor:
         the warm start is cleared afterwards."""
         goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
         self.time_to_contact(links, q, goal, carrying=False)
+        stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
-            self.step(q, goal, self.optimizer.horizon)
+            self.step(q, goal, self.optimizer.horizon, stance)
             self.step(q, None)
         self._delta = None
 
-    def rebuild(self, alpha1: float, alpha2: float, controls: str = CONTROLS) -> None:
-        self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2, controls)
+    def rebuild(self, alpha1: float, alpha2: float, controls: str = CONTROLS, alpha3: float = ALPHA3) -> None:
+        self.optimizer = GoalOptimizer(self.vred, self.body, alpha1, alpha2, controls, alpha3)
+
+    def stance(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray, carrying: bool
+               ) -> np.ndarray | None:
+        """Where the base (x, y, world) will be when the hand reaches ``goal_world``; None without
+        a scene or with the stance term off (alpha3 = 0)."""
+        if self.stance_model is None or self.optimizer.alpha3 == 0:
+            return None
+        return predict_stance(self.stance_model, self.scene, links, goal_world, q_window[-1, 5], carrying)
 
     def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
                         carrying: bool) -> float:
@@ -278,9 +292,10 @@ class MotionPredictor:
         """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see ``contact.goal_step``)."""
         return goal_step(tau_s, self.optimizer.horizon, self.contact_slack_s)
 
-    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None
-             ) -> Prediction:
-        """One cycle; ``goal_step`` (1..T, default T) is the step the goal applies to."""
+    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
+             stance_world: np.ndarray | None = None) -> Prediction:
+        """One cycle; ``goal_step`` (1..T, default T) is the step the goal applies to, and
+        ``stance_world`` (base x, y at that step, from ``stance``) the base's target there."""
         ref = reference(q_window[-1:])
         hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
         if goal_world is None:
@@ -295,7 +310,12 @@ class MotionPredictor:
             # The previous controls, one step on (the last step repeated).
             warm = torch.cat([self._delta[1:], self._delta[-1:]])
         step = self.optimizer.horizon if goal_step is None else goal_step
-        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations, step=step, budget_s=self.budget_s)
+        stance = None
+        if stance_world is not None and self.optimizer.alpha3 > 0:
+            b = np.array([[stance_world[0], stance_world[1], 0.0]], dtype=np.float32)
+            stance = point_to_local(torch.from_numpy(b), torch.from_numpy(ref).float())[0, :2]
+        res = self.optimizer.solve_fast(hist, goal, warm, self.iterations, step=step, budget_s=self.budget_s,
+                                        stance=stance)
         self._delta = res.delta
         return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds, res.cut)

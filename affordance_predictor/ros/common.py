@@ -132,8 +132,10 @@ class MocapNode(Node):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be > 0")
             if p.name == "solve_budget_ms" and (not isinstance(p.value, (int, float)) or p.value < 0):
                 return SetParametersResult(successful=False, reason="solve_budget_ms must be >= 0 (0 = no budget)")
-            if p.name in ("alpha1", "alpha2") and (not isinstance(p.value, (int, float)) or p.value < 0):
+            if p.name in ("alpha1", "alpha3") and (not isinstance(p.value, (int, float)) or p.value < 0):
                 return SetParametersResult(successful=False, reason=f"{p.name} must be >= 0")
+            if p.name == "alpha2" and (not isinstance(p.value, (int, float)) or p.value <= 0):
+                return SetParametersResult(successful=False, reason="alpha2 must be > 0 (the goal's weight)")
             if p.name == "controls" and p.value not in CONTROL_PROFILES:
                 return SetParametersResult(successful=False, reason=f"controls must be one of {CONTROL_PROFILES}")
             if p.name == "max_iterations" and (not isinstance(p.value, int) or p.value < 0):

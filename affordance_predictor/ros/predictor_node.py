@@ -11,7 +11,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from ..body import KEY_JOINTS
-from ..motion.goal import ALPHA1, ALPHA2, CONTROLS, ITERATIONS
+from ..motion.goal import ALPHA1, ALPHA2, ALPHA3, CONTROLS, ITERATIONS
 from ..online.estimators import CONTACT_SLACK_S, MotionPredictor, warm_up_window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
@@ -24,7 +24,9 @@ class PredictorNode(MocapNode):
     PARAMETERS = {
         "horizon_s": (1.5, "prediction horizon (s); the model predicts 30 steps of 50 ms"),
         "alpha1": (ALPHA1, "weight of ||delta||^2 (stay close to the network's prediction)"),
-        "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the horizon"),
+        "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the goal step (> 0)"),
+        "alpha3": (ALPHA3, "weight of the squared distance of the base (x, y) from where the stance model expects "
+                           "the person to stand at the goal step (0 = the wrist goal alone, the paper's objective)"),
         "controls": (CONTROLS, "weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the bend "
                                "grows towards the goal) or uniform (the paper's ||delta||^2)"),
         "max_iterations": (ITERATIONS, "most Gauss-Newton linearisations (adjoint passes) per cycle "
@@ -41,7 +43,8 @@ class PredictorNode(MocapNode):
         super().__init__("predictor_node", **kwargs)
         self.predictor = MotionPredictor(self.body, self.models_dir, float(self.param("alpha1")),
                                          float(self.param("alpha2")), int(self.param("max_iterations")),
-                                         float(self.param("contact_slack_s")), str(self.param("controls")))
+                                         float(self.param("contact_slack_s")), str(self.param("controls")),
+                                         float(self.param("alpha3")), self.scene)
         # Before the output exists: whoever waits for /predicted_motion (the lock-step player)
         # then finds a node that is ready.
         self.predictor.warm_up(*warm_up_window(self.scene, self.body))
@@ -58,14 +61,16 @@ class PredictorNode(MocapNode):
                                        callback_group=self.cycle_group)
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
                                f"alpha1={self.param('alpha1')}, alpha2={self.param('alpha2')}, "
+                               f"alpha3={self.param('alpha3')}, "
                                f"controls={self.param('controls')}")
 
     def _apply_parameters(self, params) -> None:
         values = {p.name: p.value for p in params}
-        if {"alpha1", "alpha2", "controls"} & set(values):
+        if {"alpha1", "alpha2", "alpha3", "controls"} & set(values):
             self.predictor.rebuild(float(values.get("alpha1", self.param("alpha1"))),
                                    float(values.get("alpha2", self.param("alpha2"))),
-                                   str(values.get("controls", self.param("controls"))))
+                                   str(values.get("controls", self.param("controls"))),
+                                   float(values.get("alpha3", self.param("alpha3"))))
         if "max_iterations" in values:
             self.predictor.iterations = int(values["max_iterations"])
         if "contact_slack_s" in values:
@@ -106,14 +111,17 @@ class PredictorNode(MocapNode):
             return
         self._last_input = newest
         goal = self.current_goal(newest) if self.predictor.iterations > 0 else None
-        tau, step = None, None
+        tau, step, stance = None, None, None
         if goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = self.predictor.time_to_contact(links, q, goal[1], carrying=goal[0] == "place")
             step = self.predictor.goal_step(tau)
             if step is None:
                 goal = None
-        pred = self.predictor.step(q, None if goal is None else goal[1], step)
+            else:
+                # And where will the person stand then?
+                stance = self.predictor.stance(links, q, goal[1], carrying=goal[0] == "place")
+        pred = self.predictor.step(q, None if goal is None else goal[1], step, stance)
         self.budget_cuts += pred.cut
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(newest, header.stamp)
@@ -137,6 +145,8 @@ class PredictorNode(MocapNode):
                                           "goal": goal[0] if goal else "none",
                                           "time to contact s": "none" if tau is None else round(tau, 3),
                                           "goal step": step or 0,
+                                          "stance": "none" if stance is None else
+                                          f"{stance[0]:.2f}, {stance[1]:.2f}",
                                           "solves cut by the time budget": self.budget_cuts})
 
 
