@@ -20,7 +20,7 @@ import torch
 from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
 from affordance_predictor.motion.frames import reference, to_local
-from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, GoalOptimizer
+from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, RTOL, GoalOptimizer
 from affordance_predictor.motion.pipeline import load_vred
 from affordance_predictor.resources import weights_dir
 
@@ -34,6 +34,9 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=ITERATIONS,
                         help="most linearisations (adjoint passes) of the fast path")
     parser.add_argument("--chord-steps", type=int, default=CHORD_STEPS, help="accepted updates per linearisation")
+    parser.add_argument("--rtol", type=float, default=RTOL,
+                        help="the fast path stops when a fresh linearisation predicts less than this fraction "
+                             "of the objective left to gain")
     parser.add_argument("--stance", action="store_true",
                         help="also pull the base to its true position at 1.5 s (the stance term, alpha3)")
     parser.add_argument("--budget-ms", type=float, default=0.0,
@@ -66,13 +69,13 @@ def main() -> None:
             stance = torch.from_numpy(local[-1, :2]).float() if args.stance else None
             if not warmed_up:                                                # warm-up, not timed
                 opt.solve_lbfgs(hist, goal, stance=stance)
-                opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps, stance=stance)
+                opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol, stance=stance)
                 warmed_up = True
             a = opt.solve_lbfgs(hist, goal, stance=stance)
             warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
-            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps,
+            b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol,
                                budget_s=budget, stance=stance)
-            c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps,
+            c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol,
                                budget_s=budget, stance=stance)
             cuts += b.cut
             prev = b.delta
@@ -91,7 +94,7 @@ def main() -> None:
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
           f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}, "
           f"{'wrist goal and stance' if args.stance else 'wrist goal'}")
-    print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, "
+    print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, rtol {args.rtol:g}, "
           f"budget {f'{args.budget_ms:g} ms' if budget else 'none'} (warm solves cut by it: {cuts})")
     print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")
     print(f"{'delta = 0 (no optimisation)':32s} {'':>8s} {'':>8s} {np.mean(zero_obj):15.5f}")
