@@ -1,4 +1,4 @@
-"""``train place`` and ``evaluate place`` end to end on a tiny generated dataset."""
+"""``train place|motion`` and ``evaluate place|motion`` end to end on a tiny generated dataset."""
 
 from __future__ import annotations
 
@@ -50,5 +50,24 @@ def test_evaluate_motion_with_the_shipped_weights(tiny_data):
                  "--threads", "1"]) == 0
     rows = list(csv.DictReader(open(ev / "motion" / "table3_all.csv")))
     names = {r["prediction"] for r in rows}
-    assert {"VRED", "ours (expected)", "oracle goal"} <= names
+    assert {"VRED", "ours (expected)", "ours (wrist goal only)", "oracle goal", "oracle goal and stance"} <= names
     assert all(float(r["1500 ms"]) >= 0.0 for r in rows)
+
+
+def test_train_motion_trains_vred_contact_and_stance(tiny_data):
+    """``train motion`` trains VRED for ``--epochs`` and then the time-to-contact and stance models
+    for their own epochs; ``train stance`` takes ``--epochs`` for itself."""
+    data, models = tiny_data / "data", tiny_data / "motion_models"
+    assert main(["train", "motion", "--data", str(data), "--out", str(models), "--epochs", "1", "--threads", "1"]) == 0
+    from affordance_predictor.motion.contact import CONTACT_EPOCHS
+    from affordance_predictor.motion.stance import STANCE_EPOCHS, load_stance
+
+    assert json.loads((models / "motion_training.json").read_text())["epochs"] == 1
+    assert json.loads((models / "contact_training.json").read_text())["epochs"] == CONTACT_EPOCHS
+    stance = json.loads((models / "stance_training.json").read_text())
+    assert stance["epochs"] == STANCE_EPOCHS and stance["validation"]["true goal"]["mean"] < 0.3
+    load_stance(models / "motion_stance.pt")
+    again = tiny_data / "stance_only"
+    assert main(["train", "stance", "--data", str(data), "--out", str(again), "--epochs", "2", "--threads", "1"]) == 0
+    assert json.loads((again / "stance_training.json").read_text())["epochs"] == 2
+    assert not (again / "motion_vred.pt").exists() and not (again / "motion_contact.pt").exists()
