@@ -177,3 +177,15 @@ def test_zero_stance_weight_is_the_wrist_goal_alone(optimizer):
     assert torch.allclose(a.future, b.future, atol=1e-4)
     with pytest.raises(ValueError, match="alpha2 > 0"):
         GoalOptimizer(optimizer.model, optimizer.body, alpha2=0.0)
+
+
+def test_no_regulariser_still_terminates_and_reaches_the_goal(optimizer):
+    """alpha1 = 0 (allowed: only the goal counts) leaves the damping its own scale."""
+    history = _history()
+    with torch.no_grad():
+        w0 = optimizer.wrist(optimizer.predict(history)[None])[0]
+    goal = w0 + torch.tensor([0.1, -0.1, 0.05])
+    free = GoalOptimizer(optimizer.model, optimizer.body, alpha1=0.0)
+    result = free.solve_fast(history, goal)
+    assert torch.isfinite(result.delta).all()
+    assert float(torch.linalg.norm(result.wrist - goal)) < 0.1 * float(torch.linalg.norm(w0 - goal))

@@ -54,7 +54,7 @@ ITERATIONS = 4               # linearisations (adjoint passes) per fast solve, a
 CHORD_STEPS = 2              # accepted updates per linearisation
 RTOL = 0.5                   # stop when a fresh linearisation predicts < RTOL x objective left
 MU_START = 0.1               # the fast path's first Levenberg-Marquardt damping (x alpha1)
-MU_MIN = 0.01                # its smallest damping after a rejected step
+MU_MIN = 0.01                # the second damping of an update is at least this
 MU_DOWN = 0.7                # the most it shrinks after a good step (Nielsen's rule, floored)
 MU_UP = 4.0                  # the second damping of each update is MU_UP^2 x the first; after a
                              # rejected update the first becomes MU_UP x that second one
@@ -232,7 +232,9 @@ class GoalOptimizer:
         pick = min(range(len(firsts)), key=lambda i: firsts[i][0])
         delta = starts[pick].clone()
         best_obj, best_future, best_w, best_jac, best_tape = firsts[pick]
-        evals, done, accepted, mu = 1, 0, False, MU_START * self.alpha1
+        # The damping's scale: alpha1, the weight it adds to (1 when alpha1 = 0, no regulariser).
+        scale = self.alpha1 if self.alpha1 > 0 else 1.0
+        evals, done, accepted, mu = 1, 0, False, MU_START * scale
         g, chords, fresh = None, 0, False
         while True:
             if deadline is not None and time.perf_counter() > deadline:
@@ -253,7 +255,7 @@ class GoalOptimizer:
             ggt = gw @ g.T
             flat = delta.reshape(-1)
             gd = g @ flat
-            mus = (mu, max(mu * MU_UP * MU_UP, MU_MIN * self.alpha1))
+            mus = (mu, max(mu * MU_UP * MU_UP, MU_MIN * scale))
             trials, predicted = [], []
             for m in mus:
                 c = self.alpha1 + m
@@ -275,7 +277,7 @@ class GoalOptimizer:
             if obj >= best_obj:
                 # The linearisation overshot: more damping, a shorter step with the same G.
                 mu = mus[1] * MU_UP
-                if mu > MU_MAX * self.alpha1:
+                if mu > MU_MAX * scale:
                     break
                 continue
             # Damping from the ratio of the actual to the predicted decrease (Nielsen's rule).
