@@ -139,22 +139,39 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0)
             "event": np.asarray(event_id, np.int64)}
 
 
-def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
+def training_views(data: Path, people):
+    """(person, view, scene) for each session of ``people`` in a dataset folder."""
     from ..affordance.pipeline import dataset_scene
+    from ..body import HumanBody
 
     scene = dataset_scene(data)
-    out = {}
     for person, take in find_sessions(data):
         if person in people:
-            from ..body import HumanBody
-
             body = HumanBody.from_urdf()
             view = SessionView.build(load_session(data, person, take, joint_names=body.joint_names), scene, body)
-            out[person] = contact_samples(view)
-    return out
+            yield person, view, scene
 
 
-def _tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
+    return {person: contact_samples(view) for person, view, _ in training_views(data, people)}
+
+
+def split_by_event(per_person: dict[int, dict[str, np.ndarray]], seed: int
+                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Training and validation samples: 1/8 of each person's events (all their samples) validate."""
+    tr, va = [], []
+    rng = np.random.default_rng(seed)
+    for arrays in per_person.values():
+        events = np.unique(arrays["event"])
+        held = rng.choice(events, size=max(1, len(events) // 8), replace=False)
+        is_val = np.isin(arrays["event"], held)
+        tr.append({k: v[~is_val] for k, v in arrays.items()})
+        va.append({k: v[is_val] for k, v in arrays.items()})
+    return ({k: np.concatenate([a[k] for a in tr]) for k in tr[0]},
+            {k: np.concatenate([a[k] for a in va]) for k in va[0]})
+
+
+def sample_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
     return {k: torch.from_numpy(v) for k, v in arrays.items() if k != "event"}
 
 
@@ -172,7 +189,7 @@ def contact_loss(model: ContactTimeNet, batch: dict):
 def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list[dict]:
     """Mean absolute error (s) of the capped time to contact, by true time to contact."""
     model.eval()
-    t = _tensors(arrays)
+    t = sample_tensors(arrays)
     pred = model(t["hist"], t["goal"], t["yaw"], t["carrying"]).numpy()
     tau = arrays["tau"]
     capped = np.minimum(tau, model.config.cap_s)
@@ -196,17 +213,7 @@ def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list
 def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int = 0, device: str = "cpu",
                   resume: bool = False, log=print) -> dict:
     train_people, _ = session_people(data)
-    per_person = load_contact_samples(data, train_people)
-    tr, va = [], []
-    rng = np.random.default_rng(seed)
-    for person, arrays in per_person.items():
-        events = np.unique(arrays["event"])
-        held = rng.choice(events, size=max(1, len(events) // 8), replace=False)
-        is_val = np.isin(arrays["event"], held)
-        tr.append({k: v[~is_val] for k, v in arrays.items()})
-        va.append({k: v[is_val] for k, v in arrays.items()})
-    train = {k: np.concatenate([a[k] for a in tr]) for k in tr[0]}
-    val = {k: np.concatenate([a[k] for a in va]) for k in va[0]}
+    train, val = split_by_event(load_contact_samples(data, train_people), seed)
     log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
         f"(people {train_people})")
     cfg = ContactConfig()
@@ -215,7 +222,7 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     out.mkdir(parents=True, exist_ok=True)
     path = out / "motion_contact.pt"
     tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
-    result = fit(model, contact_loss, _tensors(train), _tensors(val), tcfg,
+    result = fit(model, contact_loss, sample_tensors(train), sample_tensors(val), tcfg,
                  checkpoint=path.with_name("motion_contact.state.pt"), kind="motion_contact",
                  model_config=asdict(cfg), resume=resume)
     save_checkpoint(path, "motion_contact", asdict(cfg), model.state_dict(), train_config=asdict(tcfg),

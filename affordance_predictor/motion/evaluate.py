@@ -150,6 +150,7 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
             else:
                 goal_world["ours (predicted contact step)"] = (goal_world["ours (expected)"], step)
             ref_t = torch.from_numpy(ref).float()
+            stances = {}
             for row, gw in goal_world.items():
                 gw, k = gw if isinstance(gw, tuple) else (gw, None)
                 goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(), ref_t)[0]
@@ -157,9 +158,13 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 if row == "oracle goal and stance":
                     stance = torch.from_numpy(to_local(truth[-1:][None], ref)[0, 0, :2]).float()
                 elif row in STANCE_ROWS:
-                    b = predict_stance(stance_model, scene, view.links[hist_frames], gw, hist_world[-1, 5],
-                                       e.kind == "place")
-                    stance = point_to_local(torch.tensor([[b[0], b[1], 0.0]], dtype=torch.float32), ref_t)[0, :2]
+                    key = np.asarray(gw).tobytes()          # rows that share a goal share its stance
+                    if key not in stances:
+                        b = predict_stance(stance_model, scene, view.links[hist_frames], gw, hist_world[-1, 5],
+                                           e.kind == "place")
+                        stances[key] = point_to_local(torch.tensor([[b[0], b[1], 0.0]], dtype=torch.float32),
+                                                      ref_t)[0, :2]
+                    stance = stances[key]
                 preds[row] = optimizer.solve_fast(hist_local, goal_local, step=k, stance=stance).future.numpy()
             for row in ROWS:
                 p = preds[row]

@@ -33,11 +33,11 @@ from torch import nn
 
 from ..affordance.frames import history_dim, history_features
 from ..affordance.place import select_history
-from ..data import find_sessions, load_session
 from ..data.windows import SessionView
 from ..scene.model import Scene
 from ..training import TrainConfig, fit, load_trained, save_checkpoint
-from .contact import GOAL_JITTER_M, SAMPLE_EVERY, WRIST, goal_frame
+from .contact import (GOAL_JITTER_M, SAMPLE_EVERY, WRIST, goal_frame, sample_tensors, split_by_event,
+                      training_views)
 from .data import session_people
 
 STANCE_EPOCHS = 40
@@ -137,17 +137,7 @@ def stance_samples(view: SessionView, scene: Scene, every: int = SAMPLE_EVERY) -
 
 
 def load_stance_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
-    from ..affordance.pipeline import dataset_scene
-    from ..body import HumanBody
-
-    scene = dataset_scene(data)
-    out = {}
-    for person, take in find_sessions(data):
-        if person in people:
-            body = HumanBody.from_urdf()
-            view = SessionView.build(load_session(data, person, take, joint_names=body.joint_names), scene, body)
-            out[person] = stance_samples(view, scene)
-    return out
+    return {person: stance_samples(view, scene) for person, view, scene in training_views(data, people)}
 
 
 def stance_loss_for(scene: Scene):
@@ -167,7 +157,7 @@ def stance_loss_for(scene: Scene):
 
 
 def _tensors(arrays: dict[str, np.ndarray], scene: Scene) -> dict[str, torch.Tensor]:
-    t = {k: torch.from_numpy(v) for k, v in arrays.items() if k != "event"}
+    t = sample_tensors(arrays)
     t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))
     return t
 
@@ -195,17 +185,7 @@ def train_stance(data: Path, out: Path, epochs: int = STANCE_EPOCHS, seed: int =
 
     scene = dataset_scene(data)
     train_people, _ = session_people(data)
-    per_person = load_stance_samples(data, train_people)
-    tr, va = [], []
-    rng = np.random.default_rng(seed)
-    for person, arrays in per_person.items():
-        events = np.unique(arrays["event"])
-        held = rng.choice(events, size=max(1, len(events) // 8), replace=False)
-        is_val = np.isin(arrays["event"], held)
-        tr.append({k: v[~is_val] for k, v in arrays.items()})
-        va.append({k: v[is_val] for k, v in arrays.items()})
-    train = {k: np.concatenate([a[k] for a in tr]) for k in tr[0]}
-    val = {k: np.concatenate([a[k] for a in va]) for k in va[0]}
+    train, val = split_by_event(load_stance_samples(data, train_people), seed)
     log(f"stance: {len(train['base'])} training / {len(val['base'])} validation samples (people {train_people})")
     cfg = StanceConfig()
     torch.manual_seed(seed)
