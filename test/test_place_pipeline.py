@@ -71,3 +71,24 @@ def test_train_motion_trains_vred_contact_and_stance(tiny_data):
     assert main(["train", "stance", "--data", str(data), "--out", str(again), "--epochs", "2", "--threads", "1"]) == 0
     assert json.loads((again / "stance_training.json").read_text())["epochs"] == 2
     assert not (again / "motion_vred.pt").exists() and not (again / "motion_contact.pt").exists()
+
+
+def test_place_training_is_reproducible_whatever_ran_before(tiny_data):
+    """The same seed gives the same weights bit for bit, the map autoencoder's included, even when
+    the process's random state differs before training starts."""
+    import torch
+
+    from affordance_predictor.affordance.pipeline import train_place
+
+    weights = []
+    for i, before in enumerate((1, 2)):
+        torch.manual_seed(before)
+        torch.rand(7)
+        out = tiny_data / f"repro_{i}"
+        train_place(tiny_data / "data", out, ["transfer_penalty"], epochs=1, surface_epochs=1, log=lambda *a: None)
+        weights.append({name: torch.load(out / f"{name}.pt", weights_only=True)["state_dict"]
+                        for name in ("place_autoencoder", "place_transfer_penalty", "place_surface")})
+    for name, state in weights[0].items():
+        other = weights[1][name]
+        assert state.keys() == other.keys()
+        assert all(torch.equal(state[k], other[k]) for k in state), name

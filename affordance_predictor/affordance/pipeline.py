@@ -88,8 +88,8 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
     autoencoder = None
     if any(VARIANTS[v].plane == "transfer" for v in variants):
         cfg = AutoencoderConfig(n_types=n_types)
+        torch.manual_seed(seed)               # before the build, so the initial weights are seeded too
         autoencoder = build_place_model("place_autoencoder", asdict(cfg))
-        torch.manual_seed(seed)
         # The maps do not change while one object is carried: one sample per placement event.
         timings["autoencoder"] = _train_one(autoencoder, ae_loss, _one_per_event(train, tr_a),
                                             _one_per_event(val, va_a), AE_EPOCHS, seed, device,
