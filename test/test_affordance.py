@@ -249,3 +249,18 @@ def test_training_resumes(tmp_path):
     r = fit(m1, mdn_loss, batch, None, TrainConfig(epochs=4, batch_size=16), checkpoint=ckpt, kind="place_mdn",
             resume=True, progress=False)
     assert [h["epoch"] for h in r["history"]] == [1, 2, 3, 4]
+
+
+def test_calibration_error():
+    from affordance_predictor.affordance.evaluate import calibration_error
+
+    # Ten predictions at confidence 0.7, seven of them right: calibrated.
+    prob = torch.tensor([[0.7, 0.3]] * 10)
+    truth = torch.tensor([0] * 7 + [1] * 3)
+    assert calibration_error(prob, truth) == pytest.approx(0.0, abs=1e-6)
+    # Half at 0.9 and half right (off by 0.4), half at 0.6 and all right (off by 0.4): 0.4.
+    prob = torch.tensor([[0.9, 0.1]] * 4 + [[0.4, 0.6]] * 4)
+    truth = torch.tensor([0, 0, 1, 1, 1, 1, 1, 1])
+    assert calibration_error(prob, truth) == pytest.approx(0.4, abs=1e-6)
+    # Confidence 1.0 falls in the top bin.
+    assert calibration_error(torch.tensor([[1.0, 0.0]]), torch.tensor([1])) == pytest.approx(1.0)

@@ -1,4 +1,4 @@
-"""``train place|motion`` and ``evaluate place|motion`` end to end on a tiny generated dataset."""
+"""``train place|grasp|motion`` and ``evaluate place|grasp|motion`` end to end on a tiny generated dataset."""
 
 from __future__ import annotations
 
@@ -38,6 +38,9 @@ def test_train_and_evaluate_place(tiny_data):
         assert float(free["valid test"]) > 0.9, name
     surface = list(csv.DictReader(open(place / "surface_accuracy.csv")))
     assert surface and all(float(r["piece of furniture accuracy"]) >= float(r["surface accuracy"]) for r in surface)
+    # The most likely surface's probability is at least the true one's, and at least 1/7 (seven surfaces).
+    assert all(1.0 >= float(r["mean confidence"]) >= float(r["mean probability of the true surface"]) >= 0.0
+               and float(r["mean confidence"]) >= 1 / 7 - 1e-6 for r in surface)
     for png in ("valid_rate_over_time.png", "surface_accuracy.png", "mdn_densities.png"):
         assert (place / png).stat().st_size > 1000, png
 
@@ -92,3 +95,18 @@ def test_place_training_is_reproducible_whatever_ran_before(tiny_data):
         other = weights[1][name]
         assert state.keys() == other.keys()
         assert all(torch.equal(state[k], other[k]) for k in state), name
+
+
+def test_train_and_evaluate_grasp(tiny_data):
+    data, models, ev = tiny_data / "data", tiny_data / "grasp_models", tiny_data / "eval_grasp"
+    assert main(["train", "grasp", "--data", str(data), "--out", str(models), "--epochs", "2", "--threads", "1"]) == 0
+    for name in ("grasp_gaussian", "grasp_vmf", "grasp_object"):
+        assert (models / f"{name}.pt").is_file(), name
+    assert main(["evaluate", "grasp", "--data", str(data), "--models", str(models), "--out", str(ev)]) == 0
+    rows = {r["model"]: r for r in csv.DictReader(open(ev / "grasp" / "table2_graspability.csv"))}
+    assert set(rows) == {"baseline (mean distance per type and surface)", "Gaussian", "von Mises-Fisher"}
+    for name, row in rows.items():
+        assert 0.0 < float(row["MSE test"]) < 1.0, name
+    objects = list(csv.DictReader(open(ev / "grasp" / "object_accuracy.csv")))
+    assert objects and all(0.0 <= float(r["object accuracy"]) <= 1.0 and 0.0 < float(r["mean confidence"]) <= 1.0
+                           for r in objects)

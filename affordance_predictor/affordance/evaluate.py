@@ -30,6 +30,20 @@ def furniture_of(scene) -> list[int]:
                               tuple(s.size)), len(first)) for s in scene.surfaces]
 
 
+def calibration_error(prob: torch.Tensor, truth: torch.Tensor, bins: int = 10) -> float:
+    """Expected calibration error of categorical predictions prob (N, C) against labels (N,):
+    the mean over confidence bins of |accuracy - confidence|, weighted by the bin's share."""
+    conf, pred = prob.max(-1)
+    right = (pred == truth).float()
+    which = torch.clamp((conf * bins).long(), max=bins - 1)
+    err = torch.zeros(())
+    for b in range(bins):
+        m = which == b
+        if m.any():
+            err = err + m.float().mean() * (right[m].mean() - conf[m].mean()).abs()
+    return float(err)
+
+
 def _by_tte(values: torch.Tensor, tte: torch.Tensor):
     times = sorted(set(tte.tolist()))
     return np.array(times), np.array([float(values[tte == t].float().mean()) for t in times])
@@ -91,20 +105,27 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         test = sets["test"]
         with torch.no_grad():
             logits = scorer(test["hist"], test["otype"], surfaces)
-        pred = logits.argmax(-1)
+        prob = torch.softmax(logits, -1)
+        pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
         # The levels of one shelf share a footprint: the piece of furniture may be right when the level is not.
         piece = torch.tensor(furniture_of(scene))
         same_piece = piece[pred] == piece[test["surface_idx"]]
         t, acc = _by_tte(correct, test["tte"])
         _, acc_piece = _by_tte(same_piece, test["tte"])
-        cols = ["time before placement (s)", "surface accuracy", "piece of furniture accuracy"]
-        surface_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, acc_piece)]
+        # Calibration: the nodes publish these probabilities, so they should mean what they say.
+        _, confidence = _by_tte(prob.max(-1).values, test["tte"])
+        _, p_true = _by_tte(prob.gather(1, test["surface_idx"][:, None])[:, 0], test["tte"])
+        cols = ["time before placement (s)", "surface accuracy", "piece of furniture accuracy", "mean confidence",
+                "mean probability of the true surface"]
+        surface_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, acc_piece, confidence, p_true)]
+        ece = calibration_error(prob, test["surface_idx"])
         write_table(surface_rows, cols, out / "surface_accuracy",
-                    "Which surface: accuracy of the surface head on the held-out people")
+                    "Which surface: accuracy and confidence of the surface head on the held-out people "
+                    f"(expected calibration error over all times: {ece:.3f})")
         i1 = int(np.argmin(np.abs(t - 1.0)))
         log(f"surface accuracy at 1.0 s before placement: {acc[i1]:.3f} (overall {float(correct.float().mean()):.3f}); "
-            f"piece of furniture: {acc_piece[i1]:.3f}")
+            f"piece of furniture: {acc_piece[i1]:.3f}; expected calibration error {ece:.3f}")
         fig, ax = plt.subplots(figsize=(5.5, 3.5), constrained_layout=True)
         ax.plot(t, acc, marker="o", ms=3, label="surface (level)")
         ax.plot(t, acc_piece, marker="o", ms=3, label="piece of furniture")
@@ -206,10 +227,16 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
         scorer = load_model(models / "grasp_object.pt")
         test = sets["test"]
         with torch.no_grad():
-            correct = scorer(test["hist"], test["objects"], test["otypes"]).argmax(-1) == test["target_object"]
+            prob = torch.softmax(scorer(test["hist"], test["objects"], test["otypes"]), -1)
+        correct = prob.argmax(-1) == test["target_object"]
         t, acc = _by_tte(correct, test["tte"])
-        object_rows = [{"time before grasp (s)": float(a), "object accuracy": float(b)} for a, b in zip(t, acc)]
-        write_table(object_rows, ["time before grasp (s)", "object accuracy"], out / "object_accuracy",
-                    "Which object: accuracy of the object head on the held-out people")
-        log(f"next-object accuracy at {time_s:.1f} s before the grasp: {float(acc[np.argmin(np.abs(t - time_s))]):.3f}")
+        _, confidence = _by_tte(prob.max(-1).values, test["tte"])
+        ece = calibration_error(prob, test["target_object"])
+        cols = ["time before grasp (s)", "object accuracy", "mean confidence"]
+        object_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, confidence)]
+        write_table(object_rows, cols, out / "object_accuracy",
+                    "Which object: accuracy and confidence of the object head on the held-out people "
+                    f"(expected calibration error over all times: {ece:.3f})")
+        at_time = float(acc[np.argmin(np.abs(t - time_s))])
+        log(f"next-object accuracy at {time_s:.1f} s before the grasp: {at_time:.3f}; expected calibration error {ece:.3f}")
     return {"rows": rows, "object": object_rows}
