@@ -288,8 +288,10 @@ def test_predictor_parameters_are_checked_over_the_parameter_service(graph):
     try:
         assert client.wait_for_service(timeout_sec=20.0)
 
-        def set_param(name, string=None, double=None):
+        def set_param(name, string=None, double=None, integer=None):
             value = (ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=string) if string is not None
+                     else ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=integer)
+                     if integer is not None
                      else ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=double))
             future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=value)]))
             deadline = time.time() + 20
@@ -307,6 +309,12 @@ def test_predictor_parameters_are_checked_over_the_parameter_service(graph):
         assert set_param("alpha3", double=0.0).successful           # the wrist goal alone
         assert set_param("alpha3", double=30.0).successful
         assert set_param("controls", string="uniform").successful
+        assert not set_param("controls", double=1.0).successful            # wrong type
+        assert set_param("goal_timeout_s", integer=1).successful           # an integer for a float
+        assert set_param("goal_timeout_s", double=0.5).successful
+        # Start-up parameters are read-only while the node runs: refused, with that reason.
+        fixed = set_param("rate_hz", double=10.0)
+        assert not fixed.successful and "read-only" in fixed.reason, fixed.reason
         assert set_param("controls", string="ramp").successful
         before = probe.count("/predicted_motion")
         stream(graph, 2400, 3.0, t_offset=2.0e9)           # later stamps than every test before (and the bag)

@@ -65,6 +65,7 @@ def test_colcon_builds_an_ament_python_package(colcon_install):
     prefix = colcon_install / PACKAGE
     assert (prefix / "share/ament_index/resource_index/packages" / PACKAGE).is_file()
     assert (prefix / "share" / PACKAGE / "package.xml").is_file()
+    assert (prefix / "share" / PACKAGE / "config" / "affordance_predictor.yaml").is_file()
     hooks = list((prefix / "share" / PACKAGE / "hook").glob("ament_prefix_path.*"))
     assert hooks, "no ament_prefix_path hook: colcon did not build it as ament_python"
 

@@ -59,16 +59,46 @@ COMMON_PARAMETERS = {
     "urdf": ("", "MoGaze-style human URDF; empty = the shipped model"),
     "models_dir": ("", "folder with the model weights; empty = the shipped weights"),
     "rate_hz": (20.0, "cycle rate (Hz)"),
-    "history_s": (1.0, "history window fed to the models (s); the models use 1 s"),
-    "device": ("cpu", "torch device (cpu or cuda)"),
     "threads": (1, "torch CPU threads for this node"),
 }
+
+#: Allowed values of the parameters that take one of a few words.
+CHOICES = {"controls": CONTROL_PROFILES, "point_estimate": ("expected", "mode"), "grasp_head": ("gaussian", "vmf")}
+#: Numeric parameters that must be > 0 and those that must be >= 0.
+POSITIVE = ("rate_hz", "alpha2", "goal_timeout_s")
+NON_NEGATIVE = ("alpha1", "alpha3", "solve_budget_ms", "contact_slack_s", "max_iterations")
+
+
+def check_parameter(name: str, value, default) -> str | None:
+    """Why ``value`` is not a valid value of parameter ``name`` (whose default is ``default``), or
+    None when it is. An integer is taken where a float is expected (``rate_hz:=20``)."""
+    if isinstance(default, bool) or isinstance(value, bool):
+        ok_type = isinstance(value, bool) and isinstance(default, bool)
+    elif isinstance(default, float):
+        ok_type = isinstance(value, (int, float))
+    else:
+        ok_type = isinstance(value, type(default))
+    if not ok_type:
+        want = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}[type(default)]
+        return f"{name} must be {want}, not {value!r}"
+    if name in CHOICES and value not in CHOICES[name]:
+        return f"{name} must be one of {CHOICES[name]}, not {value!r}"
+    if name in POSITIVE and value <= 0:
+        return f"{name} must be > 0" + (" (the goal's weight)" if name == "alpha2" else "")
+    if name in NON_NEGATIVE and value < 0:
+        return f"{name} must be >= 0" + (" (0 = no budget)" if name == "solve_budget_ms" else "")
+    if name == "threads" and value < 1:
+        return "threads must be >= 1"
+    return None
 
 
 class MocapNode(Node):
     """Base of the three nodes: parameters, body, scene, validated mocap buffers, diagnostics."""
 
     PARAMETERS: dict = {}      # the node's own parameters: name -> (default, description)
+    #: Parameters that take effect while the node runs; all others are read once at start-up
+    #: and are read-only afterwards (a change is refused with that reason).
+    LIVE_PARAMETERS: frozenset = frozenset()
     USES_OBJECTS = True        # subscribe to the object pose topics
     OWN_BODY = False           # the cycle runs FK in its own thread: needs a body of its own in the suite
 
@@ -80,7 +110,13 @@ class MocapNode(Node):
         super().__init__(name, **kwargs)
         params = self.all_parameters()
         for pname, (default, description) in params.items():
-            self.declare_parameter(pname, default, ParameterDescriptor(description=description))
+            # Dynamic typing, so that rate_hz:=20 (an integer) is taken; our checks do the typing.
+            self.declare_parameter(pname, default, ParameterDescriptor(
+                description=description, dynamic_typing=True, read_only=pname not in self.LIVE_PARAMETERS))
+        # Start-up values (-p NAME:=VALUE, --params-file) get the same checks as later changes.
+        startup = self._check_parameters([self.get_parameter(pname) for pname in params])
+        if not startup.successful:
+            raise ValueError(f"{name}: bad parameter: {startup.reason}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
         torch.set_num_threads(max(1, int(self.param("threads"))))
         scene_file = self.param("scene_file") or None
@@ -127,19 +163,13 @@ class MocapNode(Node):
         """Act on checked new parameter values (nodes with live-tunable parameters override this)."""
 
     def _check_parameters(self, params) -> SetParametersResult:
+        declared = self.all_parameters()
         for p in params:
-            if p.name in ("rate_hz", "history_s") and (not isinstance(p.value, (int, float)) or p.value <= 0):
-                return SetParametersResult(successful=False, reason=f"{p.name} must be > 0")
-            if p.name == "solve_budget_ms" and (not isinstance(p.value, (int, float)) or p.value < 0):
-                return SetParametersResult(successful=False, reason="solve_budget_ms must be >= 0 (0 = no budget)")
-            if p.name in ("alpha1", "alpha3") and (not isinstance(p.value, (int, float)) or p.value < 0):
-                return SetParametersResult(successful=False, reason=f"{p.name} must be >= 0")
-            if p.name == "alpha2" and (not isinstance(p.value, (int, float)) or p.value <= 0):
-                return SetParametersResult(successful=False, reason="alpha2 must be > 0 (the goal's weight)")
-            if p.name == "controls" and p.value not in CONTROL_PROFILES:
-                return SetParametersResult(successful=False, reason=f"controls must be one of {CONTROL_PROFILES}")
-            if p.name == "max_iterations" and (not isinstance(p.value, int) or p.value < 0):
-                return SetParametersResult(successful=False, reason="max_iterations must be an integer >= 0")
+            if p.name not in declared:
+                continue                   # rclpy's own (use_sim_time) and undeclared names
+            reason = check_parameter(p.name, p.value, declared[p.name][0])
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     @property

@@ -21,9 +21,7 @@ class GraspNode(MocapNode):
 
     def __init__(self, **kwargs):
         super().__init__("grasp_node", **kwargs)
-        head = self.param("grasp_head")
-        if head not in ("gaussian", "vmf"):
-            raise ValueError(f"grasp_head must be 'gaussian' or 'vmf', not {head!r}")
+        head = self.param("grasp_head")          # checked with the other parameters at start-up
         self.estimator = GraspEstimator(self.scene, self.models_dir, head)
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/grasp/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/grasp/goal", RELIABLE_QOS)

@@ -22,7 +22,6 @@ class PredictorNode(MocapNode):
     USES_OBJECTS = False
     OWN_BODY = True
     PARAMETERS = {
-        "horizon_s": (1.5, "prediction horizon (s); the model predicts 30 steps of 50 ms"),
         "alpha1": (ALPHA1, "weight of ||delta||^2 (stay close to the network's prediction)"),
         "alpha2": (ALPHA2, "weight of the squared wrist-to-goal distance at the goal step (> 0)"),
         "alpha3": (ALPHA3, "weight of the squared distance of the base (x, y) from where the stance model expects "
@@ -38,6 +37,9 @@ class PredictorNode(MocapNode):
                                              "the goal on the last step; later contacts leave the prediction "
                                              "unconditioned"),
     }
+
+    LIVE_PARAMETERS = frozenset({"alpha1", "alpha2", "alpha3", "controls", "max_iterations", "goal_timeout_s",
+                                 "solve_budget_ms", "contact_slack_s"})
 
     def __init__(self, **kwargs):
         super().__init__("predictor_node", **kwargs)

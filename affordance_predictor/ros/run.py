@@ -18,11 +18,14 @@ STARTUP_ERRORS = (CheckpointError, SceneError, DatasetError, FileNotFoundError, 
 
 def print_help(prog: str, doc: str, node_classes) -> None:
     print(f"usage: {prog} [--ros-args -p NAME:=VALUE ...]\n\n{doc.strip()}\n\nparameters:")
-    seen = {}
+    seen, live = {}, set()
     for cls in node_classes:
         seen.update(cls.all_parameters())
+        live |= cls.LIVE_PARAMETERS
     for name, (default, description) in seen.items():
-        print(f"  {name:16s} {description} (default: {default!r})")
+        print(f"  {name:16s} {description} (default: {default!r}{'; can be set while running' if name in live else ''})")
+    print("\nParameters without 'can be set while running' are read at start-up only. Set them with "
+          "-p NAME:=VALUE or --params-file FILE (the shipped config/affordance_predictor.yaml lists them all).")
     print("\nTopics and messages: see the README (ROS 2 interface).")
 
 

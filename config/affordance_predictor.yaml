@@ -1,0 +1,72 @@
+# Parameters of the affordance_predictor nodes, with their defaults. Use it as it is or copy and edit it:
+#   .venv/bin/affordance_suite --ros-args --params-file config/affordance_predictor.yaml
+#   ros2 run affordance_predictor predictor_node --ros-args --params-file <share>/config/affordance_predictor.yaml
+# Every value is checked at start-up; a bad one stops the node with the reason. Parameters marked
+# 'live' can also be changed while the node runs (ros2 param set, or any SetParameters client);
+# the others are read-only after start-up.
+
+place_node:
+  ros__parameters:
+    # scene file (YAML/JSON); empty = the shipped default room
+    scene_file: ""
+    # MoGaze-style human URDF; empty = the shipped model
+    urdf: ""
+    # folder with the model weights; empty = the shipped weights
+    models_dir: ""
+    # cycle rate (Hz)
+    rate_hz: 20.0
+    # torch CPU threads for this node
+    threads: 1
+    # placeability checkpoint in models_dir
+    place_model: "place_mlp_penalty_free.pt"
+    # goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)
+    point_estimate: "expected"
+
+grasp_node:
+  ros__parameters:
+    # scene file (YAML/JSON); empty = the shipped default room
+    scene_file: ""
+    # MoGaze-style human URDF; empty = the shipped model
+    urdf: ""
+    # folder with the model weights; empty = the shipped weights
+    models_dir: ""
+    # cycle rate (Hz)
+    rate_hz: 20.0
+    # torch CPU threads for this node
+    threads: 1
+    # graspability density: 'gaussian' or 'vmf'
+    grasp_head: "gaussian"
+
+predictor_node:
+  ros__parameters:
+    # scene file (YAML/JSON); empty = the shipped default room
+    scene_file: ""
+    # MoGaze-style human URDF; empty = the shipped model
+    urdf: ""
+    # folder with the model weights; empty = the shipped weights
+    models_dir: ""
+    # cycle rate (Hz)
+    rate_hz: 20.0
+    # torch CPU threads for this node
+    threads: 1
+    # weight of ||delta||^2 (stay close to the network's prediction) [live]
+    alpha1: 1.0
+    # weight of the squared wrist-to-goal distance at the goal step (> 0) [live]
+    alpha2: 30.0
+    # weight of the squared distance of the base (x, y) from where the stance model expects the
+    # person to stand at the goal step (0 = the wrist goal alone, the paper's objective) [live]
+    alpha3: 30.0
+    # weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the bend grows towards
+    # the goal) or uniform (the paper's ||delta||^2) [live]
+    controls: "ramp"
+    # most Gauss-Newton linearisations (adjoint passes) per cycle (0 = never condition on goals)
+    # [live]
+    max_iterations: 4
+    # a goal older than this (by its stamp) is not used [live]
+    goal_timeout_s: 0.5
+    # time budget of one goal solve: the optimiser's updates stop after it and the best controls
+    # so far are used (0 = no budget; not applied with use_sim_time) [live]
+    solve_budget_ms: 20.0
+    # a contact expected up to this long after the horizon still puts the goal on the last step;
+    # later contacts leave the prediction unconditioned [live]
+    contact_slack_s: 0.5
