@@ -32,3 +32,16 @@ def test_body_write_and_inspect(tmp_path, capsys):
     assert main(["body", "--write", str(urdf), "--height", "1.6"]) == 0
     assert main(["body", "--urdf", str(urdf)]) == 0
     assert "66 moving joints" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("what", ["place", "grasp"])
+def test_evaluate_without_checkpoints_is_a_clear_error(what, tmp_path, capsys):
+    """An empty or missing --models folder says so instead of writing empty tables."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["evaluate", what, "--models", str(empty), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"none of the {what} checkpoints" in err and f"train {what}" in err
+    assert main(["evaluate", what, "--models", str(tmp_path / "missing"), "--out", str(tmp_path / "out")]) == 2
+    assert "models folder not found" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -49,7 +49,18 @@ def _by_tte(values: torch.Tensor, tte: torch.Tensor):
     return np.array(times), np.array([float(values[tte == t].float().mean()) for t in times])
 
 
+def _require_checkpoints(models: Path, names: list[str], what: str) -> None:
+    """A clear error when ``models`` holds none of the checkpoints an evaluation would use."""
+    if not Path(models).is_dir():
+        raise FileNotFoundError(f"models folder not found: {models}")
+    if not any((Path(models) / n).is_file() for n in names):
+        raise FileNotFoundError(f"none of the {what} checkpoints ({', '.join(names)}) is in {models}; train them "
+                                f"with 'affordance-predictor train {what} --out {models}', or leave out --models "
+                                "to evaluate the shipped weights")
+
+
 def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
+    _require_checkpoints(models, [f"place_{n}.pt" for n in VARIANTS] + ["place_surface.pt"], "place")
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
     train_people, test_people = people_of(arrays)
@@ -197,6 +208,7 @@ def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) 
 
 
 def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log=print) -> dict:
+    _require_checkpoints(models, ["grasp_gaussian.pt", "grasp_vmf.pt", "grasp_object.pt"], "grasp")
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
     train_people, test_people = people_of(arrays)
