@@ -76,25 +76,44 @@ def test_train_motion_trains_vred_contact_and_stance(tiny_data):
     assert not (again / "motion_vred.pt").exists() and not (again / "motion_contact.pt").exists()
 
 
-def test_place_training_is_reproducible_whatever_ran_before(tiny_data):
-    """The same seed gives the same weights bit for bit, the map autoencoder's included, even when
-    the process's random state differs before training starts."""
+def _train_twice(train, names, tiny_data, tag):
+    """Train twice, from two different global random states; -> the two runs' state dicts."""
     import torch
-
-    from affordance_predictor.affordance.pipeline import train_place
 
     weights = []
     for i, before in enumerate((1, 2)):
         torch.manual_seed(before)
         torch.rand(7)
-        out = tiny_data / f"repro_{i}"
-        train_place(tiny_data / "data", out, ["transfer_penalty"], epochs=1, surface_epochs=1, log=lambda *a: None)
-        weights.append({name: torch.load(out / f"{name}.pt", weights_only=True)["state_dict"]
-                        for name in ("place_autoencoder", "place_transfer_penalty", "place_surface")})
-    for name, state in weights[0].items():
-        other = weights[1][name]
-        assert state.keys() == other.keys()
-        assert all(torch.equal(state[k], other[k]) for k in state), name
+        out = tiny_data / f"repro_{tag}_{i}"
+        train(tiny_data / "data", out)
+        weights.append({name: torch.load(out / f"{name}.pt", weights_only=True)["state_dict"] for name in names})
+    return weights
+
+
+@pytest.mark.parametrize("what", ["place", "grasp", "motion", "contact", "stance"])
+def test_training_is_reproducible_whatever_ran_before(tiny_data, what):
+    """The same seed gives the same weights bit for bit (the map autoencoder's included), even
+    when the process's random state differs before training starts."""
+    import torch
+
+    from affordance_predictor.affordance.pipeline import train_grasp, train_place
+    from affordance_predictor.motion.contact import train_contact
+    from affordance_predictor.motion.pipeline import train_motion
+    from affordance_predictor.motion.stance import train_stance
+
+    quiet = {"log": lambda *a: None}
+    train, names = {
+        "place": (lambda d, o: train_place(d, o, ["transfer_penalty"], epochs=1, surface_epochs=1, **quiet),
+                  ("place_autoencoder", "place_transfer_penalty", "place_surface")),
+        "grasp": (lambda d, o: train_grasp(d, o, epochs=1, **quiet), ("grasp_gaussian", "grasp_vmf", "grasp_object")),
+        "motion": (lambda d, o: train_motion(d, o, epochs=1, **quiet), ("motion_vred",)),
+        "contact": (lambda d, o: train_contact(d, o, epochs=1, **quiet), ("motion_contact",)),
+        "stance": (lambda d, o: train_stance(d, o, epochs=1, **quiet), ("motion_stance",)),
+    }[what]
+    first, second = _train_twice(train, names, tiny_data, what)
+    for name, state in first.items():
+        assert state.keys() == second[name].keys()
+        assert all(torch.equal(state[k], second[name][k]) for k in state), name
 
 
 def test_train_and_evaluate_grasp(tiny_data):

@@ -36,6 +36,7 @@ def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int =
     train = torch.from_numpy(np.concatenate(tr)).float()
     val = torch.from_numpy(np.concatenate(va)).float()
     cfg = VREDConfig()
+    torch.manual_seed(seed)               # before the build, so the initial weights are seeded too
     model = VRED(cfg)
     hist = train[:, :HISTORY].reshape(-1, cfg.state)
     vel = torch.diff(train, dim=1).reshape(-1, cfg.state)
@@ -44,7 +45,6 @@ def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int =
     out.mkdir(parents=True, exist_ok=True)
     path = out / "motion_vred.pt"
     tcfg = TrainConfig(epochs=epochs, batch_size=128, lr=1e-3, weight_decay=0.0, seed=seed, device=device)
-    torch.manual_seed(seed)
     result = fit(model, motion_loss, {"window": train}, {"window": val}, tcfg,
                  checkpoint=path.with_name("motion_vred.state.pt"), kind="motion_vred", model_config=asdict(cfg),
                  resume=resume)
