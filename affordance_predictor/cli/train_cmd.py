@@ -19,7 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "mlp_penalty_free (default all); "
                         "grasp: gaussian vmf (default both)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None,
+                   help="random seed (default: per model family; VRED's was chosen on validation loss)")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
@@ -29,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
+    seed = 0 if args.seed is None else args.seed
     if args.what == "place":
         from ..affordance.pipeline import PLACE_EPOCHS, train_place
         from ..affordance.place import VARIANTS
@@ -37,13 +39,13 @@ def run(args: argparse.Namespace) -> int:
         unknown = set(variants) - set(VARIANTS)
         if unknown:
             raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
-        timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, args.seed, args.device,
+        timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
                               args.resume, surface_epochs=args.epochs)
     elif args.what == "grasp":
         from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
 
         heads = args.variants or ["gaussian", "vmf"]
-        timings = train_grasp(args.data, args.out, heads, args.epochs or GRASP_EPOCHS, args.seed, args.device,
+        timings = train_grasp(args.data, args.out, heads, args.epochs or GRASP_EPOCHS, seed, args.device,
                               args.resume)
     else:
         from ..motion.contact import CONTACT_EPOCHS, train_contact
@@ -51,16 +53,16 @@ def run(args: argparse.Namespace) -> int:
 
         timings = {}
         if args.what == "motion":
-            from ..motion.pipeline import MOTION_EPOCHS, train_motion
+            from ..motion.pipeline import MOTION_EPOCHS, MOTION_SEED, train_motion
 
-            timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS, args.seed, args.device,
-                                   args.resume)
+            timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS,
+                                   MOTION_SEED if args.seed is None else args.seed, args.device, args.resume)
         own = args.what != "motion"          # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
-            timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, args.seed,
+            timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
                                          args.device, args.resume))
         if args.what in ("motion", "stance"):
-            timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, args.seed,
+            timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

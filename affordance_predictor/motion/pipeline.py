@@ -14,6 +14,8 @@ from .data import HISTORY, load_20hz, session_people, windows
 from .model import VRED, VREDConfig
 
 MOTION_EPOCHS = 12
+# VRED's seed, chosen on validation loss: seeds 0, 1, 2, 3 gave 0.5065, 0.5014, 0.5058, 0.5009.
+MOTION_SEED = 3
 
 
 def motion_loss(model: VRED, batch: dict):
@@ -24,7 +26,7 @@ def motion_loss(model: VRED, batch: dict):
     return loss, {"mse": float(loss.detach())}
 
 
-def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int = 0, device: str = "cpu",
+def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int = MOTION_SEED, device: str = "cpu",
                  resume: bool = False, log=print) -> dict:
     train_people, _ = session_people(data)
     q = load_20hz(data, train_people)
