@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+from ..affordance.grasp_model import HEADS as GRASP_HEADS
 from ..body import HumanBody
 from ..motion.goal import CONTROL_PROFILES
 from ..online.estimators import Kinematics, apply_scale
@@ -63,7 +64,7 @@ COMMON_PARAMETERS = {
 }
 
 #: Allowed values of the parameters that take one of a few words.
-CHOICES = {"controls": CONTROL_PROFILES, "point_estimate": ("expected", "mode"), "grasp_head": ("gaussian", "vmf")}
+CHOICES = {"controls": CONTROL_PROFILES, "point_estimate": ("expected", "mode"), "grasp_head": GRASP_HEADS}
 #: Numeric parameters that must be > 0 and those that must be >= 0.
 POSITIVE = ("rate_hz", "alpha2", "goal_timeout_s")
 NON_NEGATIVE = ("alpha1", "alpha3", "solve_budget_ms", "contact_slack_s", "max_iterations")
