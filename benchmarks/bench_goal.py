@@ -20,8 +20,8 @@ import torch
 from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
 from affordance_predictor.motion.frames import reference, to_local
-from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, RTOL, GoalOptimizer
-from affordance_predictor.motion.pipeline import load_vred
+from affordance_predictor.models import load_vred
+from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, RTOL, GoalConfig, GoalOptimizer
 from affordance_predictor.resources import weights_dir
 
 
@@ -43,11 +43,15 @@ def main() -> None:
                         help="time budget of each fast solve, as the predictor node's solve_budget_ms (0 = none)")
     parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
                         help="weights of ||delta_t||^2 over the horizon (both solvers)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="another solver setting (motion.goal.GoalConfig, as the node's parameters), "
+                             "e.g. --set alpha1=2.0")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     model = load_vred(args.models / "motion_vred.pt")
     body = HumanBody.from_urdf()
-    opt = GoalOptimizer(model, body, controls=args.controls)
+    config = GoalConfig(controls=args.controls, max_iterations=args.iterations).assign(args.set)
+    opt = GoalOptimizer(model, body, config)
     _, test = session_people(args.data)
     q = np.concatenate(list(load_20hz(args.data, test).values()))
     rng = np.random.default_rng(0)

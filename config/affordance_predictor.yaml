@@ -13,7 +13,8 @@ place_node:
     urdf: ""
     # folder with the model weights; empty = the shipped weights
     models_dir: ""
-    # cycle rate (Hz)
+    # cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz period of the
+    # samples' stamps
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
@@ -30,7 +31,8 @@ grasp_node:
     urdf: ""
     # folder with the model weights; empty = the shipped weights
     models_dir: ""
-    # cycle rate (Hz)
+    # cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz period of the
+    # samples' stamps
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
@@ -45,7 +47,8 @@ predictor_node:
     urdf: ""
     # folder with the model weights; empty = the shipped weights
     models_dir: ""
-    # cycle rate (Hz)
+    # cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz period of the
+    # samples' stamps
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
@@ -65,7 +68,7 @@ predictor_node:
     # a goal older than this (by its stamp) is not used [live]
     goal_timeout_s: 0.5
     # time budget of one goal solve: the optimiser's updates stop after it and the best controls
-    # so far are used (0 = no budget; not applied with use_sim_time) [live]
+    # so far are used (0 = no budget; not applied with use_sim_time or offline) [live]
     solve_budget_ms: 20.0
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]

@@ -12,7 +12,8 @@ from affordance_predictor.data import load_session, write_session
 from affordance_predictor.data.windows import SessionView
 from affordance_predictor.motion.contact import (ContactConfig, ContactTimeNet, contact_errors, contact_loss,
                                                  contact_samples, load_contact)
-from affordance_predictor.online.estimators import MotionPredictor
+from affordance_predictor.motion.goal import GoalConfig
+from affordance_predictor.online.cycle import PredictorCycle
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
@@ -71,12 +72,12 @@ def test_training_lowers_the_loss(samples):
 
 
 def test_goal_step_from_the_contact_time():
-    predictor = MotionPredictor(HumanBody.from_urdf(), weights_dir(), 1.0, 30.0, contact_slack_s=0.5)
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(contact_slack_s=0.5))
     assert predictor.goal_step(0.01) is None               # happening now: nothing to anticipate
     assert predictor.goal_step(0.05) == 1
     assert predictor.goal_step(0.72) == 14
     assert predictor.goal_step(1.5) == 30
     assert predictor.goal_step(1.9) == 30                  # within the slack: the last step
     assert predictor.goal_step(2.2) is None                # after the horizon and the slack
-    predictor.contact_slack_s = 0.0
+    predictor.configure(GoalConfig(contact_slack_s=0.0))
     assert predictor.goal_step(1.6) is None

@@ -118,7 +118,7 @@ def test_windows(written):
     assert len(places) >= n_moves          # several times before each placement
     s = places[0]
     assert s["skeleton"].shape == (HISTORY, len(HISTORY_LINKS), 3) and s["carried"].shape == (HISTORY, 3)
-    assert s["plane"].shape == (4, 24, 24) and 0.5 <= s["tte_s"] <= 4.0 and s["tte_s"] in PLACE_TIMES_S
+    assert 0.5 <= s["tte_s"] <= 4.0 and s["tte_s"] in PLACE_TIMES_S
     for s in places:
         # The window ends while the object is carried, and the target lies on the surface.
         surface = scene.surfaces[s["surface"]]

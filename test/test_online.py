@@ -98,7 +98,8 @@ def test_carried_object(scene):
 def test_warm_up_leaves_no_trace(scene):
     """The start-up cycle on a synthetic window must not change what the first real cycle gives:
     no warm start, no cached plane features carried over."""
-    from affordance_predictor.online.estimators import (MotionPredictor, PlaceEstimator, warm_up_window)
+    from affordance_predictor.online.cycle import PredictorCycle
+    from affordance_predictor.online.estimators import PlaceEstimator, warm_up_window
     from affordance_predictor.resources import weights_dir
 
     body = HumanBody.from_urdf()
@@ -109,8 +110,8 @@ def test_warm_up_leaves_no_trace(scene):
     q_real[:, 1] += 0.6
     links_real = body.positions(q_real, ["pelvis"])     # only to move the goal with the body
     goal = links_real[-1, 0] + np.array([0.4, 0.0, 0.2])
-    fresh = MotionPredictor(body, weights_dir(), 1.0, 30.0)
-    warmed = MotionPredictor(body, weights_dir(), 1.0, 30.0)
+    fresh = PredictorCycle(body, weights_dir())
+    warmed = PredictorCycle(body, weights_dir())
     warmed.warm_up(q, links, poses)
     a, b = fresh.step(q_real, goal, 20), warmed.step(q_real, goal, 20)
     assert np.array_equal(a.future, b.future) and a.objective == b.objective

@@ -175,7 +175,7 @@ def test_zero_stance_weight_is_the_wrist_goal_alone(optimizer):
     b = off.solve_fast(history, goal)
     assert a.objective == pytest.approx(b.objective, rel=1e-5)
     assert torch.allclose(a.future, b.future, atol=1e-4)
-    with pytest.raises(ValueError, match="alpha2 > 0"):
+    with pytest.raises(ValueError, match="alpha2 must be > 0"):
         GoalOptimizer(optimizer.model, optimizer.body, alpha2=0.0)
 
 

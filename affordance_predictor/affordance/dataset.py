@@ -16,26 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from ..data import find_sessions, load_session
-from ..data.windows import HISTORY_LINKS, PLACE_TIMES_S, SessionView, grasp_samples, place_samples
-from ..scene import Scene, objects_on
+from ..data.history import HISTORY_LINKS, MAX_OTHERS, others_table, place_row, surface_table  # noqa: F401
+from ..data.windows import PLACE_TIMES_S, SessionView, grasp_samples, place_samples
+from ..scene import Scene
 
 CACHE_VERSION = 3
 GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
-MAX_OTHERS = 12
-
-
-def others_table(scene: Scene, surface, poses, exclude: str | None = None) -> np.ndarray:
-    """(MAX_OTHERS, 3): u, v, footprint radius of the objects on a surface (radius 0 pads)."""
-    others = np.zeros((MAX_OTHERS, 3), dtype=np.float32)
-    for k, fp in enumerate(objects_on(scene, surface, poses, exclude=exclude)[:MAX_OTHERS]):
-        others[k] = (fp.uv[0], fp.uv[1], fp.spec.footprint.bounding_radius)
-    return others
-
-
-def surface_table(scene: Scene) -> np.ndarray:
-    """(S, 7): centre x, y, yaw, height, size u, size v, is_table."""
-    return np.array([[s.center[0], s.center[1], s.yaw, s.height, s.size[0], s.size[1], float(s.kind == "table")]
-                     for s in scene.surfaces], dtype=np.float32)
 
 
 def object_types(scene: Scene) -> list[str]:
@@ -63,21 +49,15 @@ class Arrays:
 
 def _place_arrays(view: SessionView) -> dict[str, list]:
     scene = view.scene
-    types = object_types(scene)
     out: dict[str, list] = {k: [] for k in ("hist", "otype", "surface", "target", "plane", "others", "radius",
                                             "tte", "person", "event", "object")}
     names = [o.body_name for o in scene.objects]
     for s in place_samples(view):
-        surface = scene.surfaces[s["surface"]]
-        hist = np.concatenate([s["skeleton"], s["carried"][:, None]], 1)            # (20, 15, 3)
-        others = others_table(scene, surface, view.poses_at(s["frame"]), exclude=s["object"])
-        out["hist"].append(hist)
-        out["otype"].append(types.index(s["object_type"]))
-        out["surface"].append(s["surface"])
+        # The model's inputs, built as the online cycle builds them (``data.history.place_row``).
+        row = place_row(scene, s["skeleton"], s["carried"], view.poses_at(s["frame"]), s["object"], s["surface"])
+        for k, v in row.items():
+            out[k].append(v)
         out["target"].append(s["target_uv"])
-        out["plane"].append(s["plane"])
-        out["others"].append(others)
-        out["radius"].append(scene.object(s["object"]).footprint.bounding_radius)
         out["tte"].append(s["tte_s"])
         out["person"].append(s["person"])
         out["event"].append(s["event_frame"])

@@ -5,24 +5,24 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from ..data.history import grasp_inputs
 from ..scene import Scene
 from .dataset import Arrays
 from .densities import gaussian_log_prob, vmf_log_prob
-from .grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer
-from .place import select_history
+from .grasp_model import GraspNet, ObjectScorer
 
 DISTANCE_WEIGHT = 100.0        # vMF: weight of the distance MSE (m^2) beside the direction NLL
 WRIST = 4                      # index of the right wrist in the selected history points
 
 
 def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
-    n_types = len(scene.object_types)
+    # The model inputs, built as online (``data.history.grasp_inputs``).
+    x = grasp_inputs(arrays["hist"], arrays["objects"], arrays["otype"], len(scene.object_types))
     target = torch.from_numpy(arrays["target_object"])
     rows = torch.arange(len(target))
-    objects = torch.from_numpy(arrays["objects"])
-    otypes = F.one_hot(torch.from_numpy(arrays["otype"]), n_types).float()           # (B, O, n)
+    objects, otypes = x["objects"], x["otypes"]                                     # (B, O, 3), (B, O, n)
     return {
-        "hist": select_history(torch.from_numpy(arrays["hist"]), carried=False),
+        "hist": x["hist"],
         "object_pos": objects[rows, target],
         "otype": otypes[rows, target],
         "offset": torch.from_numpy(arrays["wrist"]) - objects[rows, target],          # wrist - object
@@ -91,10 +91,10 @@ class GraspBaseline:
 
 
 def build_grasp_model(kind: str, config: dict):
-    if kind == "grasp_net":
-        return GraspNet(GraspConfig(**config))
-    if kind == "grasp_object":
-        return ObjectScorer(ObjectConfig(**config))
-    raise ValueError(f"unknown model kind {kind!r}")
+    from ..models import build_model
+
+    if not kind.startswith("grasp"):
+        raise ValueError(f"unknown model kind {kind!r}")
+    return build_model(kind, config)
 
 

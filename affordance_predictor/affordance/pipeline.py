@@ -17,8 +17,10 @@ import torch
 
 from ..data.events import split_people
 from ..scene import load_scene
-from ..training import TrainConfig, fit, load_checkpoint, save_checkpoint
-from .dataset import Arrays, load_arrays, surface_table
+from ..data.history import surface_table
+from ..models import load_model  # noqa: F401 (the loader, for the evaluations)
+from ..training import TrainConfig, fit, save_checkpoint
+from .dataset import Arrays, load_arrays
 from .grasp import build_grasp_model, grasp_loss, grasp_tensors, object_loss
 from .grasp_model import GraspConfig, ObjectConfig
 from .place import (VARIANTS, ae_loss, build_place_model, mdn_loss, place_tensors, surface_loss_fn,
@@ -140,17 +142,6 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
                                    batch_size=128)["seconds"]
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
-
-
-def load_model(path: Path):
-    """Rebuild a model from a checkpoint's kind and config."""
-    ckpt = load_checkpoint(path)
-    kind = ckpt["kind"]
-    builder = build_place_model if kind.startswith("place") else build_grasp_model
-    model = builder(kind, ckpt["config"])
-    model.load_state_dict(ckpt["state_dict"])
-    model.eval()
-    return model
 
 
 def elapsed(t0: float) -> str:

@@ -7,10 +7,11 @@ from dataclasses import replace
 import torch
 import torch.nn.functional as F
 
+from ..data.history import CARRIED, POINTS, STRIDE, place_inputs, select_history  # noqa: F401
 from ..scene import Scene, cell_centres
-from .dataset import Arrays, surface_table
+from .dataset import Arrays
 from .densities import bilinear_sample, mdn_log_prob, mdn_mean, mdn_mode_kernel
-from .place_model import AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer
+from .place_model import DEFAULT_MODEL_FILE, DEFAULT_VARIANT, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceScorer  # noqa: F401
 
 PENALTY_WEIGHT = 20.0
 VALID_MARGIN_M = 0.0
@@ -24,9 +25,6 @@ VARIANTS = {
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
     "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
 }
-#: The variant the nodes and the motion evaluation use (chosen on validation NLL), and its file.
-DEFAULT_VARIANT = "mlp_penalty_free"
-DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
 
 
 def variant_config(name: str, n_types: int) -> PlaceConfig:
@@ -35,34 +33,10 @@ def variant_config(name: str, n_types: int) -> PlaceConfig:
     return replace(VARIANTS[name], n_types=n_types)
 
 
-# History used by the models: 10 steps (every 0.1 s over 1 s) of pelvis, head, eyes, right
-# shoulder, right wrist and (place only) the carried object, out of the window's 20 x 15.
-POINTS = (0, 2, 3, 5, 9)
-CARRIED = 14
-STRIDE = 2
-
-
-def select_history(hist: torch.Tensor, carried: bool) -> torch.Tensor:
-    """(B, 20, P, 3) window -> (B, 10, 5 or 6, 3) model input."""
-    points = list(POINTS) + ([CARRIED] if carried else [])
-    return hist[:, STRIDE - 1::STRIDE][:, :, points].contiguous()
-
-
 def place_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
-    surfaces = torch.from_numpy(surface_table(scene))
-    n_types = len(scene.object_types)
-    idx = torch.from_numpy(arrays["surface"])
-    return {
-        "hist": select_history(torch.from_numpy(arrays["hist"]), carried=True),
-        "otype": F.one_hot(torch.from_numpy(arrays["otype"]), n_types).float(),
-        "surface": surfaces[idx],
-        "surface_idx": idx,
-        "plane": torch.from_numpy(arrays["plane"]),
-        "target": torch.from_numpy(arrays["target"]),
-        "radius": torch.from_numpy(arrays["radius"]),
-        "others": torch.from_numpy(arrays["others"]),
-        "tte": torch.from_numpy(arrays["tte"]),
-    }
+    """The model inputs (``data.history.place_inputs``, as online) plus the targets."""
+    return {**place_inputs(arrays.data, scene), "target": torch.from_numpy(arrays["target"]),
+            "tte": torch.from_numpy(arrays["tte"])}
 
 
 def valid(uv: torch.Tensor, batch: dict, margin: float = VALID_MARGIN_M) -> torch.Tensor:
@@ -163,13 +137,11 @@ def heuristic_baseline(batch: dict, scene: Scene, resolution: int = 48) -> torch
 
 
 def build_place_model(kind: str, config: dict):
-    if kind == "place_mdn":
-        return PlaceMDN(PlaceConfig(**config))
-    if kind == "place_autoencoder":
-        return MapAutoencoder(AutoencoderConfig(**config))
-    if kind == "place_surface":
-        return SurfaceScorer(SurfaceConfig(**config))
-    raise ValueError(f"unknown model kind {kind!r}")
+    from ..models import build_model
+
+    if not kind.startswith("place"):
+        raise ValueError(f"unknown model kind {kind!r}")
+    return build_model(kind, config)
 
 
 def squared_error(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

@@ -20,6 +20,12 @@ from .frames import history_dim, history_features, surface_descriptor, to_surfac
 PLANE_KINDS = ("none", "conv", "transfer")
 
 
+#: The placeability variant the nodes and the motion evaluation use (chosen on validation NLL,
+#: see ``place.VARIANTS``), and its checkpoint file.
+DEFAULT_VARIANT = "mlp_penalty_free"
+DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
+
+
 @dataclass
 class PlaceConfig:
     n_types: int = 4

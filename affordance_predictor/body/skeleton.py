@@ -64,6 +64,8 @@ END_FRAMES: dict[str, tuple[str, tuple[float, float, float]]] = {
 
 #: The 9 key joints of the evaluation.
 KEY_JOINTS = ("pelvis", "lWrist", "rWrist", "lElbow", "rElbow", "lKnee", "rKnee", "lAnkle", "rAnkle")
+#: Index of the right wrist in ``KEY_JOINTS``.
+KEY_WRIST = KEY_JOINTS.index("rWrist")
 
 # Offsets of each ball joint from its parent at the zero pose, as fractions of H.
 # The base carries the pelvis joint, placed 0.02 H above the hip joints (hip height 0.530 H).

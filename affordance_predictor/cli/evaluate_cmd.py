@@ -14,6 +14,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     p.add_argument("--max-events", type=int, default=None,
                    help="motion: only the first N events of each held-out person (a quick check)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="motion: a solver setting other than its default (as the predictor_node parameters), "
+                        "e.g. --set alpha3=0")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,7 +37,13 @@ def run(args: argparse.Namespace) -> int:
         evaluate_grasp(args.data, models, out)
     else:
         from ..motion.evaluate import evaluate_motion
+        from ..motion.goal import GoalConfig
 
-        evaluate_motion(args.data, models, out, max_events=args.max_events)
+        try:
+            config = GoalConfig().assign(args.set)
+        except ValueError as exc:
+            print(f"affordance-predictor evaluate: error: {exc}")
+            return 2
+        evaluate_motion(args.data, models, out, max_events=args.max_events, config=config)
     print(f"tables and plots in {out}")
     return 0

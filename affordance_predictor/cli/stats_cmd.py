@@ -27,11 +27,11 @@ def _percentiles(values, unit: str) -> str:
 
 def session_stats(view) -> dict:
     """Counts and kinematic figures of one session (a ``SessionView``)."""
-    from ..data.windows import HISTORY_LINKS
+    from ..data.history import HISTORY_LINKS, WRIST
 
     session, scene = view.session, view.scene
     events = view.events()
-    wrist = view.links[:, HISTORY_LINKS.index("rWrist")]
+    wrist = view.links[:, WRIST]
     pelvis = view.links[:, HISTORY_LINKS.index("pelvis")]
     # Reach speed: the wrist relative to the pelvis, so walking does not count as reaching.
     wrist_speed = np.linalg.norm(np.gradient(wrist - pelvis, axis=0), axis=1) * session.fps

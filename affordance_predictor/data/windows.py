@@ -13,15 +13,11 @@ import numpy as np
 import torch
 
 from ..body import HumanBody, TorchFK
-from ..scene import Scene, plane_features
+from ..scene import Scene
 from .events import Event, events_from_segments
+from .history import HISTORY, HISTORY_LINKS, MOCAP_HZ, STEP, WRIST
 from .mogaze import DatasetError, RecordedSession
 
-STEP = 6                      # 120 Hz frames per 20 Hz step
-HISTORY = 20                  # steps of history (1 s)
-#: Links whose positions make up the skeleton part of a history window.
-HISTORY_LINKS = ("pelvis", "torso", "head", "eyes", "lShoulder", "rShoulder", "lElbow", "rElbow",
-                 "lWrist", "rWrist", "lKnee", "rKnee", "lAnkle", "rAnkle")
 PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.125), 3))   # 4 s ... 0.5 s before placing
 GRASP_TIME_S = 1.0
 
@@ -79,18 +75,16 @@ def place_samples(view: SessionView, times_s=PLACE_TIMES_S) -> list[dict]:
         spec = scene.object(event.obj)
         uv = surface.to_surface(final[:2])
         for t in times_s:
-            end = event.frame - int(round(t * 120))
+            end = event.frame - int(round(t * MOCAP_HZ))
             frames = view.window_frames(end)
             if frames is None or end < event.segment[0]:
                 continue    # not carried yet at that time
-            poses = view.poses_at(end)
             samples.append({
                 "person": session.person, "event_frame": event.frame, "frame": end, "tte_s": float(t),
                 "object": event.obj, "object_type": spec.type, "surface": surface.index,
                 "target_uv": uv.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),                      # (20, L, 3)
                 "carried": session.objects[event.obj][frames, :3].astype(np.float32),   # (20, 3)
-                "plane": plane_features(scene, surface, poses, exclude=event.obj),      # (4, 24, 24)
             })
     return samples
 
@@ -112,9 +106,9 @@ def grasp_samples(view: SessionView, times_s=(GRASP_TIME_S,)) -> list[dict]:
         if event.obj not in session.objects:
             continue
         spec = view.scene.object(event.obj)
-        wrist = view.links[event.frame, HISTORY_LINKS.index("rWrist")]
+        wrist = view.links[event.frame, WRIST]
         for t in times_s:
-            end = event.frame - int(round(t * 120))
+            end = event.frame - int(round(t * MOCAP_HZ))
             frames = view.window_frames(end)
             if frames is None or end <= prev_place:
                 continue    # the hand still held the previous object

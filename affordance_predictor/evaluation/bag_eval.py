@@ -1,7 +1,9 @@
-"""Bag evaluation in lock-step: every 50 ms tick of a bag runs the same online computations as
-the nodes (carried-object detection, placeability or graspability goal, goal-conditioned
-prediction with warm starts), on exactly the samples the nodes would see, with no wall clock
-in the loop, so two runs give identical numbers. The predictions are written to an output bag
+"""Bag evaluation in lock-step: the bag's messages go, in the order a lock-step replay sends
+them, into the same buffers the nodes fill (``online.window.MocapBuffers``), and every sample
+that starts a cycle runs the nodes' own cycles (``online.cycle``: place, grasp, and the
+predictor with the goals of the previous sample, warm starts included). No wall clock is in
+the loop, so two runs give identical numbers, and the running suite in lock-step gives the
+same predictions (``score_live`` checks it). The predictions are written to an output bag
 and scored against the bag's own future skeleton.
 """
 
@@ -18,13 +20,17 @@ import torch  # noqa: E402
 
 from ..affordance.report import write_table  # noqa: E402
 from ..bags.io import BagError, read_bag_messages  # noqa: E402
-from ..body import KEY_JOINTS, HumanBody  # noqa: E402
-from ..online.estimators import CONTACT_SLACK_S, GraspEstimator, Kinematics, MotionPredictor, PlaceEstimator, carried_object  # noqa: E402
-from ..online.inputs import nearest_indices as _nearest, window_times  # noqa: E402
+from ..body import KEY_JOINTS, KEY_WRIST, HumanBody  # noqa: E402
+from ..data.history import HORIZON, STEP_S  # noqa: E402
+from ..motion.goal import DEFAULTS, GoalConfig  # noqa: E402
+from ..online.cycle import GRASP, PLACE, TORCH_THREADS, GoalBoard, GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
+from ..online.inputs import InputError, nearest_indices as _nearest  # noqa: E402
+from ..online.window import SKELETON_TOPIC, MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
 from ..scene import fits  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours", "oracle goal")
+HORIZON_STEPS = np.array(HORIZONS_MS) // int(round(STEP_S * 1000)) - 1     # indices into the 30 steps
 
 
 def load_bag(path: Path, body: HumanBody, scene) -> dict:
@@ -113,110 +119,145 @@ def bag_contacts(bag: dict, scene) -> list[tuple[float, str, str]]:
     return sorted(out)
 
 
-def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, alpha1: float = 1.0,
-                 alpha2: float = 30.0, contact_slack_s: float = CONTACT_SLACK_S, log=print) -> dict:
-    """Scores three ways: every ``stride``-th tick; the ticks 1.5 s before each contact (the
-    Table III protocol); and the right wrist at the moment of contact, for every scored tick
+class OnlineSuite:
+    """The suite's three cycles fed from a bag, exactly as the nodes run them: the place and
+    grasp cycles post their goals on a board, and the predictor uses those of older samples."""
+
+    def __init__(self, scene, models: Path, config: GoalConfig = DEFAULTS, body: HumanBody | None = None):
+        self.scene = scene
+        self.body = body or HumanBody.from_urdf()
+        self.buffers = MocapBuffers(self.body, [o.body_name for o in scene.objects])
+        self.place, self.grasp = PlaceCycle(scene, models), GraspCycle(scene, models)
+        self.predictor = PredictorCycle(self.body, models, config, scene)
+        self.config = config
+        self.board = GoalBoard()
+        self.board.register(PLACE)
+        self.board.register(GRASP)
+        self._topics = {f"/mocap/objects/{o.topic_name}/pose": o.body_name for o in scene.objects}
+
+    def feed(self, topic: str, msg) -> bool:
+        """One bag message into the buffers; True when it starts a cycle (call ``cycle`` then).
+        Messages the nodes would reject are skipped, as they are."""
+        st = msg.header.stamp
+        try:
+            if topic == SKELETON_TOPIC:
+                return self.buffers.add_skeleton(msg.name, msg.position, st.sec, st.nanosec) is not None
+            name = self._topics.get(topic)
+            if name is not None:
+                p, o = msg.pose.position, msg.pose.orientation
+                self.buffers.add_pose(name, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp_seconds(st.sec, st.nanosec))
+        except InputError:
+            pass
+        return False
+
+    def cycle(self):
+        """(window, place output, grasp output, predictor output) on the last sample that
+        started a cycle, or None while there is less than 1 s of history."""
+        window = self.buffers.window()
+        if window is None:
+            return None
+        pred = self.predictor.run(window, self.board.goal_for(window.stamp, self.config.goal_timeout_s))
+        place, grasp = self.place.run(window), self.grasp.run(window)
+        self.board.post(PLACE, window.stamp, place.goal)
+        self.board.post(GRASP, window.stamp, grasp.goal)
+        return window, place, grasp, pred
+
+
+def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, config: GoalConfig = DEFAULTS,
+                 log=print) -> dict:
+    """Scores three ways: every ``stride``-th cycle; the cycles 1.5 s before each contact (the
+    Table III protocol); and the right wrist at the moment of contact, for every scored cycle
     whose next contact lies within the horizon."""
     from tqdm import tqdm
 
-    torch.set_num_threads(2)
+    torch.set_num_threads(TORCH_THREADS)          # as the nodes: the same sums, the same predictions
     body = HumanBody.from_urdf()
     bag = load_bag(path, body, scene)
     body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
-    kin = Kinematics(body)
-    place, grasp = PlaceEstimator(scene, models), GraspEstimator(scene, models)
-    ours = MotionPredictor(body, models, alpha1, alpha2, contact_slack_s=contact_slack_s, scene=scene)
-    plain = MotionPredictor(body, models, alpha1, alpha2)
-    oracle = MotionPredictor(body, models, alpha1, alpha2)
+    suite = OnlineSuite(scene, models, config)
+    # The rows the nodes do not publish: the network alone, and the oracle's goal.
+    reference = PredictorCycle(body, models, config)
     t, q = bag["t"], bag["q"]
-    # 20 Hz ticks from 1 s in (built per element: a float step would drift at epoch magnitudes).
-    ticks = t[0] + (1.0 + 0.05 * np.arange(int(np.floor((t[-1] - t[0] - 2.5) / 0.05)) + 1))
     contacts = bag_contacts(bag, scene)
     contact_times = np.array([c[0] for c in contacts])
-    before = {}                                          # tick index -> contact
-    for c in contacts:
-        k = int(round((c[0] - BEFORE_CONTACT_S - ticks[0]) / 0.05))
-        if 0 <= k < len(ticks) and abs(ticks[k] + BEFORE_CONTACT_S - c[0]) < 0.05:
-            before[k] = c
-    fk_links = ["rWrist"]
-    wrist_index = KEY_JOINTS.index("rWrist")
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
-    outputs, vred_outputs, oracle_outputs = [], {}, {}
-    for k, tick in enumerate(tqdm(ticks, desc=path.name, unit="tick")):
-        # The newest skeleton sample a node has at the tick (lock-step replay sends those <= tick).
-        newest = t[max(int(np.searchsorted(t, tick + 1e-5, side="right")) - 1, 0)]
-        times = window_times(newest)
-        qw = q[_nearest(t, times)]
-        links = kin.links(qw)
-        poses = {n: v[_nearest(s, np.array([newest]))[0]] for n, (s, v) in bag["objects"].items()}
-        held = carried_object(scene, poses, links[-1, 9])
-        goal = None
-        if held is not None:
-            s, v = bag["objects"][held]
-            est = place.estimate(links, v[_nearest(s, times)], poses, held)
-            goal = est.goal
-            # Where the object really comes to rest: its pose once it stands on a surface again.
-            later = np.nonzero((s > newest) & np.array([scene.surface_of(p, z_tol=0.03) is not None for p in v]))[0]
-            if len(later):
-                final = v[later[0]]
-                place_err.append(float(np.sum((est.place_point[:2] - final[:2]) ** 2)))
-                surface = scene.surfaces[est.surface]
-                place_valid.append(fits(scene, surface, scene.object(held), surface.to_surface(est.place_point[:2]),
-                                        poses))
-        elif poses:
-            est_g = grasp.estimate(links, poses)
-            goal = est_g.goal
-        step, stance = None, None
-        if goal is not None:
-            step = ours.goal_step(ours.time_to_contact(links, qw, goal, held is not None))
-            if step is None:
-                goal = None                          # contact beyond the horizon, or happening now
-            else:
-                stance = ours.stance(links, qw, goal, held is not None)
-        if k % stride and k not in before:
-            if goal is not None:
-                ours.step(qw, goal, step, stance)    # keep the warm start as the node does
+    outputs, vred_outputs, oracle_outputs, scored_stamps = [], {}, {}, set()
+    conditioned = 0
+    k = -1
+    bar = tqdm(desc=path.name, unit="cycle", total=int((t[-1] - t[0]) / STEP_S))
+    for topic, _, msg in lockstep_order(read_bag_messages(path)):
+        if not suite.feed(topic, msg):
             continue
-        future_t = newest + 0.05 * np.arange(1, 31)
+        res = suite.cycle()
+        if res is None:
+            continue
+        bar.update(1)
+        window, place, grasp, pred = res
+        newest = window.stamp
+        if newest + HORIZON * STEP_S > t[-1] + 1e-6:
+            break                                        # no future left to score against
+        k += 1
+        conditioned += pred.used
+        outputs.append((newest, pred.prediction.future))
+        before = (bool(len(contact_times))
+                  and float(np.min(np.abs(contact_times - BEFORE_CONTACT_S - newest))) < STEP_S / 2)
+        scored = k % stride == 0
+        if scored:
+            scored_stamps.add(newest)
+        if not scored and not before:
+            continue
+        qw = window.q
+        future_t = newest + STEP_S * np.arange(1, HORIZON + 1)
         truth = q[_nearest(t, future_t)]
-        wrist_true = body.positions(truth[-1:], fk_links)[0, 0]
-        preds = {"zero velocity": np.repeat(qw[-1:], 30, 0), "VRED": plain.step(qw, None).future,
-                 "ours": ours.step(qw, goal, step, stance).future if goal is not None else plain.step(qw, None).future,
-                 "oracle goal": oracle.step(qw, wrist_true).future}
+        wrist_true = body.positions(truth[-1:], ["rWrist"])[0, 0]
+        preds = {"zero velocity": np.repeat(qw[-1:], HORIZON, 0), "VRED": reference.step(qw, None).future,
+                 "ours": pred.prediction.future, "oracle goal": reference.step(qw, wrist_true).future}
+        reference.reset()                                # the oracle gets no warm start
         tk = body.positions(truth, KEY_JOINTS)
-        steps = np.array(HORIZONS_MS) // 50 - 1
         nxt = np.nonzero(contact_times > newest)[0]
-        contact_step = (int(round((contact_times[nxt[0]] - newest) / 0.05)) if len(nxt) else 0)
+        contact_step = (int(round((contact_times[nxt[0]] - newest) / STEP_S)) if len(nxt) else 0)
         for row, fut in preds.items():
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
-            if k % stride == 0:
-                errors[row]["body"].append(d.sum(-1)[steps])
-                errors[row]["wrist"].append(d[steps, wrist_index])
-                if 1 <= contact_step <= 30:
-                    at_contact[row].append(d[contact_step - 1, wrist_index])
-            if k in before:
-                errors_before[row]["body"].append(d.sum(-1)[steps])
-                errors_before[row]["wrist"].append(d[steps, wrist_index])
-        outputs.append((newest, preds["ours"]))
+            if scored:
+                errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
+                if 1 <= contact_step <= HORIZON:
+                    at_contact[row].append(d[contact_step - 1, KEY_WRIST])
+            if before:
+                errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
-        if held is None and poses and k % stride == 0:
+        if not scored:
+            continue
+        if place.estimate is not None:
+            # Where the object really comes to rest: its pose once it stands on a surface again.
+            s, v = bag["objects"][place.carried]
+            later = np.nonzero((s > newest) & np.array([scene.surface_of(p, z_tol=0.03) is not None for p in v]))[0]
+            if len(later):
+                est, final = place.estimate, v[later[0]]
+                place_err.append(float(np.sum((est.place_point[:2] - final[:2]) ** 2)))
+                surface = scene.surfaces[est.surface]
+                place_valid.append(fits(scene, surface, scene.object(place.carried),
+                                        surface.to_surface(est.place_point[:2]), window.poses))
+        if grasp.estimate is not None:
             # Grasp error: the predicted wrist point of the object grasped next, against the
             # wrist when that object starts to move.
             nxt_g = _next_grasp(bag, scene, newest, body, t, q)
             if nxt_g is not None:
                 name, wrist_at = nxt_g
+                est_g = grasp.estimate
                 grasp_err.append(float(np.sum((est_g.points[est_g.objects.index(name)] - wrist_at) ** 2)))
+    bar.close()
     out.mkdir(parents=True, exist_ok=True)
     cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
     rows = _motion_rows(errors)
     md = write_table(rows, cols, out / f"{path.name}_motion",
-                     f"{path.name}: mean error (m) by horizon, every {stride}. tick ({len(errors['VRED']['body'])} "
-                     "predictions)")
+                     f"{path.name}: mean error (m) by horizon, every {stride}. cycle ({len(errors['VRED']['body'])} "
+                     f"predictions; {conditioned} of {k + 1} cycles conditioned on a goal)")
     rows_before = _motion_rows(errors_before)
     md += write_table(rows_before, cols, out / f"{path.name}_before_contact",
                       f"{path.name}: mean error (m) by horizon, predictions starting {BEFORE_CONTACT_S} s before each "
@@ -232,7 +273,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
              {"metric": "valid-placement rate", "value": float(np.mean(place_valid)) if place_valid else None,
               "samples": len(place_valid)},
              {"metric": "grasp MSE (m^2)", "value": float(np.mean(grasp_err)) if grasp_err else None,
-              "samples": len(grasp_err)}]
+              "samples": len(grasp_err)},
+             {"metric": "cycles conditioned on a goal", "value": conditioned / max(k + 1, 1), "samples": k + 1}]
     md += write_table(extra, ["metric", "value", "samples"], out / f"{path.name}_affordances")
     log(md)
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
@@ -251,7 +293,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, al
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
             "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
-            "oracle_predictions": oracle_outputs}
+            "oracle_predictions": oracle_outputs, "scored": scored_stamps}
 
 
 def _motion_rows(errors: dict) -> list[dict]:
@@ -305,9 +347,12 @@ def write_predictions(out: Path, joint_names: list[str], outputs) -> None:
 
 
 def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> dict:
-    """Score the predictions that came back from the running nodes in lock-step (``live``: a
-    LockstepResult) against the bag's future skeleton, next to the offline lock-step
-    computation (``offline``: what ``evaluate_bag`` returned) on the same ticks."""
+    """Compare the predictions that came back from the running nodes in lock-step (``live``: a
+    LockstepResult) with the offline computation (``offline``: what ``evaluate_bag`` returned)
+    on every cycle, and score both against the bag's future skeleton on the cycles the offline
+    pass scored."""
+    import json
+
     body = HumanBody.from_urdf()
     bag = load_bag(path, body, scene)
     body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
@@ -317,55 +362,59 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
     offline_preds = offline["predictions"]
     offline_stamps = np.array(sorted(offline_preds))
     before = np.array([c[0] - BEFORE_CONTACT_S for c in offline["contacts"]])
-    steps = np.array(HORIZONS_MS) // 50 - 1
-    wrist = KEY_JOINTS.index("rWrist")
     names = ("zero velocity", "VRED", "ours, live nodes", "ours, offline", "oracle goal")
     rows_live = {r: {"body": [], "wrist": []} for r in names}
     rows_before = {r: {"body": [], "wrist": []} for r in names}
-    same, diffs = 0, []
+    same, diffs, pos_diffs, missing = 0, [], [], 0
     for stamp, future in live.predictions:
         if len(offline_stamps) == 0:
             break
         j = int(np.argmin(np.abs(offline_stamps - stamp)))
-        if abs(offline_stamps[j] - stamp) > 1e-6 or stamp + 1.5 > t[-1]:
-            continue                                    # not a scored tick offline
-        truth = q[_nearest(t, stamp + 0.05 * np.arange(1, 31))]
-        tk = body.positions(truth, KEY_JOINTS)
-        live_future = np.ascontiguousarray(np.asarray(future)[:, order])
-        off = offline_preds[offline_stamps[j]]
-        diff = float(np.abs(live_future - off).max())
-        diffs.append(diff)
-        same += diff < 1e-4
-        is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < 0.025
+        if abs(offline_stamps[j] - stamp) > 1e-6:
+            missing += int(stamp + HORIZON * STEP_S <= t[-1])  # a cycle the offline pass did not run
+            continue
         key = offline_stamps[j]
-        zero = np.repeat(q[_nearest(t, np.array([stamp]))], 30, 0)
+        live_future = np.ascontiguousarray(np.asarray(future)[:, order])
+        off = offline_preds[key]
+        diffs.append(float(np.abs(live_future - off).max()))
+        # The same prediction: every key joint within 1e-6 m of the offline one at every step.
+        pos = float(np.linalg.norm(body.positions(live_future, KEY_JOINTS) - body.positions(off, KEY_JOINTS),
+                                   axis=-1).max())
+        pos_diffs.append(pos)
+        same += pos <= 1e-6
+        is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < STEP_S / 2
+        if key not in offline["scored"] and not is_before:
+            continue                                    # not a scored cycle offline
+        truth = q[_nearest(t, stamp + STEP_S * np.arange(1, HORIZON + 1))]
+        tk = body.positions(truth, KEY_JOINTS)
+        zero = np.repeat(q[_nearest(t, np.array([stamp]))], HORIZON, 0)
         for row, fut in (("zero velocity", zero), ("VRED", offline["vred_predictions"][key]),
                          ("ours, live nodes", live_future), ("ours, offline", off),
                          ("oracle goal", offline["oracle_predictions"][key])):
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
-            for target in ([rows_live, rows_before] if is_before else [rows_live]):
-                target[row]["body"].append(d.sum(-1)[steps])
-                target[row]["wrist"].append(d[steps, wrist])
+            for target in [t_ for t_, on in ((rows_live, key in offline["scored"]), (rows_before, is_before)) if on]:
+                target[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                target[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
     out.mkdir(parents=True, exist_ok=True)
     cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
-
     n = len(diffs)
     rows, rows_b = _motion_rows(rows_live), _motion_rows(rows_before)
     md = write_table(rows, cols, out / f"{path.name}_live",
                      f"{path.name}: the running nodes in lock-step ({len(live.predictions)} predictions for "
-                     f"{live.ticks} ticks, {live.stale} on an older sample, {live.unanswered} unanswered) against the "
-                     f"offline computation, on the {n} ticks both scored")
+                     f"{live.ticks} cycles, {live.stale} on another sample, {live.unanswered} unanswered) against the "
+                     f"offline computation, scored on the cycles the offline pass scored")
     md += write_table(rows_b, cols, out / f"{path.name}_live_before_contact",
                       f"{path.name}: the same, predictions starting {BEFORE_CONTACT_S} s before each contact")
-    md += (f"\nIdentical to the offline prediction (max |difference| < 1e-4): {same} of {n} ticks; "
-           f"median max |difference| {float(np.median(diffs)) if diffs else float('nan'):.2e}.\n")
+    md += (f"\nIdentical to the offline prediction (every key joint within 1e-6 m at every step): {same} of {n} "
+           f"cycles; largest key-joint difference {max(pos_diffs) if pos_diffs else float('nan'):.2e} m, largest "
+           f"joint-value difference {max(diffs) if diffs else float('nan'):.2e}; {missing} live cycles the offline "
+           "pass did not run.\n")
     log(md)
     write_predictions(out / f"{path.name}_live_predictions", body.joint_names,
                       [(s, np.ascontiguousarray(np.asarray(f)[:, order])) for s, f in live.predictions])
     summary = {"ticks": live.ticks, "predictions": len(live.predictions), "stale": live.stale,
-               "unanswered": live.unanswered, "compared": n, "identical": same,
-               "median_max_difference": float(np.median(diffs)) if diffs else None, "seconds": live.seconds}
-    import json
-
+               "unanswered": live.unanswered, "compared": n, "identical": same, "not_offline": missing,
+               "max_key_joint_difference_m": max(pos_diffs) if pos_diffs else None,
+               "max_joint_difference": max(diffs) if diffs else None, "seconds": live.seconds}
     (out / f"{path.name}_live_summary.json").write_text(json.dumps(summary, indent=1))
     return {"rows": rows, "before_contact": rows_b, **summary}

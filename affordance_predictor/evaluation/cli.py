@@ -29,7 +29,17 @@ def main(argv=None) -> int:
                    help="also replay each bag in lock-step through the running suite and score its answers")
     p.add_argument("--use-running", action="store_true",
                    help="with --live: use nodes already running with use_sim_time:=true instead of starting them")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a predictor setting other than its default (the predictor_node parameters alpha1, "
+                        "alpha2, alpha3, controls, max_iterations, goal_timeout_s, contact_slack_s), e.g. --set "
+                        "alpha3=0; with --live it is passed to the started suite as a parameter too")
     args = p.parse_args(argv)
+    from ..motion.goal import GoalConfig
+
+    try:
+        config = GoalConfig().assign(args.set)
+    except ValueError as exc:
+        p.error(str(exc))
     if args.use_running and not args.live:
         p.error("--use-running needs --live")
     from ..bags import BagError
@@ -40,11 +50,12 @@ def main(argv=None) -> int:
     scene = load_scene(args.scene)
     try:
         for bag in args.bags:
-            offline = evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride)
+            offline = evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride,
+                                   config=config)
             if args.live:
                 from ..ros.lockstep import run_live
 
-                live = run_live(bag, args.models, args.scene, use_running=args.use_running)
+                live = run_live(bag, args.models, args.scene, use_running=args.use_running, settings=args.set)
                 score_live(bag, scene, live, offline, args.out)
     except BagError as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""Time to contact: how long until the right hand reaches the current goal.
+"""Time to contact, training: how long until the right hand reaches the current goal.
 
 The affordance models say *where* the wrist will be at the next grasp or placement, not
 *when*. Online, a goal may be 4 s away (the person still walks to the shelf) or 0.3 s away
@@ -19,79 +19,27 @@ error so the regressor tolerates predicted goals.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
-from ..affordance.frames import history_dim, history_features
-from ..affordance.place import select_history
 from ..data import find_sessions, load_session
-from ..data.windows import HISTORY_LINKS, SessionView
-from ..training import TrainConfig, fit, load_trained, save_checkpoint
+from ..data.history import WRIST, cue_inputs
+from ..data.windows import SessionView
+from ..training import TrainConfig, fit, save_checkpoint
+from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
+from .contact_model import ContactConfig, ContactTimeNet, goal_frame, goal_step, time_to_contact  # noqa: F401
 from .data import session_people
 
-WRIST = HISTORY_LINKS.index("rWrist")
 SAMPLE_EVERY = 12            # 120 Hz frames between samples (0.1 s)
 CONTACT_EPOCHS = 30
 AFTER_GRASP_FRAMES = 48   # 0.4 s
 RELEASE_DECOY_FRAMES = 120  # 1 s
 GOAL_JITTER_M = 0.08         # per-axis std of the goal noise during training
 TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 1e6)
-
-
-@dataclass
-class ContactConfig:
-    steps: int = 10
-    points: int = 5
-    hidden: int = 256
-    cap_s: float = 3.0
-    dropout: float = 0.1
-
-
-def goal_frame(hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-    """(B, T, P, 3) world points -> relative to the goal (B, 3), x/y rotated by -yaw (B,)."""
-    rel = hist - goal[:, None, None, :]
-    c, s = torch.cos(yaw)[:, None, None], torch.sin(yaw)[:, None, None]
-    return torch.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1], rel[..., 2]], -1)
-
-
-class ContactTimeNet(nn.Module):
-    def __init__(self, config: ContactConfig):
-        super().__init__()
-        self.config = config
-        h = config.hidden
-        self.net = nn.Sequential(
-            nn.Linear(history_dim(config.steps, config.points) + 2, h), nn.ReLU(), nn.Dropout(config.dropout),
-            nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 1))
-
-    def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
-                ) -> torch.Tensor:
-        """hist (B, 10, 5, 3) world positions of the model's history points, goal (B, 3) world,
-        yaw (B,) body heading, carrying (B,) 0/1 -> time to contact (B,) in s, in [0, cap_s]."""
-        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
-        return torch.sigmoid(self.net(x)[:, 0]) * self.config.cap_s
-
-
-@torch.no_grad()
-def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool) -> float:
-    """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
-    hist = select_history(torch.from_numpy(np.asarray(links, dtype=np.float32)[None]), carried=False)
-    tau = model(hist, torch.from_numpy(np.asarray(goal, dtype=np.float32)[None]), torch.tensor([float(yaw)]),
-                torch.tensor([1.0 if carrying else 0.0]))
-    return float(tau[0])
-
-
-def goal_step(tau_s: float, horizon: int, slack_s: float, step_s: float = 0.05) -> int | None:
-    """The horizon step (1..horizon) for a contact ``tau_s`` ahead; None when the contact is more
-    than ``slack_s`` beyond the horizon, or already happening (nothing left to anticipate)."""
-    step = int(round(tau_s / step_s))
-    if step < 1 or step > horizon + int(round(slack_s / step_s)):
-        return None
-    return min(step, horizon)
 
 
 def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
@@ -133,9 +81,8 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0)
         released = event.obj if event.kind == "place" else None
     if not hist:
         return {}
-    hist_sel = select_history(torch.from_numpy(np.asarray(hist, dtype=np.float32)), carried=False).numpy()
-    return {"hist": hist_sel, "goal": np.asarray(goal, np.float32), "yaw": np.asarray(yaw, np.float32),
-            "carrying": np.asarray(carrying, np.float32), "tau": np.asarray(tau, np.float32),
+    x = cue_inputs(np.asarray(hist), np.asarray(goal), np.asarray(yaw), np.asarray(carrying))
+    return {**{k: v.numpy() for k, v in x.items()}, "tau": np.asarray(tau, np.float32),
             "event": np.asarray(event_id, np.int64)}
 
 
@@ -235,5 +182,5 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     return {"contact": result["seconds"]}
 
 
-def load_contact(path: Path) -> ContactTimeNet:
-    return load_trained(path, "motion_contact", lambda config: ContactTimeNet(ContactConfig(**config)))
+__all__ = ["ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step", "load_contact",
+           "time_to_contact", "train_contact"]

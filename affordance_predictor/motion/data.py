@@ -9,11 +9,8 @@ import numpy as np
 from ..body import HumanBody
 from ..data import find_sessions, load_session
 from ..data.events import split_people
+from ..data.history import HISTORY, HORIZON, STEP  # noqa: F401 (the window constants, named once)
 from .frames import reference, to_local
-
-STEP = 6          # 120 Hz -> 20 Hz
-HISTORY = 20
-HORIZON = 30
 
 
 def session_people(data: Path) -> tuple[list[int], list[int]]:

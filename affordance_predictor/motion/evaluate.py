@@ -4,9 +4,10 @@ For every placement on the table and every grasp, the prediction starts 1.5 s be
 contact from 1 s of history. Rows: zero velocity, VRED (delta = 0), ours (goal from the
 affordance models: the placeability MDN on the true target surface while carrying, the
 Gaussian grasp model for the true object while the hand is empty), and the oracle (goal =
-the true wrist position at the end of the horizon). "ours (predicted contact step)" is what
-the online predictor does: the goal goes on the step the time-to-contact model expects, and
-no goal is used when it expects the contact after the horizon (plus the slack).
+the true wrist position at the end of the horizon). "ours (online cycle)" is what the node
+does on the same window: the affordance cycles (``online.cycle``, surface and object *not*
+given) make the goal, and the predictor's cycle puts it on the step the time-to-contact model
+expects, or uses none when it expects the contact after the horizon (plus the slack).
 
 Beyond the paper, the "ours" rows also pull the base towards the stance model's prediction of
 where the person stands at contact (``stance.py``, from the predicted goal); "ours (wrist goal
@@ -24,61 +25,56 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-import torch.nn.functional as F  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from ..affordance.dataset import others_table, surface_table  # noqa: E402
-from ..affordance.pipeline import dataset_scene, load_model  # noqa: E402
-from ..affordance.place import DEFAULT_MODEL_FILE, select_history  # noqa: E402
+from ..affordance.pipeline import dataset_scene  # noqa: E402
+from ..affordance.place_model import DEFAULT_MODEL_FILE  # noqa: E402
 from ..affordance.report import write_table  # noqa: E402
-from ..body import KEY_JOINTS, HumanBody, TorchFK  # noqa: E402
+from ..body import KEY_JOINTS, KEY_WRIST, HumanBody, TorchFK  # noqa: E402
 from ..data import find_sessions, load_session  # noqa: E402
+from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, grasp_inputs, place_inputs, place_row,  # noqa: E402
+                            stack_rows, window_times)
 from ..data.windows import SessionView  # noqa: E402
-from ..scene import plane_features  # noqa: E402
-from .data import HISTORY, HORIZON, STEP, session_people  # noqa: E402
+from ..models import load_model  # noqa: E402
+from ..online.cycle import GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
+from ..online.window import Window  # noqa: E402
+from .data import session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
-from .contact import goal_step, load_contact, time_to_contact  # noqa: E402
-from .stance import load_stance, predict_stance  # noqa: E402
-from .goal import GoalOptimizer  # noqa: E402
-from .pipeline import load_vred  # noqa: E402
+from .goal import DEFAULTS, GoalConfig, GoalOptimizer  # noqa: E402
+from .stance_model import predict_stance  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
-ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
+ONLINE_ROW = "ours (online cycle)"
+ROWS = ("zero velocity", "VRED", "ours (expected)", "ours (most likely kernel)", ONLINE_ROW,
         "ours (wrist goal only)", "oracle goal", "oracle goal and stance")
 #: Rows whose solve also has a stance target (the others: the wrist goal alone).
-STANCE_ROWS = ("ours (expected)", "ours (most likely kernel)", "ours (predicted contact step)",
-               "oracle goal and stance")
+STANCE_ROWS = ("ours (expected)", "ours (most likely kernel)", "oracle goal and stance")
 PLACE_MODEL = DEFAULT_MODEL_FILE
 GRASP_MODEL = "grasp_gaussian.pt"
 
 
 class AffordanceGoals:
-    """Wrist goals p* from the affordance models for one session."""
+    """Wrist goals p* from the affordance models for one session, given the true surface or
+    object (the paper's protocol), with the model inputs built as online (``data.history``)."""
 
     def __init__(self, models: Path, scene):
         path = models / PLACE_MODEL
-        self.place = load_model(path if path.is_file() else sorted(models.glob("place_*.pt"))[0])
-        self.grasp = load_model(models / GRASP_MODEL)
+        self.place = load_model(path if path.is_file() else sorted(models.glob("place_*.pt"))[0], "place_mdn")
+        self.grasp = load_model(models / GRASP_MODEL, "grasp_net")
         self.scene = scene
-        self.surfaces = torch.from_numpy(surface_table(scene))
         self.types = scene.object_types
 
     @torch.no_grad()
     def place_goal(self, view: SessionView, frame: int, obj: str, surface_index: int) -> dict[str, np.ndarray]:
         frames = view.window_frames(frame)
-        hist = np.concatenate([view.links[frames], view.session.objects[obj][frames, None, :3]], 1)
-        surface = self.scene.surfaces[surface_index]
-        poses = view.poses_at(frame)
-        plane = plane_features(self.scene, surface, poses, exclude=obj)
-        otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
-        radius = torch.tensor([self.scene.object(obj).footprint.bounding_radius])
-        others = torch.from_numpy(others_table(self.scene, surface, poses, exclude=obj)[None])
-        logits, mu, _ = self.place(select_history(torch.from_numpy(hist[None]).float(), carried=True), otype,
-                                   self.surfaces[surface_index:surface_index + 1], torch.from_numpy(plane[None]),
-                                   radius, others)
+        row = place_row(self.scene, view.links[frames], view.session.objects[obj][frames], view.poses_at(frame), obj,
+                        surface_index)
+        x = place_inputs(stack_rows([row]), self.scene)
+        logits, mu, _ = self.place(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
         w = torch.softmax(logits, -1)[0]
+        surface = self.scene.surfaces[surface_index]
         # The wrist goal: where the wrist is when the carried object stands at the place point.
-        wrist_minus_obj = view.links[frame, 9] - view.session.objects[obj][frame, :3]
+        wrist_minus_obj = view.links[frame, WRIST] - view.session.objects[obj][frame, :3]
         out = {}
         for name, uv in (("expected", (w[:, None] * mu[0]).sum(0)), ("mode", mu[0, int(w.argmax())])):
             out[name] = surface.to_world(uv.numpy()) + wrist_minus_obj
@@ -87,21 +83,34 @@ class AffordanceGoals:
     @torch.no_grad()
     def grasp_goal(self, view: SessionView, frame: int, obj: str) -> np.ndarray:
         frames = view.window_frames(frame)
-        hist = torch.from_numpy(view.links[frames][None]).float()
-        pos = torch.from_numpy(view.session.objects[obj][frame, :3][None]).float()
-        otype = F.one_hot(torch.tensor([self.types.index(self.scene.object(obj).type)]), len(self.types)).float()
-        out = self.grasp(select_history(hist, carried=False), pos, otype)
+        otype = np.array([[self.types.index(self.scene.object(obj).type)]])
+        x = grasp_inputs(view.links[frames][None], view.session.objects[obj][frame, :3][None, None], otype,
+                         len(self.types))
+        pos = x["objects"][:, 0]
+        out = self.grasp(x["hist"], pos, x["otypes"][:, 0])
         return (pos + type(self.grasp).point(out))[0].numpy()
 
 
-def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: int | None = None) -> dict:
+def session_window(view: SessionView, frame: int) -> Window:
+    """The window a node would read at ``frame`` of a recorded session (its 120 Hz samples)."""
+    frames = view.window_frames(frame)
+    session = view.session
+    stamp = frame / MOCAP_HZ
+    times = window_times(stamp)
+
+    def track(name: str, _times) -> np.ndarray | None:
+        return session.objects[name][frames] if name in session.objects else None
+
+    return Window(stamp, frame // STEP, session.q[frames], view.links[frames], times, view.poses_at(frame),
+                  dict(session.scale), track)
+
+
+def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: int | None = None,
+                    config: GoalConfig = DEFAULTS) -> dict:
     scene = dataset_scene(data)
     _, test_people = session_people(data)
-    vred = load_vred(models / "motion_vred.pt")
     goals = AffordanceGoals(models, scene)
-    contact = load_contact(models / "motion_contact.pt")
-    stance_model = load_stance(models / "motion_stance.pt")
-    from ..online.estimators import CONTACT_SLACK_S
+    place_cycle, grasp_cycle = PlaceCycle(scene, models), GraspCycle(scene, models)
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     kinds, steps_used = [], []
     steps = [ms // 50 for ms in HORIZONS_MS]
@@ -112,7 +121,10 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
         session = load_session(data, person, take, joint_names=body.joint_names)
         body.set_scale({k: v for k, v in session.scale.items() if k in body.scale})
         view = SessionView.build(session, scene, body)
-        optimizer = GoalOptimizer(vred, body)
+        # The node's predictor cycle, for this person's body; its models serve the protocol rows.
+        online = PredictorCycle(body, models, config, scene)
+        optimizer = GoalOptimizer(online.vred, body, config)
+        stance_model = online.stance_model
         fk = TorchFK(body, KEY_JOINTS)
         table = next(s for s in scene.surfaces if s.kind == "table")
         events = [e for e in view.events()
@@ -139,16 +151,18 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 g = goals.grasp_goal(view, f0, e.obj)
                 goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
             goal_world["ours (wrist goal only)"] = goal_world["ours (expected)"]
-            goal_world["oracle goal"] = view.links[fut_frames[-1], 9]
+            goal_world["oracle goal"] = view.links[fut_frames[-1], WRIST]
             goal_world["oracle goal and stance"] = goal_world["oracle goal"]
-            tau = time_to_contact(contact, view.links[hist_frames], goal_world["ours (expected)"], hist_world[-1, 5],
-                                  e.kind == "place")
-            step = goal_step(tau, HORIZON, CONTACT_SLACK_S)
-            steps_used.append(step or 0)
-            if step is None:
-                preds["ours (predicted contact step)"] = preds["VRED"]
-            else:
-                goal_world["ours (predicted contact step)"] = (goal_world["ours (expected)"], step)
+            # What the node does on this window: its affordance cycles make the goal (nothing
+            # given), its predictor cycle (cold: no earlier cycle to warm-start from) the rest.
+            window = session_window(view, f0)
+            aff = place_cycle.run(window)
+            if aff.goal is None:
+                aff = grasp_cycle.run(window)
+            online.reset()
+            cycle = online.run(window, aff.goal)
+            preds[ONLINE_ROW] = cycle.prediction.future
+            steps_used.append(cycle.step or 0)
             ref_t = torch.from_numpy(ref).float()
             stances = {}
             for row, gw in goal_world.items():
@@ -168,13 +182,13 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                 preds[row] = optimizer.solve_fast(hist_local, goal_local, step=k, stance=stance).future.numpy()
             for row in ROWS:
                 p = preds[row]
-                world = p if row == "zero velocity" else to_world(p[None], ref)[0]
+                world = p if row in ("zero velocity", ONLINE_ROW) else to_world(p[None], ref)[0]
                 with torch.no_grad():
                     pk = fk(torch.from_numpy(world)).numpy()
                     tk = fk(torch.from_numpy(truth)).numpy()
                 d = np.linalg.norm(pk - tk, axis=-1)                       # (T, 9)
                 errors[row]["body"].append(d.sum(-1)[np.array(steps) - 1])
-                errors[row]["wrist"].append(d[np.array(steps) - 1, KEY_JOINTS.index("rWrist")])
+                errors[row]["wrist"].append(d[np.array(steps) - 1, KEY_WRIST])
             kinds.append(e.kind)
     out.mkdir(parents=True, exist_ok=True)
     kinds = np.array(kinds)
@@ -194,7 +208,7 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
         if subset == "all":
             log(md)
             used = np.array(steps_used)
-            log(f"predicted contact step: none (after the horizon) for {np.mean(used == 0):.0%} of the events, "
+            log(f"online cycle: unconditioned for {np.mean(used == 0):.0%} of the events, "
                 f"median step {int(np.median(used[used > 0])) if (used > 0).any() else 0} of {HORIZON}")
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for ax, part, title in zip(axes, ("body", "wrist"), ("9 key joints (sum)", "right wrist")):

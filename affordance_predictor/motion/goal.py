@@ -38,19 +38,14 @@ Two solvers on the same objective:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 
 import torch
 
 from ..body import TorchFK
 from .model import VRED
 
-ALPHA1 = 1.0
-ALPHA2 = 30.0
-ALPHA3 = 30.0                # weight of the squared stance (base x, y) distance at the goal step
 CONTROL_PROFILES = ("uniform", "ramp")
-CONTROLS = "ramp"            # chosen on the training people, see above
-ITERATIONS = 4               # linearisations (adjoint passes) per fast solve, at most
 CHORD_STEPS = 2              # accepted updates per linearisation
 RTOL = 0.5                   # stop when a fresh linearisation predicts < RTOL x objective left
 MU_START = 0.1               # the fast path's first Levenberg-Marquardt damping (x alpha1)
@@ -59,6 +54,94 @@ MU_DOWN = 0.7                # the most it shrinks after a good step (Nielsen's 
 MU_UP = 4.0                  # the second damping of each update is MU_UP^2 x the first; after a
                              # rejected update the first becomes MU_UP x that second one
 MU_MAX = 1e8                 # the damping at which it gives up a linearisation
+
+
+def _setting(default, description: str, *, low: float | None = None, above: float | None = None, choices=None):
+    return field(default=default, metadata={"description": description, "low": low, "above": above,
+                                            "choices": choices})
+
+
+@dataclass(frozen=True)
+class GoalConfig:
+    """Everything that decides the predictor's goal solve, checked on construction. The
+    predictor node's parameters (names, defaults, descriptions, checks), the shipped parameter
+    file, the bag evaluation, Table III and ``bench_goal`` are all built from it: a new setting
+    is one field here."""
+
+    alpha1: float = _setting(1.0, "weight of ||delta||^2 (stay close to the network's prediction)", low=0.0)
+    alpha2: float = _setting(30.0, "weight of the squared wrist-to-goal distance at the goal step (> 0)", above=0.0)
+    alpha3: float = _setting(30.0, "weight of the squared distance of the base (x, y) from where the stance model "
+                                   "expects the person to stand at the goal step (0 = the wrist goal alone, the "
+                                   "paper's objective)", low=0.0)
+    controls: str = _setting("ramp", "weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the "
+                                     "bend grows towards the goal) or uniform (the paper's ||delta||^2)",
+                             choices=CONTROL_PROFILES)
+    max_iterations: int = _setting(4, "most Gauss-Newton linearisations (adjoint passes) per cycle "
+                                      "(0 = never condition on goals)", low=0)
+    goal_timeout_s: float = _setting(0.5, "a goal older than this (by its stamp) is not used", above=0.0)
+    solve_budget_ms: float = _setting(20.0, "time budget of one goal solve: the optimiser's updates stop after it "
+                                            "and the best controls so far are used (0 = no budget; not applied "
+                                            "with use_sim_time or offline)", low=0.0)
+    contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
+                                           "goal on the last step; later contacts leave the prediction "
+                                           "unconditioned", low=0.0)
+
+    def __post_init__(self):
+        for f in fields(self):
+            reason = self.check(f.name, getattr(self, f.name))
+            if reason is not None:
+                raise ValueError(reason)
+
+    @classmethod
+    def parameters(cls) -> dict[str, tuple]:
+        """name -> (default, description) of every setting, as the node declares them."""
+        return {f.name: (f.default, f.metadata["description"]) for f in fields(cls)}
+
+    @classmethod
+    def check(cls, name: str, value) -> str | None:
+        """Why ``value`` is not a valid ``name`` setting, or None. An integer is taken for a float."""
+        f = {f.name: f for f in fields(cls)}[name]
+        kind = type(f.default)
+        if isinstance(value, bool) or not (isinstance(value, kind) or (kind is float and isinstance(value, int))):
+            want = {float: "a number", int: "an integer", str: "a string"}[kind]
+            return f"{name} must be {want}, not {value!r}"
+        m = f.metadata
+        if m["choices"] is not None and value not in m["choices"]:
+            return f"{name} must be one of {m['choices']}, not {value!r}"
+        if m["above"] is not None and not value > m["above"]:
+            return f"{name} must be > {m['above']:g}" + (" (the goal's weight)" if name == "alpha2" else "")
+        if m["low"] is not None and not value >= m["low"]:
+            return f"{name} must be >= {m['low']:g}" + (" (0 = no budget)" if name == "solve_budget_ms" else "")
+        return None
+
+    def assign(self, assignments) -> "GoalConfig":
+        """A copy with ``NAME=VALUE`` strings applied (command lines: ``--set alpha3=0``)."""
+        kinds = {f.name: type(f.default) for f in fields(self)}
+        changes = {}
+        for item in assignments or ():
+            name, sep, text = item.partition("=")
+            if not sep or name not in kinds:
+                raise ValueError(f"{item!r}: expected NAME=VALUE with NAME one of {sorted(kinds)}")
+            try:
+                changes[name] = kinds[name](text)
+            except ValueError as exc:
+                raise ValueError(f"{item!r}: {name} takes {kinds[name].__name__} values") from exc
+        return self.replace(**changes)
+
+    def replace(self, **changes) -> "GoalConfig":
+        """A copy with ``changes`` (checked); integers given for floats become floats."""
+        kinds = {f.name: type(f.default) for f in fields(self)}
+        unknown = set(changes) - set(kinds)
+        if unknown:
+            raise ValueError(f"unknown goal settings {sorted(unknown)}; known: {sorted(kinds)}")
+        return replace(self, **{k: (float(v) if kinds[k] is float and isinstance(v, int) and not isinstance(v, bool)
+                                    else v) for k, v in changes.items()})
+
+
+#: The defaults, for code that reads one value.
+DEFAULTS = GoalConfig()
+ALPHA1, ALPHA2, ALPHA3 = DEFAULTS.alpha1, DEFAULTS.alpha2, DEFAULTS.alpha3
+CONTROLS, ITERATIONS = DEFAULTS.controls, DEFAULTS.max_iterations
 
 
 @dataclass
@@ -74,12 +157,14 @@ class GoalResult:
 
 
 class GoalOptimizer:
-    def __init__(self, model: VRED, body, alpha1: float = ALPHA1, alpha2: float = ALPHA2,
-                 controls: str = CONTROLS, alpha3: float = ALPHA3):
-        if controls not in CONTROL_PROFILES:
-            raise ValueError(f"controls must be one of {CONTROL_PROFILES}, not {controls!r}")
-        if not alpha2 > 0 or alpha1 < 0 or alpha3 < 0:
-            raise ValueError(f"need alpha1 >= 0, alpha2 > 0, alpha3 >= 0; got {alpha1}, {alpha2}, {alpha3}")
+    """The objective and its two solvers for one VRED and body; ``config`` (a ``GoalConfig``,
+    default the defaults) gives the weights and the control profile, and keyword overrides
+    (``alpha1=0.0``) change single settings."""
+
+    def __init__(self, model: VRED, body, config: GoalConfig | None = None, **overrides):
+        config = (config or DEFAULTS).replace(**overrides) if overrides else (config or DEFAULTS)
+        self.config = config
+        alpha1, alpha2, alpha3, controls = config.alpha1, config.alpha2, config.alpha3, config.controls
         self.model = model.eval()
         for p in self.model.parameters():
             p.requires_grad_(False)
@@ -196,7 +281,7 @@ class GoalOptimizer:
         return out
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
-                   iterations: int = ITERATIONS, chord_steps: int = CHORD_STEPS, step: int | None = None,
+                   iterations: int | None = None, chord_steps: int = CHORD_STEPS, step: int | None = None,
                    rtol: float = RTOL, broyden: bool = True, budget_s: float | None = None,
                    stance: torch.Tensor | None = None) -> GoalResult:
         """Levenberg-Marquardt on the exact objective, with the Gauss-Newton model of the
@@ -215,6 +300,7 @@ class GoalOptimizer:
         ``stance`` (base x, y in the local frame, from ``stance.py``) adds alpha3 ||b_k - b*||^2:
         where the body stands at the goal step, besides where the wrist is."""
         t0 = time.perf_counter()
+        iterations = self.config.max_iterations if iterations is None else iterations
         deadline = None if budget_s is None else t0 + budget_s
         cut = False
         target = self._target(goal, stance)     # (3,) or, with a stance, (5,)

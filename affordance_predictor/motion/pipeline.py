@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..training import TrainConfig, fit, load_trained, save_checkpoint
+from ..training import TrainConfig, fit, save_checkpoint
 from .data import HISTORY, load_20hz, session_people, windows
+from ..models import load_vred  # noqa: F401 (the loader, for the training and evaluation callers)
 from .model import VRED, VREDConfig
 
 MOTION_EPOCHS = 12
@@ -56,6 +57,3 @@ def train_motion(data: Path, out: Path, epochs: int = MOTION_EPOCHS, seed: int =
     (out / "motion_training.json").write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs}, indent=1))
     return {"vred": result["seconds"]}
 
-
-def load_vred(path: Path) -> VRED:
-    return load_trained(path, "motion_vred", lambda config: VRED(VREDConfig(**config)))

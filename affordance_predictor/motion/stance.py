@@ -23,90 +23,24 @@ predicted goal moves the stance with it.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
-from ..affordance.frames import history_dim, history_features
-from ..affordance.place import select_history
+from ..data.history import WRIST, cue_inputs, footprint_features
 from ..data.windows import SessionView
 from ..scene.model import Scene
-from ..training import TrainConfig, fit, load_trained, save_checkpoint
-from .contact import (GOAL_JITTER_M, SAMPLE_EVERY, WRIST, goal_frame, sample_tensors, split_by_event,
-                      training_views)
+from ..training import TrainConfig, fit, save_checkpoint
+from .contact import GOAL_JITTER_M, SAMPLE_EVERY, sample_tensors, split_by_event, training_views
 from .data import session_people
+from ..models import load_stance  # noqa: F401 (the loader, for the training and evaluation callers)
+from .stance_model import StanceConfig, StanceNet, predict_stance  # noqa: F401
 
 STANCE_EPOCHS = 40
 LEAD_S = 2.0                 # samples from this long before a contact up to it
-FOOTPRINT_MARGIN_M = 0.15    # a goal this far outside a footprint still belongs to it
-FOOTPRINT_DIM = 7
-
-
-@dataclass
-class StanceConfig:
-    steps: int = 10
-    points: int = 5
-    hidden: int = 128
-    dropout: float = 0.1
-
-
-def footprint_features(scene: Scene, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """(N, 3) world goals, (N,) headings -> (N, 7): the goal on the footprint of the furniture
-    under it (u, v in m), the footprint's half extents, the cosine and sine of its yaw relative
-    to the heading, and 1; all zeros where no furniture is under the goal.
-
-    The furniture is the surface whose footprint (grown by ``FOOTPRINT_MARGIN_M``) holds the
-    goal's x, y and whose top is nearest below the goal (levels of a shelf share the footprint)."""
-    goal = np.atleast_2d(np.asarray(goal, dtype=float))
-    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), goal.shape[:1])
-    out = np.zeros((len(goal), FOOTPRINT_DIM), np.float32)
-    best_gap = np.full(len(goal), np.inf)
-    for s in scene.surfaces:
-        uv = s.to_surface(goal[:, :2])
-        gap = np.abs(goal[:, 2] - s.height)
-        take = (s.edge_sdf(uv) <= FOOTPRINT_MARGIN_M) & (gap < best_gap)
-        if not take.any():
-            continue
-        best_gap[take] = gap[take]
-        rel = s.yaw - yaw[take]
-        out[take] = np.stack([uv[take, 0], uv[take, 1], np.full(take.sum(), s.size[0] / 2),
-                              np.full(take.sum(), s.size[1] / 2), np.cos(rel), np.sin(rel), np.ones(take.sum())], 1)
-    return out
-
-
-class StanceNet(nn.Module):
-    def __init__(self, config: StanceConfig):
-        super().__init__()
-        self.config = config
-        h = config.hidden
-        self.net = nn.Sequential(
-            nn.Linear(history_dim(config.steps, config.points) + 2 + FOOTPRINT_DIM, h), nn.ReLU(),
-            nn.Dropout(config.dropout), nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 2))
-
-    def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor,
-                footprint: torch.Tensor) -> torch.Tensor:
-        """hist (B, 10, 5, 3) world positions of the history points, goal (B, 3) world, yaw (B,)
-        heading, carrying (B,) 0/1, footprint (B, 7) -> base x, y at contact (B, 2), world."""
-        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3], footprint], 1)
-        rel = self.net(x)                                   # heading frame, relative to the goal
-        c, s = torch.cos(yaw), torch.sin(yaw)
-        return goal[:, :2] + torch.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], 1)
-
-
-@torch.no_grad()
-def predict_stance(model: StanceNet, scene: Scene, links: np.ndarray, goal: np.ndarray, yaw: float,
-                   carrying: bool) -> np.ndarray:
-    """Base x, y (world) at contact, from a (20, L, 3) window of history links and a world goal."""
-    hist = select_history(torch.from_numpy(np.asarray(links, dtype=np.float32)[None]), carried=False)
-    g = np.asarray(goal, dtype=np.float32)[None]
-    foot = torch.from_numpy(footprint_features(scene, g, np.array([yaw])))
-    out = model.eval()(hist, torch.from_numpy(g), torch.tensor([float(yaw)]), torch.tensor([1.0 if carrying else 0.0]),
-                       foot)
-    return out[0].numpy().astype(float)
 
 
 def stance_samples(view: SessionView, scene: Scene, every: int = SAMPLE_EVERY) -> dict[str, np.ndarray]:
@@ -129,11 +63,9 @@ def stance_samples(view: SessionView, scene: Scene, every: int = SAMPLE_EVERY) -
             event_id.append(k)
     if not hist:
         return {}
-    hist_sel = select_history(torch.from_numpy(np.asarray(hist, dtype=np.float32)), carried=False).numpy()
-    goal = np.asarray(goal, np.float32)
-    yaw = np.asarray(yaw, np.float32)
-    return {"hist": hist_sel, "goal": goal, "yaw": yaw, "carrying": np.asarray(carrying, np.float32),
-            "base": np.asarray(base, np.float32), "event": np.asarray(event_id, np.int64)}
+    x = cue_inputs(np.asarray(hist), np.asarray(goal), np.asarray(yaw), np.asarray(carrying))
+    return {**{k: v.numpy() for k, v in x.items()}, "base": np.asarray(base, np.float32),
+            "event": np.asarray(event_id, np.int64)}
 
 
 def load_stance_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
@@ -158,7 +90,7 @@ def stance_loss_for(scene: Scene):
 
 def _tensors(arrays: dict[str, np.ndarray], scene: Scene) -> dict[str, torch.Tensor]:
     t = sample_tensors(arrays)
-    t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))
+    t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))   # as cue_inputs
     return t
 
 
@@ -208,5 +140,5 @@ def train_stance(data: Path, out: Path, epochs: int = STANCE_EPOCHS, seed: int =
     return {"stance": result["seconds"]}
 
 
-def load_stance(path: Path) -> StanceNet:
-    return load_trained(path, "motion_stance", lambda config: StanceNet(StanceConfig(**config)))
+__all__ = ["StanceConfig", "StanceNet", "footprint_features", "load_stance", "predict_stance", "stance_samples",
+           "train_stance"]

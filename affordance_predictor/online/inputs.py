@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..data.history import window_times  # noqa: F401 (the window's sample times, named once)
+
 
 class InputError(ValueError):
     pass
@@ -130,12 +132,25 @@ class TimedBuffer:
     def newest(self):
         return self.values[-1] if self.values else None
 
-    def at(self, times: np.ndarray, tolerance: float = 0.05) -> np.ndarray | None:
-        """Values nearest to each time (stacked), or None if the buffer does not cover them."""
+    def newest_until(self, until: float):
+        """The newest value stamped at or before ``until``, or None."""
+        with self._lock:
+            for i in range(len(self.stamps) - 1, -1, -1):
+                if self.stamps[i] <= until:
+                    return self.values[i]
+        return None
+
+    def at(self, times: np.ndarray, tolerance: float = 0.05, until: float | None = None) -> np.ndarray | None:
+        """Values nearest to each time (stacked), or None if the buffer does not cover them;
+        with ``until`` only samples stamped at or before it count (what had arrived by then)."""
         with self._lock:
             if not self.stamps:
                 return None
             stamps = np.fromiter(self.stamps, float, len(self.stamps))
+            if until is not None:
+                stamps = stamps[:int(np.searchsorted(stamps, until, side="right"))]
+                if not len(stamps):
+                    return None
             if times[0] < stamps[0] - tolerance or times[-1] > stamps[-1] + tolerance:
                 return None
             return np.stack([self.values[i] for i in nearest_indices(stamps, times)])
@@ -148,6 +163,3 @@ def nearest_indices(stamps: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.where(np.abs(stamps[prev] - times) < np.abs(stamps[idx] - times), prev, idx)
 
 
-def window_times(newest: float, steps: int = 20, dt: float = 0.05) -> np.ndarray:
-    """The sample times of a window that ends at ``newest``: (steps,)."""
-    return newest - dt * np.arange(steps - 1, -1, -1)

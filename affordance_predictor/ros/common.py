@@ -6,7 +6,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
@@ -18,9 +17,11 @@ from sensor_msgs.msg import JointState
 
 from ..affordance.grasp_model import HEADS as GRASP_HEADS
 from ..body import HumanBody
-from ..motion.goal import CONTROL_PROFILES
-from ..online.estimators import Kinematics, apply_scale
-from ..online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
+from ..data.history import RATE_HZ
+from ..motion.goal import GoalConfig
+from ..online.cycle import TORCH_THREADS
+from ..online.inputs import InputError, TimedBuffer
+from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
 from ..resources import weights_dir
 from ..scene import load_scene
 
@@ -32,7 +33,7 @@ WORLD_FRAME = "world"
 
 
 def stamp_to_s(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+    return stamp_seconds(stamp.sec, stamp.nanosec)
 
 
 def s_to_stamp(t: float, msg_stamp) -> None:
@@ -59,20 +60,24 @@ COMMON_PARAMETERS = {
     "scene_file": ("", "scene file (YAML/JSON); empty = the shipped default room"),
     "urdf": ("", "MoGaze-style human URDF; empty = the shipped model"),
     "models_dir": ("", "folder with the model weights; empty = the shipped weights"),
-    "rate_hz": (20.0, "cycle rate (Hz)"),
-    "threads": (1, "torch CPU threads for this node"),
+    "rate_hz": (RATE_HZ, "cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz "
+                        "period of the samples' stamps"),
+    "threads": (TORCH_THREADS, "torch CPU threads for this node"),
 }
 
-#: Allowed values of the parameters that take one of a few words.
-CHOICES = {"controls": CONTROL_PROFILES, "point_estimate": ("expected", "mode"), "grasp_head": GRASP_HEADS}
-#: Numeric parameters that must be > 0 and those that must be >= 0.
-POSITIVE = ("rate_hz", "alpha2", "goal_timeout_s")
-NON_NEGATIVE = ("alpha1", "alpha3", "solve_budget_ms", "contact_slack_s", "max_iterations")
+#: Allowed values of the node parameters that take one of a few words (the predictor's solver
+#: settings are checked by ``GoalConfig``).
+CHOICES = {"point_estimate": ("expected", "mode"), "grasp_head": GRASP_HEADS}
+#: Numeric parameters that must be > 0.
+POSITIVE = ("rate_hz",)
+GOAL_SETTINGS = GoalConfig.parameters()
 
 
 def check_parameter(name: str, value, default) -> str | None:
     """Why ``value`` is not a valid value of parameter ``name`` (whose default is ``default``), or
     None when it is. An integer is taken where a float is expected (``rate_hz:=20``)."""
+    if name in GOAL_SETTINGS:
+        return GoalConfig.check(name, value)
     if isinstance(default, bool) or isinstance(value, bool):
         ok_type = isinstance(value, bool) and isinstance(default, bool)
     elif isinstance(default, float):
@@ -85,9 +90,7 @@ def check_parameter(name: str, value, default) -> str | None:
     if name in CHOICES and value not in CHOICES[name]:
         return f"{name} must be one of {CHOICES[name]}, not {value!r}"
     if name in POSITIVE and value <= 0:
-        return f"{name} must be > 0" + (" (the goal's weight)" if name == "alpha2" else "")
-    if name in NON_NEGATIVE and value < 0:
-        return f"{name} must be >= 0" + (" (0 = no budget)" if name == "solve_budget_ms" else "")
+        return f"{name} must be > 0"
     if name == "threads" and value < 1:
         return "threads must be >= 1"
     return None
@@ -107,7 +110,8 @@ class MocapNode(Node):
     def all_parameters(cls) -> dict:
         return {**COMMON_PARAMETERS, **cls.PARAMETERS}
 
-    def __init__(self, name: str, inputs: "MocapInputs | None" = None, input_node: Node | None = None, **kwargs):
+    def __init__(self, name: str, inputs: "MocapInputs | None" = None, input_node: Node | None = None, board=None,
+                 **kwargs):
         super().__init__(name, **kwargs)
         params = self.all_parameters()
         for pname, (default, description) in params.items():
@@ -131,17 +135,48 @@ class MocapNode(Node):
             self.body = HumanBody.from_urdf(urdf)
         self.models_dir = Path(self.param("models_dir") or weights_dir())
         self.counters = Counters()
+        self.period = 1.0 / float(self.param("rate_hz"))
         if inputs is None:
             # The mocap subscriptions live on this node, or on a separate input node that the
             # suite spins on its own lean executor.
-            inputs = MocapInputs(input_node or self, self.scene, self.body, self.USES_OBJECTS)
+            inputs = MocapInputs(input_node or self, self.scene, self.body, self.USES_OBJECTS,
+                                 float(self.param("rate_hz")))
         self.inputs = inputs
         self.kin = inputs.kinematics
-        # The cycle timer has its own callback group, so it never waits behind input callbacks.
+        #: The suite's in-process goal board (``online.cycle.GoalBoard``), shared by its nodes.
+        self.board = board
+        # Cycles follow the data: the sample that starts one triggers this guard condition
+        # (from the input thread); its callback runs in the cycle group, so a cycle never
+        # waits behind input callbacks, and a trigger during a cycle starts at most one more.
         self.cycle_group = MutuallyExclusiveCallbackGroup()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE_QOS)
-        self.period = 1.0 / float(self.param("rate_hz"))
-        self._last_cycle_start: float | None = None
+        self._last_tick: int | None = None
+        self._cycles_at_watch = 0
+        self._guard = None
+
+    def start_cycles(self) -> None:
+        """Run ``cycle(window)`` on every sample that starts a cycle (call at the end of
+        ``__init__``, once the node is ready), and say at 1 Hz when no sample comes."""
+        self._guard = self.create_guard_condition(lambda: self.guarded(self._on_sample), self.cycle_group)
+        self.inputs.buffers.listeners.append(lambda _tick: self._guard.trigger())
+        self.create_timer(1.0, self._watch, callback_group=self.cycle_group)
+
+    def cycle(self, window: Window) -> None:
+        """One cycle on ``window`` (the nodes override this)."""
+
+    def _on_sample(self) -> None:
+        win = self.start_cycle()
+        if win is None:
+            return
+        self.cycle(win)
+
+    def _watch(self) -> None:
+        """1 Hz: without cycles in the last second, say why."""
+        if self.counters.cycles == self._cycles_at_watch:
+            newest = self.skeleton.newest_stamp
+            self.publish_diagnostics(1, "waiting for skeleton data on /mocap/skeleton" if newest is None else
+                                     "no new skeleton sample in the last second", {})
+        self._cycles_at_watch = self.counters.cycles
 
     # ------------------------------------------------------------------ parameters
     def param(self, name: str):
@@ -181,23 +216,14 @@ class MocapNode(Node):
     def objects(self) -> dict[str, TimedBuffer]:
         return self.inputs.objects
 
-    def window(self):
-        """(q (20, 66), links (20, L, 3), newest stamp, object poses now, object tracks) or None."""
-        newest = self.skeleton.newest_stamp
-        if newest is None:
-            return None
-        times = window_times(newest)
-        q = self.skeleton.at(times)
-        if q is None:
-            return None
-        if self.inputs.scale:
-            self.kin.set_scale(self.inputs.scale)
-            if self.body is not self.kin.body:
-                # In the suite the shared FK belongs to the first node; this node's own body
-                # (used by its cycle alone, e.g. the predictor's goal optimiser) follows it.
-                apply_scale(self.body, self.inputs.scale)
-        poses = {n: b.newest for n, b in self.objects.items() if b.newest is not None}
-        return q, self.kin.links(q, key=newest), newest, poses, times
+    def window(self) -> Window | None:
+        """The window ending at the newest skeleton sample (``MocapBuffers.window``), or None."""
+        win = self.inputs.buffers.window()
+        if win is not None and win.scale and self.body is not self.kin.body:
+            # In the suite the shared FK belongs to the first node; this node's own body
+            # (used by its cycle alone, e.g. the predictor's goal optimiser) follows it.
+            apply_scale(self.body, win.scale)
+        return win
 
     def guarded(self, cycle) -> None:
         """Run one cycle; an unexpected error is logged (throttled) and counted, and the node
@@ -208,29 +234,25 @@ class MocapNode(Node):
             self.counters.reject("cycle errors")
             self.get_logger().error(f"cycle failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
 
-    def start_cycle(self):
+    def start_cycle(self) -> Window | None:
         """Count the cycle, start its clock and return ``window()``; while the history is not yet
-        1 s long, say so in diagnostics and return None."""
-        self.begin_cycle()
+        1 s long, say so in diagnostics and return None. Periods whose cycle could not run (the
+        previous one was still busy) count as skipped: they are never queued."""
         self._cycle_t0 = time.perf_counter()
         win = self.window()
         if win is None:
             self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
+            return None
+        if self._last_tick is not None and win.tick > self._last_tick + 1 and win.tick - self._last_tick < 20:
+            self.counters.skipped += win.tick - self._last_tick - 1       # (a longer gap: no data came)
+        if self._last_tick is not None and win.tick == self._last_tick:
+            return None                                                  # this sample's cycle ran already
+        self._last_tick = win.tick
+        self.counters.cycles += 1
         return win
 
     def end_cycle(self) -> None:
         self.counters.last_latency_ms = (time.perf_counter() - self._cycle_t0) * 1e3
-
-    def begin_cycle(self) -> bool:
-        """Count cycles that could not run in their period (they are skipped, never queued)."""
-        now = time.perf_counter()
-        if self._last_cycle_start is not None:
-            late = now - self._last_cycle_start - self.period
-            if late > 0.5 * self.period:
-                self.counters.skipped += int(late / self.period + 0.5)
-        self._last_cycle_start = now
-        self.counters.cycles += 1
-        return True
 
     def publish_diagnostics(self, level: int, message: str, values: dict) -> None:
         status = DiagnosticStatus(level=bytes([level]), name=self.get_name(), message=message,
@@ -252,44 +274,45 @@ class MocapNode(Node):
 
 
 class MocapInputs:
-    """Validated mocap buffers fed by subscriptions on one node; the nodes of one process
-    (the suite) share a single instance, so each message is received and checked once."""
+    """Validated mocap buffers (``online.window.MocapBuffers``) fed by subscriptions on one
+    node; the nodes of one process (the suite) share a single instance, so each message is
+    received and checked once."""
 
-    def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True):
+    def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True, rate_hz: float = RATE_HZ):
         self.node = node
-        self.validator = SkeletonValidator(body.joint_names, body.scale_joint_names)
-        self.skeleton = TimedBuffer(seconds=3.0)
-        self.objects: dict[str, TimedBuffer] = {}
-        self.object_last: dict[str, float] = {}
+        names = [spec.body_name for spec in scene.objects] if with_objects else []
+        self.buffers = MocapBuffers(body, names, rate_hz)
         self.counters = Counters()
-        self.scale: dict[str, float] = {}
-        self.kinematics = Kinematics(body)
+        self.kinematics = self.buffers.kinematics
         node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, SENSOR_QOS)
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
-            self.objects[spec.body_name] = TimedBuffer(seconds=3.0)
             node.create_subscription(PoseStamped, topic,
                                      lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), SENSOR_QOS)
 
+    @property
+    def skeleton(self) -> TimedBuffer:
+        return self.buffers.skeleton
+
+    @property
+    def objects(self) -> dict[str, TimedBuffer]:
+        return self.buffers.objects
+
+    @property
+    def scale(self) -> dict[str, float]:
+        return self.buffers.scale
+
     def _on_skeleton(self, msg: JointState) -> None:
         try:
-            sample = self.validator(msg.name, msg.position, stamp_to_s(msg.header.stamp))
+            self.buffers.add_skeleton(msg.name, msg.position, msg.header.stamp.sec, msg.header.stamp.nanosec)
         except InputError as exc:
             self.counters.reject("/mocap/skeleton")
             self.node.get_logger().warn(f"rejected /mocap/skeleton message: {exc}", throttle_duration_sec=2.0)
-            return
-        if sample.scale:
-            self.scale = sample.scale
-        self.skeleton.add(sample.stamp, sample.q)
 
     def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
         p, o = msg.pose.position, msg.pose.orientation
-        stamp = stamp_to_s(msg.header.stamp)
         try:
-            pose = validate_pose((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp, self.object_last.get(name, -np.inf))
+            self.buffers.add_pose(name, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp_to_s(msg.header.stamp))
         except InputError as exc:
             self.counters.reject(topic)
             self.node.get_logger().warn(f"rejected {topic} message: {exc}", throttle_duration_sec=2.0)
-            return
-        self.object_last[name] = stamp
-        self.objects[name].add(stamp, pose)

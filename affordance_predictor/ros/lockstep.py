@@ -1,10 +1,12 @@
 """Lock-step replay of a bag through running nodes.
 
-The bag is cut into 20 Hz ticks. For each tick the player publishes the tick's mocap
-messages (paced, so that the nodes' sensor-data queues never overflow), then /clock at the
-tick time, and waits for the predictor's answer to it before going on. Nodes run with
-``use_sim_time:=true``, so their 20 Hz timers fire once per tick whatever the machine's
-speed: the result does not depend on how fast the computer is.
+The nodes start a cycle on the first skeleton sample of each 50 ms period of the sample
+clock (``online.window.TickRule``). The player sends the bag in order, and before each sample
+that starts a cycle it publishes /clock at that sample's stamp, lets the messages before it
+settle, sends it, and waits for the predictor's answer stamped with it before going on. So the
+nodes see exactly the samples the offline evaluation sees, whatever the machine's speed.
+Nodes run with ``use_sim_time:=true`` (no solve budget; the suite's predictor waits for the
+affordance cycles of the previous sample).
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-TICK_NS = 50_000_000
-SKELETON = "/mocap/skeleton"
+from ..data.history import STEP_S, window_times
+from ..online.inputs import TimedBuffer
+from ..online.window import SKELETON_TOPIC as SKELETON
+from ..online.window import TickRule, lockstep_order, stamp_ns, stamp_seconds
 
 
 @dataclass
@@ -26,22 +30,25 @@ class LockstepResult:
     joint_names: list[str] = field(default_factory=list)
     ticks: int = 0
     unanswered: int = 0
-    stale: int = 0
+    stale: int = 0              # answers on another sample than the one waited for
     seconds: float = 0.0
 
 
 class LockstepPlayer:
-    """Publishes a bag tick by tick on ``node`` and collects /predicted_motion."""
+    """Publishes a bag cycle by cycle on ``node`` and collects /predicted_motion.
 
-    def __init__(self, node, bag: Path, topics: list[str] | None = None, answer_timeout_s: float = 2.0,
-                 pace_s: float = 0.0005, settle_s: float = 0.002, first_answer_s: float = 20.0):
+    ``answer_timeout_s`` only guards against nodes that died: a busy machine makes the wait
+    longer, never a tick unanswered."""
+
+    def __init__(self, node, bag: Path, topics: list[str] | None = None, answer_timeout_s: float = 120.0,
+                 pace_s: float = 0.0005, settle_s: float = 0.002, rate_hz: float = 1.0 / STEP_S):
         from rclpy.qos import QoSProfile
         from rosgraph_msgs.msg import Clock
         from trajectory_msgs.msg import JointTrajectory
 
         from ..bags.io import BagError, bag_topics
         from .common import RELIABLE_QOS, SENSOR_QOS
-        from .replay import get_message
+        from .messages import get_message
 
         self.node, self.bag = node, Path(bag)
         found = bag_topics(self.bag)
@@ -50,19 +57,19 @@ class LockstepPlayer:
         if missing:
             raise BagError(f"{bag}: topics {missing} are not in the bag; it holds {sorted(found)}")
         if SKELETON not in self.topics:
-            raise BagError(f"{bag}: lock-step replay needs {SKELETON} (the ticks follow the skeleton stamps)")
+            raise BagError(f"{bag}: lock-step replay needs {SKELETON} (the cycles follow the skeleton stamps)")
         self.types = {t: get_message(found[t]) for t in self.topics}
         self.pubs = {t: node.create_publisher(self.types[t], t, SENSOR_QOS) for t in self.topics}
         self.clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=10))
         self.answer_timeout_s, self.pace_s, self.settle_s = answer_timeout_s, pace_s, settle_s
-        self.first_answer_s = first_answer_s
-        self._answers: list = []
+        self.rate_hz = rate_hz
+        self._answers: dict[int, object] = {}
         self._cond = threading.Condition()
         node.create_subscription(JointTrajectory, "/predicted_motion", self._on_prediction, RELIABLE_QOS)
 
     def _on_prediction(self, msg) -> None:
         with self._cond:
-            self._answers.append(msg)
+            self._answers[stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)] = msg
             self._cond.notify_all()
 
     def wait_for_nodes(self, timeout_s: float = 60.0) -> None:
@@ -84,74 +91,70 @@ class LockstepPlayer:
         self.clock_pub.publish(c)
 
     def _publish(self, topic: str, msg) -> None:
-        from .replay import _copy
+        from .messages import copy_bag_message
 
         out = self.types[topic]()
-        _copy(msg, out)
+        copy_bag_message(msg, out)
         self.pubs[topic].publish(out)
         if topic == SKELETON and self.pace_s:
             time.sleep(self.pace_s)
 
-    def run(self, progress: bool = True) -> LockstepResult:
+    def run(self, progress: bool = True, alive=lambda: True) -> LockstepResult:
+        """Replay the bag; ``alive()`` False (the nodes' process ended) stops the waits."""
         from tqdm import tqdm
 
         from ..bags.io import read_bag_messages
-        from .common import stamp_to_s
 
         result = LockstepResult()
         t_start = time.perf_counter()
-        first = next_tick = None
-        newest = None
+        ticks = TickRule(self.rate_hz)
+        # The skeleton stamps sent, to tell (as the nodes' buffers do) whether a cycle has its
+        # 1 s window and so will answer.
+        sent = TimedBuffer(seconds=3.0)
         bar = tqdm(desc=f"lock-step {self.bag.name}", unit="tick", disable=not progress)
-        for topic, t_ns, msg in read_bag_messages(self.bag, self.topics):
-            if first is None:
-                first = t_ns
-                next_tick = first + 20 * TICK_NS            # 1 s of history before the first tick
-                self._clock(first)
-            while t_ns > next_tick + 1000:                  # (1 us: stamps rounded to ns)
-                self._tick(next_tick, newest, result)
-                bar.update(1)
-                next_tick += TICK_NS
+        for topic, _, msg in lockstep_order(read_bag_messages(self.bag, self.topics)):
+            if topic != SKELETON:
+                self._publish(topic, msg)
+                continue
+            t_ns = stamp_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+            stamp = stamp_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+            sent.add(stamp, None)
+            if ticks(t_ns) is None or sent.at(window_times(stamp), until=stamp) is None:
+                self._publish(topic, msg)
+                continue
+            # A sample that starts a cycle: the clock at its stamp, the messages before it
+            # settled, then the sample, then its answer.
+            self._clock(t_ns)
+            time.sleep(self.settle_s)
             self._publish(topic, msg)
-            if topic == SKELETON:
-                newest = stamp_to_s(msg.header.stamp)
+            self._wait(t_ns, result, alive)
+            bar.update(1)
         bar.close()
         result.seconds = time.perf_counter() - t_start
         return result
 
-    def _tick(self, t_ns: int, newest: float | None, result: LockstepResult) -> None:
-        """Publish /clock for the tick and wait for a prediction newer than the last one. It
-        should be stamped with the newest skeleton sent; one computed on an older sample (the
-        message was still in transit when the timer fired) counts as stale."""
-        from .common import stamp_to_s
-
+    def _wait(self, t_ns: int, result: LockstepResult, alive) -> None:
         result.ticks += 1
-        last = result.predictions[-1][0] if result.predictions else -np.inf
-        time.sleep(self.settle_s)
-        self._clock(t_ns)
-        deadline = time.monotonic() + (self.answer_timeout_s if result.predictions else self.first_answer_s)
+        deadline = time.monotonic() + self.answer_timeout_s
         with self._cond:
-            while True:
-                fresh = [m for m in self._answers if stamp_to_s(m.header.stamp) > last + 1e-9]
-                if fresh:
-                    m = fresh[-1]
-                    stamp = stamp_to_s(m.header.stamp)
-                    result.predictions.append((stamp, np.array([p.positions for p in m.points])))
-                    result.joint_names = list(m.joint_names)
-                    if newest is not None and abs(stamp - newest) > 1e-6:
-                        result.stale += 1
-                    del self._answers[:]
-                    return
+            while t_ns not in self._answers:
                 left = deadline - time.monotonic()
-                if left <= 0:
+                if left <= 0 or not alive():
                     result.unanswered += 1
-                    return
-                self._cond.wait(left)
+                    break
+                self._cond.wait(min(left, 1.0))
+            m = self._answers.pop(t_ns, None)
+            result.stale += sum(1 for k in self._answers if k < t_ns)
+            self._answers.clear()
+        if m is not None:
+            result.predictions.append((stamp_seconds(m.header.stamp.sec, m.header.stamp.nanosec),
+                                       np.array([p.positions for p in m.points])))
+            result.joint_names = list(m.joint_names)
 
 
 def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, use_running: bool = False,
-             topics: list[str] | None = None, answer_timeout_s: float = 2.0, node_name: str = "evaluate_lockstep",
-             progress: bool = True, log=print) -> LockstepResult:
+             topics: list[str] | None = None, answer_timeout_s: float = 120.0, node_name: str = "evaluate_lockstep",
+             progress: bool = True, log=print, settings: list[str] | None = None) -> LockstepResult:
     """Start ``affordance_suite`` with sim time (unless ``use_running``: nodes already run with
     use_sim_time:=true), replay ``bag`` through it in lock-step, stop it, and return its
     predictions."""
@@ -170,6 +173,8 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
             cmd += ["-p", f"models_dir:={Path(models).resolve()}"]
         if scene is not None:
             cmd += ["-p", f"scene_file:={Path(scene).resolve()}"]
+        for item in settings or ():            # NAME=VALUE solver settings, as parameters
+            cmd += ["-p", item.replace("=", ":=", 1)]
         # Its log goes to a file: a pipe nobody reads during the replay could fill and block it.
         suite_log = tempfile.TemporaryFile("w+")
         suite = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=suite_log, text=True)
@@ -191,7 +196,7 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
                 suite_log.seek(0)
                 raise RuntimeError(f"affordance_suite exited with {suite.returncode}: {suite_log.read()[-2000:]}")
             raise
-        result = player.run(progress=progress)
+        result = player.run(progress=progress, alive=lambda: suite is None or suite.poll() is None)
         log(f"lock-step {Path(bag).name}: {result.ticks} ticks, {len(result.predictions)} predictions "
             f"({result.stale} on an older sample), {result.unanswered} unanswered, {result.seconds:.1f} s")
         return result

@@ -91,3 +91,24 @@ def key_joint_markers(header, positions: np.ndarray, conditioned: bool) -> Marke
         m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
         out.markers.append(m)
     return out
+
+
+def get_message(msgtype: str):
+    """'sensor_msgs/msg/JointState' -> the rclpy message class."""
+    import importlib
+
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def copy_bag_message(src, dst) -> None:
+    """Copy a rosbags message (dataclass) into the rclpy message of the same type."""
+    for name in dst.get_fields_and_field_types():
+        value = getattr(src, name)
+        current = getattr(dst, name)
+        if hasattr(current, "get_fields_and_field_types"):
+            copy_bag_message(value, current)
+        elif hasattr(value, "tolist"):
+            setattr(dst, name, value.tolist())
+        else:
+            setattr(dst, name, value)

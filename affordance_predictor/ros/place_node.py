@@ -9,8 +9,10 @@ from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from ..affordance.place import DEFAULT_MODEL_FILE
-from ..online.estimators import PlaceEstimator, carried_object, warm_up_window
+from ..affordance.place_model import DEFAULT_MODEL_FILE
+from ..online.cycle import PLACE, PlaceCycle
+from ..online.estimators import warm_up_window
+from ..online.window import Window
 from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
 from .messages import occupancy_grid, point_cloud, point_stamped
 from .run import run_node
@@ -24,44 +26,38 @@ class PlaceNode(MocapNode):
 
     def __init__(self, **kwargs):
         super().__init__("place_node", **kwargs)
-        self.estimator = PlaceEstimator(self.scene, self.models_dir, self.param("place_model"),
-                                        self.param("point_estimate"))
+        self.place = PlaceCycle(self.scene, self.models_dir, self.param("place_model"), self.param("point_estimate"))
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/place/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/place/goal", RELIABLE_QOS)
         self.heat_pub = self.create_publisher(OccupancyGrid, "/affordance/place/heatmap", RELIABLE_QOS)
-        self.estimator.warm_up(*warm_up_window(self.scene, self.body))
-        self.timer = self.create_timer(self.period, lambda: self.guarded(self._on_tick),
-                                       callback_group=self.cycle_group)
+        self.place.estimator.warm_up(*warm_up_window(self.scene, self.body))
+        if self.board is not None:
+            self.board.register(PLACE)
+        self.start_cycles()
         self.get_logger().info(f"place_node: {len(self.scene.surfaces)} surfaces, models from {self.models_dir}")
 
-    def _on_tick(self) -> None:
-        win = self.start_cycle()
-        if win is None:
-            return
-        q, links, newest, poses, times = win
-        obj = carried_object(self.scene, poses, links[-1, 9])
-        if obj is None:
-            self.publish_diagnostics(0, "hand empty: no placement to predict", {"input age s": round(self.input_age_s(newest), 3)})
-            return
-        track = self.objects[obj].at(times)
-        if track is None:
-            self.publish_diagnostics(1, f"no pose history for {obj}", {})
-            return
-        est = self.estimator.estimate(links, track, poses, obj)
-        header = Header(frame_id=WORLD_FRAME)
-        s_to_stamp(newest, header.stamp)
-        c = est.components
-        self.density_pub.publish(point_cloud(header, {"x": c[:, 0], "y": c[:, 1], "z": c[:, 2], "weight": c[:, 3],
-                                                      "sigma_u": c[:, 4], "sigma_v": c[:, 5], "surface": c[:, 6]}))
-        self.goal_pub.publish(point_stamped(header, est.goal))
-        surface = self.scene.surfaces[est.surface]
-        if self.heat_pub.get_subscription_count() > 0:      # visualisation only
-            self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution,
-                                                 surface.world_T_surface, surface.size))
+    def cycle(self, window: Window) -> None:
+        out = None
+        try:
+            out = self.place.run(window)
+        finally:
+            if self.board is not None:       # the predictor of the suite waits for every cycle
+                self.board.post(PLACE, window.stamp, out.goal if out is not None else None)
+        est = out.estimate
+        if est is not None:
+            header = Header(frame_id=WORLD_FRAME)
+            s_to_stamp(window.stamp, header.stamp)
+            c = est.components
+            self.density_pub.publish(point_cloud(header, {"x": c[:, 0], "y": c[:, 1], "z": c[:, 2],
+                                                          "weight": c[:, 3], "sigma_u": c[:, 4], "sigma_v": c[:, 5],
+                                                          "surface": c[:, 6]}))
+            self.goal_pub.publish(point_stamped(header, est.goal))
+            if self.heat_pub.get_subscription_count() > 0:      # visualisation only
+                surface = self.scene.surfaces[est.surface]
+                self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution,
+                                                     surface.world_T_surface, surface.size))
         self.end_cycle()
-        self.publish_diagnostics(0, f"carrying {obj}: most likely {surface.name} "
-                                    f"(p={est.surface_probs[est.surface]:.2f})",
-                                 {"input age s": round(self.input_age_s(newest), 3)})
+        self.publish_diagnostics(out.level, out.message, {"input age s": round(self.input_age_s(window.stamp), 3)})
 
 
 def main(args=None) -> int:

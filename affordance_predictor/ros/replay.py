@@ -4,10 +4,10 @@
     replay BAG --lockstep
 
 With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, for nodes
-run with use_sim_time:=true. With --lockstep it publishes the bag one 20 Hz tick at a time,
-then /clock at the tick, and waits for the predictor's answer on /predicted_motion before the
-next tick (run the nodes with use_sim_time:=true). Truncated, corrupt or foreign bags give a
-clear error.
+run with use_sim_time:=true. With --lockstep it waits, after each skeleton sample that starts
+a cycle (the first of each 50 ms of sample time), for the predictor's answer to it on
+/predicted_motion before going on (run the nodes with use_sim_time:=true). Truncated, corrupt
+or foreign bags give a clear error.
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--lockstep", action="store_true",
                    help="one 20 Hz tick at a time, each waiting for /predicted_motion (implies /clock)")
-    p.add_argument("--answer-timeout", type=float, default=2.0,
-                   help="lock-step: seconds to wait for an answer before going on")
+    p.add_argument("--answer-timeout", type=float, default=120.0,
+                   help="lock-step: seconds to wait for an answer before counting it unanswered (only "
+                        "nodes that died or were never started run into it)")
     return p
 
 
@@ -42,6 +43,7 @@ def main(argv=None) -> int:
 
     from ..bags.io import BagError, bag_topics, read_bag_messages
     from .common import SENSOR_QOS
+    from .messages import copy_bag_message, get_message
 
     try:
         topics = bag_topics(args.bag)
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
                     if delay > 0:
                         time.sleep(delay)
                 ros_msg = get_message(topics[topic])()
-                _copy(msg, ros_msg)
+                copy_bag_message(msg, ros_msg)
                 pubs[topic].publish(ros_msg)
                 if clock_pub is not None:
                     c = Clock()
@@ -105,27 +107,6 @@ def _lockstep(args) -> int:
         return 1
     except KeyboardInterrupt:
         return 0
-
-
-def get_message(msgtype: str):
-    """'sensor_msgs/msg/JointState' -> the rclpy message class."""
-    import importlib
-
-    package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
-
-
-def _copy(src, dst) -> None:
-    """Copy a rosbags message (dataclass) into the rclpy message of the same type."""
-    for name in dst.get_fields_and_field_types():
-        value = getattr(src, name)
-        current = getattr(dst, name)
-        if hasattr(current, "get_fields_and_field_types"):
-            _copy(value, current)
-        elif hasattr(value, "tolist"):
-            setattr(dst, name, value.tolist())
-        else:
-            setattr(dst, name, value)
 
 
 if __name__ == "__main__":

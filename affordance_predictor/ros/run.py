@@ -11,7 +11,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 
 from ..data import DatasetError
 from ..scene import SceneError
-from ..training import CheckpointError
+from ..models import CheckpointError
 
 STARTUP_ERRORS = (CheckpointError, SceneError, DatasetError, FileNotFoundError, ValueError)
 
@@ -73,9 +73,13 @@ def run_nodes(node_classes, args=None) -> int:
         # runs many small torch calls from waiting 5 ms for the lock after each of them.
         sys.setswitchinterval(float(os.environ.get("AFFORDANCE_SWITCH_INTERVAL_S", "0.0002")))
         input_node = rclpy.create_node("affordance_inputs")
-        # The first node owns the validated mocap buffers; the others share them.
-        nodes = [node_classes[0](input_node=input_node)]
-        nodes += [cls(inputs=nodes[0].inputs) for cls in node_classes[1:]]
+        # The first node owns the validated mocap buffers; the others share them, and the
+        # affordance cycles hand their goals to the predictor on one board (``GoalBoard``).
+        from ..online.cycle import GoalBoard
+
+        board = GoalBoard()
+        nodes = [node_classes[0](input_node=input_node, board=board)]
+        nodes += [cls(inputs=nodes[0].inputs, board=board) for cls in node_classes[1:]]
         inputs_executor = _inputs_executor()
         inputs_executor.add_node(input_node)
         inputs_stop = threading.Event()

@@ -15,7 +15,7 @@ from typing import Callable
 
 import torch
 
-from .checkpoint import load_checkpoint, save_checkpoint
+from ..models.checkpoint import load_checkpoint, save_checkpoint
 
 
 @dataclass

@@ -87,14 +87,14 @@ def render_overview(scene: Scene, poses: Mapping[str, np.ndarray], body, poses_q
 
 def render_session_topdown(view, stats: dict, out: str | Path) -> None:
     """One session from above: the pelvis path, grasp points and place points."""
-    from ..data.windows import HISTORY_LINKS
+    from ..data.history import HISTORY_LINKS, WRIST
 
     session, scene = view.session, view.scene
     fig, ax = plt.subplots(figsize=(7.5, 7.5), constrained_layout=True)
     draw_room(ax, scene, view.poses_at(0))
     pelvis = view.links[::4, HISTORY_LINKS.index("pelvis")]
     ax.plot(pelvis[:, 0], pelvis[:, 1], lw=0.4, color="0.4", alpha=0.7, label="pelvis path")
-    wrist = view.links[:, HISTORY_LINKS.index("rWrist")]
+    wrist = view.links[:, WRIST]
     grasps = np.array([wrist[e.frame, :2] for e in stats["events"] if e.kind == "grasp"])
     places = np.array([p for _, _, p in stats["place_points"]])
     if len(grasps):

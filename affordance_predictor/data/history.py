@@ -1,0 +1,161 @@
+"""The history window every model reads, and one input builder per model.
+
+A window is 1 s of history at 20 Hz (20 steps, every 6th 120 Hz mocap frame) ending at the
+newest sample. Training (``data.windows``, ``affordance.dataset``, ``motion.contact``,
+``motion.stance``), the evaluations and the online cycle (``online.cycle``) all turn a window
+into model inputs through the builders below, so the tensors a model sees online are the ones
+it was trained on (``test/test_inputs.py`` checks it).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..scene import Scene, objects_on, plane_features
+
+MOCAP_HZ = 120                # frames per second of the recordings and bags
+RATE_HZ = 20.0                # the cycle rate of the nodes and the models' step
+STEP_S = 1.0 / RATE_HZ        # 0.05 s between two steps of a window or a prediction
+STEP = 6                      # 120 Hz frames per 20 Hz step
+HISTORY = 20                  # steps of history (1 s)
+HORIZON = 30                  # steps of prediction (1.5 s)
+
+#: Links whose positions make up the skeleton part of a history window.
+HISTORY_LINKS = ("pelvis", "torso", "head", "eyes", "lShoulder", "rShoulder", "lElbow", "rElbow",
+                 "lWrist", "rWrist", "lKnee", "rKnee", "lAnkle", "rAnkle")
+#: Index of the right wrist (the hand that grasps and places) in ``HISTORY_LINKS``.
+WRIST = HISTORY_LINKS.index("rWrist")
+#: Index of the carried object in a placeability window (after the skeleton links).
+CARRIED = len(HISTORY_LINKS)
+# History the models read: 10 steps (every 0.1 s over 1 s) of pelvis, head, eyes, right
+# shoulder, right wrist and (place only) the carried object, out of the window's 20 x 15.
+POINTS = (0, 2, 3, 5, WRIST)
+STRIDE = 2
+MAX_OTHERS = 12               # objects on one surface the placeability model sees
+
+
+def select_history(hist: torch.Tensor, carried: bool) -> torch.Tensor:
+    """(B, 20, P, 3) window -> (B, 10, 5 or 6, 3) model input."""
+    points = list(POINTS) + ([CARRIED] if carried else [])
+    return hist[:, STRIDE - 1::STRIDE][:, :, points].contiguous()
+
+
+def window_times(newest: float, steps: int = HISTORY, dt: float = STEP_S) -> np.ndarray:
+    """The sample times of a window that ends at ``newest``: (steps,)."""
+    return newest - dt * np.arange(steps - 1, -1, -1)
+
+
+def one_hot_types(type_index, n_types: int) -> torch.Tensor:
+    return F.one_hot(torch.as_tensor(np.asarray(type_index), dtype=torch.int64), n_types).float()
+
+
+# ---------------------------------------------------------------------- scene tables
+def surface_table(scene: Scene) -> np.ndarray:
+    """(S, 7): centre x, y, yaw, height, size u, size v, is_table."""
+    return np.array([[s.center[0], s.center[1], s.yaw, s.height, s.size[0], s.size[1], float(s.kind == "table")]
+                     for s in scene.surfaces], dtype=np.float32)
+
+
+def others_table(scene: Scene, surface, poses, exclude: str | None = None) -> np.ndarray:
+    """(MAX_OTHERS, 3): u, v, footprint radius of the objects on a surface (radius 0 pads)."""
+    others = np.zeros((MAX_OTHERS, 3), dtype=np.float32)
+    for k, fp in enumerate(objects_on(scene, surface, poses, exclude=exclude)[:MAX_OTHERS]):
+        others[k] = (fp.uv[0], fp.uv[1], fp.spec.footprint.bounding_radius)
+    return others
+
+
+# ---------------------------------------------------------------------- placeability
+def place_history(links: np.ndarray, carried: np.ndarray) -> np.ndarray:
+    """(20, L, 3) links and (20, >=3) carried-object track -> (20, L + 1, 3) float32 window."""
+    return np.concatenate([np.asarray(links, np.float32), np.asarray(carried, np.float32)[:, None, :3]], 1)
+
+
+def place_surface_row(scene: Scene, poses: Mapping[str, np.ndarray], obj: str, surface_index: int) -> dict:
+    """What the placeability model knows of surface ``surface_index`` for the carried object
+    ``obj``: its plane features, the other objects on it, the object's type and size. It
+    changes only when another object moves, so the online cycle keeps it between ticks."""
+    surface = scene.surfaces[surface_index]
+    spec = scene.object(obj)
+    return {"otype": scene.object_types.index(spec.type), "surface": surface_index,
+            "plane": plane_features(scene, surface, poses, exclude=obj),
+            "others": others_table(scene, surface, poses, exclude=obj),
+            "radius": np.float32(spec.footprint.bounding_radius)}
+
+
+def place_row(scene: Scene, links: np.ndarray, carried: np.ndarray, poses: Mapping[str, np.ndarray], obj: str,
+              surface_index: int) -> dict:
+    """One placeability sample as arrays: the window of the carried object ``obj`` and
+    ``place_surface_row`` of surface ``surface_index``."""
+    return {"hist": place_history(links, carried), **place_surface_row(scene, poses, obj, surface_index)}
+
+
+def place_inputs(rows: Mapping[str, np.ndarray], scene: Scene) -> dict[str, torch.Tensor]:
+    """Stacked ``place_row`` arrays (B, ...) -> the tensors of ``PlaceMDN`` and ``SurfaceScorer``."""
+    surfaces = torch.from_numpy(surface_table(scene))
+    idx = torch.as_tensor(np.asarray(rows["surface"]), dtype=torch.int64)
+    return {"hist": select_history(torch.as_tensor(np.asarray(rows["hist"], np.float32)), carried=True),
+            "otype": one_hot_types(rows["otype"], len(scene.object_types)),
+            "surface": surfaces[idx], "surface_idx": idx,
+            "plane": torch.as_tensor(np.asarray(rows["plane"], np.float32)),
+            "radius": torch.as_tensor(np.asarray(rows["radius"], np.float32)),
+            "others": torch.as_tensor(np.asarray(rows["others"], np.float32))}
+
+
+def stack_rows(rows: list[dict]) -> dict[str, np.ndarray]:
+    return {k: np.stack([np.asarray(r[k]) for r in rows]) for k in rows[0]}
+
+
+# ---------------------------------------------------------------------- graspability
+def grasp_inputs(links: np.ndarray, objects: np.ndarray, otype: np.ndarray, n_types: int) -> dict[str, torch.Tensor]:
+    """Windows (B, 20, L, 3), object positions (B, O, 3) and type indices (B, O) -> the
+    tensors of ``GraspNet`` / ``ObjectScorer``: hist (B, 10, 5, 3), objects, otypes (B, O, n)."""
+    return {"hist": select_history(torch.as_tensor(np.asarray(links, np.float32)), carried=False),
+            "objects": torch.as_tensor(np.asarray(objects, np.float32)),
+            "otypes": one_hot_types(otype, n_types)}
+
+
+# ---------------------------------------------------------------------- time to contact, stance
+FOOTPRINT_MARGIN_M = 0.15    # a goal this far outside a footprint still belongs to it
+FOOTPRINT_DIM = 7
+
+
+def footprint_features(scene: Scene, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, 3) world goals, (N,) headings -> (N, 7): the goal on the footprint of the furniture
+    under it (u, v in m), the footprint's half extents, the cosine and sine of its yaw relative
+    to the heading, and 1; all zeros where no furniture is under the goal.
+
+    The furniture is the surface whose footprint (grown by ``FOOTPRINT_MARGIN_M``) holds the
+    goal's x, y and whose top is nearest below the goal (levels of a shelf share the footprint)."""
+    goal = np.atleast_2d(np.asarray(goal, dtype=float))
+    yaw = np.broadcast_to(np.asarray(yaw, dtype=float), goal.shape[:1])
+    out = np.zeros((len(goal), FOOTPRINT_DIM), np.float32)
+    best_gap = np.full(len(goal), np.inf)
+    for s in scene.surfaces:
+        uv = s.to_surface(goal[:, :2])
+        gap = np.abs(goal[:, 2] - s.height)
+        take = (s.edge_sdf(uv) <= FOOTPRINT_MARGIN_M) & (gap < best_gap)
+        if not take.any():
+            continue
+        best_gap[take] = gap[take]
+        rel = s.yaw - yaw[take]
+        out[take] = np.stack([uv[take, 0], uv[take, 1], np.full(take.sum(), s.size[0] / 2),
+                              np.full(take.sum(), s.size[1] / 2), np.cos(rel), np.sin(rel), np.ones(take.sum())], 1)
+    return out
+
+
+def cue_inputs(links: np.ndarray, goal: np.ndarray, yaw: np.ndarray, carrying: np.ndarray,
+               scene: Scene | None = None) -> dict[str, torch.Tensor]:
+    """Windows (B, 20, L, 3), world goals (B, 3), headings (B,) and carrying flags (B,) -> the
+    tensors of ``ContactTimeNet``; with ``scene`` also the goal's ``footprint`` (``StanceNet``)."""
+    goal = np.asarray(goal, np.float32)
+    yaw = np.asarray(yaw, np.float32)
+    out = {"hist": select_history(torch.as_tensor(np.asarray(links, np.float32)), carried=False),
+           "goal": torch.from_numpy(goal), "yaw": torch.from_numpy(yaw),
+           "carrying": torch.as_tensor(np.asarray(carrying, np.float32))}
+    if scene is not None:
+        out["footprint"] = torch.from_numpy(footprint_features(scene, goal, yaw))
+    return out

@@ -1,0 +1,67 @@
+"""Time to contact: the model and its inference (training: ``contact.py``).
+
+The affordance models say *where* the wrist will be at the next grasp or placement, not
+*when*. ``ContactTimeNet`` regresses the time until the right wrist reaches a goal from the
+1 s history seen from the goal in the person's heading frame, plus whether an object is
+carried and the goal height; ``goal_step`` turns it into the horizon step the goal goes on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..affordance.frames import history_dim, history_features
+from ..data.history import HORIZON, STEP_S, cue_inputs
+
+@dataclass
+class ContactConfig:
+    steps: int = 10
+    points: int = 5
+    hidden: int = 256
+    cap_s: float = 3.0
+    dropout: float = 0.1
+
+
+def goal_frame(hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) world points -> relative to the goal (B, 3), x/y rotated by -yaw (B,)."""
+    rel = hist - goal[:, None, None, :]
+    c, s = torch.cos(yaw)[:, None, None], torch.sin(yaw)[:, None, None]
+    return torch.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1], rel[..., 2]], -1)
+
+
+class ContactTimeNet(nn.Module):
+    def __init__(self, config: ContactConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.net = nn.Sequential(
+            nn.Linear(history_dim(config.steps, config.points) + 2, h), nn.ReLU(), nn.Dropout(config.dropout),
+            nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 1))
+
+    def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
+                ) -> torch.Tensor:
+        """hist (B, 10, 5, 3) world positions of the model's history points, goal (B, 3) world,
+        yaw (B,) body heading, carrying (B,) 0/1 -> time to contact (B,) in s, in [0, cap_s]."""
+        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
+        return torch.sigmoid(self.net(x)[:, 0]) * self.config.cap_s
+
+
+@torch.no_grad()
+def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool) -> float:
+    """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
+    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
+    return float(model.eval()(x["hist"], x["goal"], x["yaw"], x["carrying"])[0])
+
+
+def goal_step(tau_s: float, horizon: int = HORIZON, slack_s: float = 0.5, step_s: float = STEP_S) -> int | None:
+    """The horizon step (1..horizon) for a contact ``tau_s`` ahead; None when the contact is more
+    than ``slack_s`` beyond the horizon, or already happening (nothing left to anticipate)."""
+    step = int(round(tau_s / step_s))
+    if step < 1 or step > horizon + int(round(slack_s / step_s)):
+        return None
+    return min(step, horizon)
+

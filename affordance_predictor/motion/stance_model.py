@@ -1,0 +1,52 @@
+"""Stance: the model of where the person stands when the hand reaches the goal, and its
+inference (training and the rationale: ``stance.py``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..affordance.frames import history_dim, history_features
+from ..data.history import FOOTPRINT_DIM, cue_inputs
+from ..scene.model import Scene
+from .contact_model import goal_frame
+
+@dataclass
+class StanceConfig:
+    steps: int = 10
+    points: int = 5
+    hidden: int = 128
+    dropout: float = 0.1
+
+
+class StanceNet(nn.Module):
+    def __init__(self, config: StanceConfig):
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.net = nn.Sequential(
+            nn.Linear(history_dim(config.steps, config.points) + 2 + FOOTPRINT_DIM, h), nn.ReLU(),
+            nn.Dropout(config.dropout), nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 2))
+
+    def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor,
+                footprint: torch.Tensor) -> torch.Tensor:
+        """hist (B, 10, 5, 3) world positions of the history points, goal (B, 3) world, yaw (B,)
+        heading, carrying (B,) 0/1, footprint (B, 7) -> base x, y at contact (B, 2), world."""
+        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3], footprint], 1)
+        rel = self.net(x)                                   # heading frame, relative to the goal
+        c, s = torch.cos(yaw), torch.sin(yaw)
+        return goal[:, :2] + torch.stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]], 1)
+
+
+@torch.no_grad()
+def predict_stance(model: StanceNet, scene: Scene, links: np.ndarray, goal: np.ndarray, yaw: float,
+                   carrying: bool) -> np.ndarray:
+    """Base x, y (world) at contact, from a (20, L, 3) window of history links and a world goal."""
+    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]),
+                   scene)
+    out = model.eval()(x["hist"], x["goal"], x["yaw"], x["carrying"], x["footprint"])
+    return out[0].numpy().astype(float)
+

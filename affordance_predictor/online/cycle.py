@@ -1,0 +1,317 @@
+"""The cycles: what each node computes for one window, free of rclpy.
+
+* ``PlaceCycle`` / ``GraspCycle``: the carried object (or none), the affordance estimate and
+  the wrist goal p* it gives.
+* ``GoalBoard``: the goals the affordance cycles produced, as the predictor may use them.
+* ``PredictorCycle``: time to contact -> goal step -> stance -> goal solve -> trajectory.
+
+Each returns everything its node publishes and everything its diagnostics say. The nodes
+(``ros/``), the bag evaluation (offline and ``--live``), Table III's online row and the
+benchmarks call these and nothing else, so every reported online number is what a node does.
+
+Goals are pipelined: the predictor's cycle on a sample uses the goals the affordance cycles
+made on the *previous* ticks (strictly older samples), never one that may or may not have
+arrived yet. The three cycles run in parallel in the suite, and the result does not depend
+on which thread finishes first.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..body import HumanBody
+from ..data.history import WRIST
+from ..models import load_model, require
+from ..motion.contact_model import goal_step, time_to_contact
+from ..motion.frames import point_to_local, reference, to_local, to_world
+from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
+from ..motion.stance_model import predict_stance
+from ..scene import Scene
+from .estimators import GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object
+from .window import Window
+
+PLACE, GRASP = "place", "grasp"
+#: torch CPU threads of a node's cycles (its ``threads`` parameter), and of the offline
+#: evaluation: another count changes the floating-point sums, and the predictions with them.
+TORCH_THREADS = 1
+
+
+@dataclass(frozen=True)
+class Goal:
+    kind: str                  # "place" (while carrying) or "grasp" (hand empty)
+    point: np.ndarray          # (3,) wrist goal p*, world
+    stamp: float               # the sample its cycle read
+
+
+@dataclass
+class AffordanceOutput:
+    """One affordance cycle: what its node publishes (``estimate``, ``goal``) and says."""
+
+    level: int                 # diagnostics level: 0 OK, 1 WARN
+    message: str
+    carried: str | None = None
+    estimate: PlaceEstimate | GraspEstimate | None = None
+    goal: Goal | None = None
+
+
+class PlaceCycle:
+    """While an object is carried: where it will be put down (``PlaceEstimator``)."""
+
+    kind = PLACE
+
+    def __init__(self, scene: Scene, models: Path, model_name: str | None = None, point: str = "expected"):
+        self.scene = scene
+        self.estimator = (PlaceEstimator(scene, models, model_name, point) if model_name
+                          else PlaceEstimator(scene, models, point=point))
+
+    def run(self, window: Window) -> AffordanceOutput:
+        obj = carried_object(self.scene, window.poses, window.links[-1, WRIST])
+        if obj is None:
+            return AffordanceOutput(0, "hand empty: no placement to predict")
+        track = window.track(obj)
+        if track is None:
+            return AffordanceOutput(1, f"no pose history for {obj}", obj)
+        est = self.estimator.estimate(window.links, track, window.poses, obj)
+        surface = self.scene.surfaces[est.surface]
+        return AffordanceOutput(0, f"carrying {obj}: most likely {surface.name} "
+                                   f"(p={est.surface_probs[est.surface]:.2f})", obj, est,
+                                Goal(PLACE, est.goal, window.stamp))
+
+
+class GraspCycle:
+    """While the right hand is empty: where it will grasp next (``GraspEstimator``)."""
+
+    kind = GRASP
+
+    def __init__(self, scene: Scene, models: Path, head: str = "gaussian"):
+        self.scene = scene
+        self.estimator = GraspEstimator(scene, models, head)
+
+    def run(self, window: Window) -> AffordanceOutput:
+        if not window.poses:
+            return AffordanceOutput(1, "no object poses yet")
+        held = carried_object(self.scene, window.poses, window.links[-1, WRIST])
+        if held is not None:
+            return AffordanceOutput(0, "hand busy: no grasp to predict", held)
+        est = self.estimator.estimate(window.links, window.poses)
+        best = int(est.weights.argmax())
+        return AffordanceOutput(0, f"next grasp most likely {est.objects[best]} (p={est.weights[best]:.2f})", None,
+                                est, Goal(GRASP, est.goal, window.stamp))
+
+
+class GoalBoard:
+    """The goals of the affordance cycles, kept per source with the sample they read.
+
+    ``post`` records a finished cycle of an in-process source (with its goal, or None: no goal
+    on that sample); ``offer`` a goal that came over a topic. ``goal_for`` answers what the
+    predictor may use on a sample: per source the latest entry on an *older* sample, the
+    freshest of those goals within the timeout. ``wait_for`` blocks until every in-process
+    source finished a given sample (the lock-step replay relies on it)."""
+
+    KEEP = 8                   # entries per source
+
+    def __init__(self):
+        self._entries: dict[str, deque] = {}
+        self._local: set[str] = set()
+        self._cond = threading.Condition()
+
+    def register(self, source: str) -> None:
+        """An in-process source, which posts after every cycle."""
+        with self._cond:
+            self._local.add(source)
+            self._entries.setdefault(source, deque(maxlen=self.KEEP))
+
+    def post(self, source: str, stamp: float, goal: Goal | None) -> None:
+        with self._cond:
+            entries = self._entries.setdefault(source, deque(maxlen=self.KEEP))
+            if entries and stamp < entries[-1][0]:
+                entries.clear()               # time jumped back: a new timeline
+            entries.append((stamp, goal))
+            self._cond.notify_all()
+
+    def offer(self, goal: Goal) -> None:
+        self.post(goal.kind, goal.stamp, goal)
+
+    def wait_for(self, stamp: float, timeout_s: float) -> bool:
+        """Until every in-process source has finished its cycle on ``stamp`` (or a later one)."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                if all(self._entries[s] and self._entries[s][-1][0] >= stamp for s in self._local):
+                    return True
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+
+    def goal_for(self, stamp: float, timeout_s: float) -> Goal | None:
+        """The goal the predictor uses on a sample ``stamp``: of the goals held after each
+        source's last cycle on an older sample, the freshest no older than ``timeout_s``."""
+        best = None
+        with self._cond:
+            for entries in self._entries.values():
+                older = [e for e in entries if e[0] < stamp]
+                if not older or older[-1][1] is None:
+                    continue
+                goal = older[-1][1]
+                if stamp - goal.stamp <= timeout_s and (best is None or goal.stamp > best.stamp):
+                    best = goal
+        return best
+
+
+@dataclass
+class Prediction:
+    future: np.ndarray          # (30, 66) world states
+    conditioned: bool
+    goal_step: int | None       # horizon step (1..30) the goal was put on, None if unconditioned
+    objective: float
+    iterations: int
+    seconds: float
+    cut: bool = False           # the optimiser's time budget ended its updates early
+
+
+@dataclass
+class PredictorOutput:
+    """One predictor cycle: the trajectory it publishes and what its diagnostics say."""
+
+    prediction: Prediction
+    goal: Goal | None           # the goal offered to the cycle
+    used: bool                  # whether the prediction is conditioned on it
+    time_to_contact_s: float | None
+    step: int | None
+    stance: np.ndarray | None   # base x, y (world) at the goal step
+    message: str
+    values: dict = field(default_factory=dict)
+
+
+class PredictorCycle:
+    """History and goal in, the 1.5 s trajectory out; warm-starts from the previous controls.
+
+    The goal goes on the horizon step where the time-to-contact model expects the hand to
+    reach it, with the stance model's base position on the same step; a contact later than
+    the horizon (plus ``contact_slack_s``), or happening now, leaves the network's prediction
+    unconditioned."""
+
+    def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
+        self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
+        self.contact = load_model(require(models, "motion_contact.pt"), "motion_contact")
+        self.body = body
+        self.config = config
+        self.optimizer = GoalOptimizer(self.vred, body, config)
+        #: The stance model needs the furniture: without a scene the goal is the wrist alone.
+        self.scene = scene
+        self.stance_model = (load_model(require(models, "motion_stance.pt"), "motion_stance")
+                             if scene is not None else None)
+        #: Real-time budget of one goal solve (s); None (offline, lock-step) for no limit.
+        self.budget_s: float | None = None
+        self._delta: torch.Tensor | None = None
+        self.budget_cuts = 0
+
+    def configure(self, config: GoalConfig) -> None:
+        """New settings; the optimiser is rebuilt when the objective changed."""
+        objective = ("alpha1", "alpha2", "alpha3", "controls")
+        if any(getattr(config, k) != getattr(self.config, k) for k in objective):
+            self.optimizer = GoalOptimizer(self.vred, self.body, config)
+        self.config = config
+
+    def reset(self) -> None:
+        """Forget the warm start (a new timeline)."""
+        self._delta = None
+
+    def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
+        """A conditioned and an unconditioned cycle on a synthetic window (``warm_up_window``);
+        the warm start is cleared afterwards."""
+        goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
+        self.time_to_contact(links, q, goal, carrying=False)
+        stance = self.stance(links, q, goal, carrying=False)
+        for _ in range(2):      # TorchScript optimises a function on its second call
+            self.step(q, goal, self.optimizer.horizon, stance)
+            self.step(q, None)
+        self._delta = None
+        self.budget_cuts = 0
+
+    def stance(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray, carrying: bool
+               ) -> np.ndarray | None:
+        """Where the base (x, y, world) will be when the hand reaches ``goal_world``; None without
+        a scene or with the stance term off (alpha3 = 0)."""
+        if self.stance_model is None or self.optimizer.alpha3 == 0:
+            return None
+        return predict_stance(self.stance_model, self.scene, links, goal_world, q_window[-1, 5], carrying)
+
+    def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
+                        carrying: bool) -> float:
+        """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap)."""
+        return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
+
+    def goal_step(self, tau_s: float) -> int | None:
+        """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see ``contact_model.goal_step``)."""
+        return goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
+
+    def run(self, window: Window, goal: Goal | None) -> PredictorOutput:
+        """The cycle on one window with the goal the board gave (or None)."""
+        q, links = window.q, window.links
+        if self.config.max_iterations == 0:
+            goal = None
+        tau, step, stance = None, None, None
+        if goal is not None:
+            # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
+            tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
+            step = self.goal_step(tau)
+            if step is not None:
+                # And where will the person stand then?
+                stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
+        used = step is not None
+        pred = self.step(q, goal.point if used else None, step, stance)
+        self.budget_cuts += pred.cut
+        if used:
+            message = f"conditioned on the {goal.kind} goal at step {step}"
+        elif tau is not None and tau < 0.05:
+            message = "the hand is at the goal now: unconditioned network prediction"
+        elif tau is not None:
+            message = f"goal contact expected in {tau:.2f} s, outside the horizon: unconditioned network prediction"
+        elif self.config.max_iterations == 0:
+            message = "max_iterations is 0: unconditioned network prediction"
+        else:
+            message = "no fresh goal: unconditioned network prediction"
+        values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
+                  "goal": goal.kind if used else "none",
+                  "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
+                  "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
+                  "solves cut by the time budget": self.budget_cuts}
+        return PredictorOutput(pred, goal, used, tau, step, stance, message, values)
+
+    def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
+             stance_world: np.ndarray | None = None) -> Prediction:
+        """One solve; ``goal_step`` (1..T, default T) is the step the goal applies to, and
+        ``stance_world`` (base x, y at that step, from ``stance``) the base's target there.
+        Without a goal: the network's prediction, and the warm start is cleared."""
+        ref = reference(q_window[-1:])
+        hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
+        if goal_world is None:
+            t0 = time.perf_counter()
+            future = self.optimizer.predict(hist).numpy()
+            self._delta = None
+            return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0)
+        goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
+                              torch.from_numpy(ref).float())[0]
+        warm = None
+        if self._delta is not None:
+            # The previous controls, one step on (the last step repeated).
+            warm = torch.cat([self._delta[1:], self._delta[-1:]])
+        step = self.optimizer.horizon if goal_step is None else goal_step
+        stance = None
+        if stance_world is not None and self.optimizer.alpha3 > 0:
+            b = np.array([[stance_world[0], stance_world[1], 0.0]], dtype=np.float32)
+            stance = point_to_local(torch.from_numpy(b), torch.from_numpy(ref).float())[0, :2]
+        res = self.optimizer.solve_fast(hist, goal, warm, self.config.max_iterations, step=step,
+                                        budget_s=self.budget_s, stance=stance)
+        self._delta = res.delta
+        return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
+                          res.seconds, res.cut)

@@ -1,0 +1,177 @@
+"""From mocap samples to the window a cycle reads, and when a cycle runs.
+
+``MocapBuffers`` holds the validated skeleton and object streams (one instance per process:
+the nodes of the suite share it, and the bag evaluation feeds one from the bag). Cycles follow
+the data, not a timer: the first skeleton sample of each 50 ms period of the *sample clock*
+(its header stamp, in integer nanoseconds) starts one (``TickRule``). So the running nodes,
+a lock-step replay and the offline evaluation run the same cycles on the same samples, and a
+cycle starts the moment its sample arrives.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from ..body import HumanBody
+from ..data.history import HISTORY_LINKS, RATE_HZ, window_times
+from .inputs import SkeletonValidator, TimedBuffer, validate_pose
+
+SKELETON_TOPIC = "/mocap/skeleton"
+
+
+def stamp_ns(sec: int, nanosec: int) -> int:
+    return int(sec) * 1_000_000_000 + int(nanosec)
+
+
+def stamp_seconds(sec: int, nanosec: int) -> float:
+    return sec + nanosec * 1e-9
+
+
+class TickRule:
+    """A skeleton sample starts a cycle when it is the first one in a new period of the sample
+    clock; ``__call__`` returns that period's index, or None."""
+
+    def __init__(self, rate_hz: float = RATE_HZ):
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.last: int | None = None
+
+    def __call__(self, t_ns: int) -> int | None:
+        k = t_ns // self.period_ns
+        if self.last is not None and k <= self.last:
+            return None
+        self.last = k
+        return k
+
+
+def apply_scale(body: HumanBody, scale: dict[str, float]) -> bool:
+    """Give ``body`` the segment lengths of ``scale`` (known names only); True if it changed."""
+    known = {k: v for k, v in scale.items() if k in body.scale}
+    if known and any(abs(body.scale[k] - v) > 1e-6 for k, v in known.items()):
+        body.set_scale(known)
+        return True
+    return False
+
+
+class Kinematics:
+    """FK (Pinocchio) of the history links for 20 Hz windows; the body scale may change."""
+
+    def __init__(self, body: HumanBody):
+        self.body = body
+        self._cache: tuple[float, np.ndarray] | None = None
+        # Nodes of one process share this object from several threads; Pinocchio's data is not
+        # thread-safe.
+        self._lock = threading.Lock()
+
+    def set_scale(self, scale: dict[str, float]) -> None:
+        with self._lock:
+            if apply_scale(self.body, scale):
+                self._cache = None
+
+    def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
+        """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
+        with self._lock:
+            if key is not None and self._cache is not None and self._cache[0] == key:
+                return self._cache[1]
+            out = self.body.positions(q_window, HISTORY_LINKS)
+            if key is not None:
+                self._cache = (key, out)
+            return out
+
+
+@dataclass
+class Window:
+    """What one cycle reads: 1 s of history at 20 Hz ending at the newest skeleton sample."""
+
+    stamp: float                        # newest skeleton sample (s, its header stamp)
+    tick: int                           # the sample clock's period index of that sample
+    q: np.ndarray                       # (20, 66) joint values
+    links: np.ndarray                   # (20, L, 3) HISTORY_LINKS positions (world)
+    times: np.ndarray                   # (20,) sample times
+    poses: dict[str, np.ndarray]        # newest pose (7,) of each object seen
+    scale: dict[str, float] = field(default_factory=dict)
+    _track: Callable[[str, np.ndarray], np.ndarray | None] | None = None
+
+    def track(self, name: str) -> np.ndarray | None:
+        """(20, 7) poses of object ``name`` at the window's times, or None if not covered."""
+        return None if self._track is None else self._track(name, self.times)
+
+
+class MocapBuffers:
+    """Validated mocap streams (rclpy-free): the ROS layer converts each message and calls
+    ``add_skeleton`` / ``add_pose`` (which raise ``InputError`` for a bad one); the bag
+    evaluation does the same with the bag's messages."""
+
+    def __init__(self, body: HumanBody, object_names: Iterable[str] = (), rate_hz: float = RATE_HZ):
+        self.validator = SkeletonValidator(body.joint_names, body.scale_joint_names)
+        self.skeleton = TimedBuffer(seconds=3.0)
+        self.objects: dict[str, TimedBuffer] = {n: TimedBuffer(seconds=3.0) for n in object_names}
+        self.object_last: dict[str, float] = {}
+        self.scale: dict[str, float] = {}
+        self.kinematics = Kinematics(body)
+        self.ticks = TickRule(rate_hz)
+        #: The last sample that started a cycle: (tick index, stamp in s).
+        self.trigger: tuple[int, float] | None = None
+        #: Called with the tick index whenever a sample starts a cycle (the nodes wake up).
+        self.listeners: list[Callable[[int], None]] = []
+
+    def add_skeleton(self, names, positions, sec: int, nanosec: int) -> int | None:
+        """Validate and buffer one skeleton sample; its tick index if it starts a cycle."""
+        sample = self.validator(names, positions, stamp_seconds(sec, nanosec))
+        if sample.scale:
+            self.scale = sample.scale
+        self.skeleton.add(sample.stamp, sample.q)
+        tick = self.ticks(stamp_ns(sec, nanosec))
+        if tick is not None:
+            self.trigger = (tick, sample.stamp)
+            for listener in list(self.listeners):
+                listener(tick)
+        return tick
+
+    def add_pose(self, name: str, position, quaternion, stamp: float) -> None:
+        """Validate and buffer one pose of a known object (unknown names are ignored)."""
+        if name not in self.objects:
+            return
+        pose = validate_pose(position, quaternion, stamp, self.object_last.get(name, -np.inf))
+        self.object_last[name] = stamp
+        self.objects[name].add(stamp, pose)
+
+    def window(self) -> Window | None:
+        """The window ending at the last sample that started a cycle, from what had arrived up
+        to that sample (so a sample arriving while a cycle runs changes nothing); None while
+        there is less than 1 s of history."""
+        if self.trigger is None:
+            return None
+        tick, newest = self.trigger
+        times = window_times(newest)
+        q = self.skeleton.at(times, until=newest)
+        if q is None:
+            return None
+        if self.scale:
+            self.kinematics.set_scale(self.scale)
+        poses = {}
+        for name, buf in self.objects.items():
+            pose = buf.newest_until(newest)
+            if pose is not None:
+                poses[name] = pose
+        return Window(newest, tick, q, self.kinematics.links(q, key=newest), times, poses, dict(self.scale),
+                      lambda name, t: self._object_track(name, t, newest))
+
+    def _object_track(self, name: str, times: np.ndarray, until: float) -> np.ndarray | None:
+        buf = self.objects.get(name)
+        return None if buf is None else buf.at(times, until=until)
+
+
+def lockstep_order(messages: Iterable[tuple[str, int, object]]) -> Iterator[tuple[str, int, object]]:
+    """Bag messages in the order a lock-step replay delivers them: within each group of equal
+    log times, the skeleton sample last, so that a cycle it starts sees the objects of its frame."""
+    group: list[tuple[str, int, object]] = []
+    for item in messages:
+        if group and item[1] != group[0][1]:
+            yield from sorted(group, key=lambda m: m[0] == SKELETON_TOPIC)
+            group = []
+        group.append(item)
+    yield from sorted(group, key=lambda m: m[0] == SKELETON_TOPIC)

@@ -1,0 +1,137 @@
+"""Input parity: a recorded window gives the model the same tensors through the training path
+(dataset arrays -> training tensors) and through the online path (the estimators the cycles
+run), and the window the nodes' buffers build from a bag is the recorded one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from affordance_predictor.affordance.dataset import Arrays, _grasp_arrays, _place_arrays
+from affordance_predictor.affordance.grasp import grasp_tensors
+from affordance_predictor.affordance.place import place_tensors
+from affordance_predictor.bags import read_bag_messages, record_bag
+from affordance_predictor.body import HumanBody
+from affordance_predictor.data.history import WRIST, cue_inputs
+from affordance_predictor.data.windows import SessionView, place_samples
+from affordance_predictor.evaluation.bag_eval import OnlineSuite
+from affordance_predictor.motion.contact import SAMPLE_EVERY, contact_samples
+from affordance_predictor.motion.stance import _tensors as stance_tensors
+from affordance_predictor.motion.stance import stance_samples
+from affordance_predictor.online.estimators import GraspEstimator, PlaceEstimator
+from affordance_predictor.online.window import lockstep_order
+from affordance_predictor.resources import weights_dir
+from affordance_predictor.scene import load_scene
+from affordance_predictor.sim.person import sample_people
+from affordance_predictor.sim.session import simulate_session
+
+
+def _arrays(part: dict) -> Arrays:
+    return Arrays({k: np.asarray(v) for k, v in part.items()})
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    scene = load_scene()
+    session = simulate_session(scene, sample_people(2, 31)[1], 0.4, seed=31)
+    session.person = 4
+    return scene, session, SessionView.build(session, scene, HumanBody.from_urdf())
+
+
+def _assert_same(training: dict, online: dict, keys) -> None:
+    for k in keys:
+        a, b = training[k], online[k]
+        assert a.dtype == b.dtype and a.shape == b.shape, (k, a.dtype, b.dtype, a.shape, b.shape)
+        assert torch.equal(a, b), k
+
+
+def test_place_inputs_are_the_training_tensors(recorded):
+    scene, session, view = recorded
+    samples = place_samples(view)
+    train = place_tensors(_arrays(_place_arrays(view)), scene)
+    estimator = PlaceEstimator(scene, weights_dir())
+    assert len(samples) >= 10
+    for i in range(0, len(samples), max(1, len(samples) // 6)):
+        s = samples[i]
+        frames = view.window_frames(s["frame"])
+        online = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
+                                  view.poses_at(s["frame"]), s["object"])
+        row = {k: v[s["surface"]:s["surface"] + 1] for k, v in online.items()}     # the true surface's row
+        _assert_same({k: v[i:i + 1] for k, v in train.items()}, row,
+                     ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others"))
+
+
+def test_grasp_inputs_are_the_training_tensors(recorded):
+    scene, session, view = recorded
+    part = _grasp_arrays(view)
+    train = grasp_tensors(_arrays(part), scene)
+    estimator = GraspEstimator(scene, weights_dir())
+    from affordance_predictor.data.windows import grasp_samples
+    from affordance_predictor.affordance.dataset import GRASP_TIMES_S
+
+    samples = grasp_samples(view, GRASP_TIMES_S)
+    assert len(samples) == len(part["hist"]) >= 5
+    for i, s in enumerate(samples):
+        frames = view.window_frames(s["frame"])
+        names, online = estimator.inputs(view.links[frames], view.poses_at(s["frame"]))
+        assert names == [o.body_name for o in scene.objects]
+        _assert_same({"hist": train["hist"][i:i + 1], "objects": train["objects"][i:i + 1],
+                      "otypes": train["otypes"][i:i + 1]}, online, ("hist", "objects", "otypes"))
+
+
+def test_contact_and_stance_inputs_are_the_training_tensors(recorded):
+    scene, session, view = recorded
+    contact = contact_samples(view)
+    event = view.events()[0]
+    # The first contact sample: the first frame with a full window, every SAMPLE_EVERY frames
+    # from the session start, aimed at the wrist at the first contact.
+    f = next(f for f in range(0, event.frame, SAMPLE_EVERY) if view.window_frames(f) is not None)
+    goal = view.links[event.frame, WRIST]
+    online = cue_inputs(view.links[view.window_frames(f)][None], goal[None], session.q[f:f + 1, 5],
+                        np.array([float(event.kind == "place")]))
+    _assert_same({k: torch.from_numpy(v[:1]) for k, v in contact.items() if k in online}, online,
+                 ("hist", "goal", "yaw", "carrying"))
+    stance = stance_samples(view, scene)
+    train = stance_tensors(stance, scene)
+    f = next(f for f in range(max(0, event.frame - 240), event.frame + 1, SAMPLE_EVERY)
+             if view.window_frames(f) is not None)
+    online = cue_inputs(view.links[view.window_frames(f)][None], goal[None], session.q[f:f + 1, 5],
+                        np.array([float(event.kind == "place")]), scene)
+    _assert_same({k: v[:1] for k, v in train.items() if k in online}, online,
+                 ("hist", "goal", "yaw", "carrying", "footprint"))
+
+
+def test_the_nodes_window_from_a_bag_is_the_recorded_window(recorded, tmp_path):
+    """What the buffers build from the bag's messages (as the nodes receive them) against the
+    session's own 120 Hz frames: joints exact, object tracks exact, FK within 1e-6 m."""
+    scene, session, view = recorded
+    record_bag(session, scene, tmp_path / "bag", start_s=0.0, duration_s=6.0, progress=False)
+    suite = OnlineSuite(scene, weights_dir())
+    t0 = None
+    checked = 0
+    for topic, _, msg in lockstep_order(read_bag_messages(tmp_path / "bag")):
+        if t0 is None:
+            t0 = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if not suite.feed(topic, msg):
+            continue
+        window = suite.buffers.window()
+        if window is None:
+            continue
+        frame = int(round((window.stamp - t0) * 120))
+        frames = view.window_frames(frame)
+        if frames is None:
+            continue                   # (the nodes start 0.05 s earlier, the tolerance of their lookup)
+        np.testing.assert_array_equal(window.q, session.q[frames])
+        np.testing.assert_allclose(window.links, view.links[frames], atol=1e-6, rtol=0)
+        # The bag holds the objects at 30 Hz (every 4th frame): the newest pose is that of the
+        # last such frame, a track's samples the nearest ones that had arrived.
+        for name, pose in window.poses.items():
+            np.testing.assert_array_equal(pose[:3], session.objects[name][frame - frame % 4, :3])
+        name = scene.objects[checked % len(scene.objects)].body_name
+        track = window.track(name)
+        for j, fr in enumerate(frames):
+            assert any(np.array_equal(track[j, :3], session.objects[name][g, :3])
+                       for g in range(max(fr - 3, 0), fr + 3) if g % 4 == 0), (name, fr)
+        checked += 1
+    assert checked >= 80
