@@ -10,7 +10,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={PACKAGE: ["resources/*.urdf", "resources/*.yaml", "resources/*.json",
+    package_data={PACKAGE: ["resources/*.urdf", "resources/*.yaml", "resources/*.json", "resources/*.xml",
                             "resources/weights/*.pt", "resources/weights/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

@@ -18,6 +18,9 @@ place_node:
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
+    # subscribe to the mocap topics with reliable delivery (for lock-step replays, which publish
+    # reliably; mocap drivers publish best effort, which this then cannot hear)
+    mocap_reliable: false
     # placeability checkpoint in models_dir
     place_model: "place_mlp_penalty_free.pt"
     # goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)
@@ -36,6 +39,9 @@ grasp_node:
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
+    # subscribe to the mocap topics with reliable delivery (for lock-step replays, which publish
+    # reliably; mocap drivers publish best effort, which this then cannot hear)
+    mocap_reliable: false
     # graspability density: 'gaussian' or 'vmf'
     grasp_head: "gaussian"
 
@@ -52,6 +58,9 @@ predictor_node:
     rate_hz: 20.0
     # torch CPU threads for this node
     threads: 1
+    # subscribe to the mocap topics with reliable delivery (for lock-step replays, which publish
+    # reliably; mocap drivers publish best effort, which this then cannot hear)
+    mocap_reliable: false
     # weight of ||delta||^2 (stay close to the network's prediction) [live]
     alpha1: 1.0
     # weight of the squared wrist-to-goal distance at the goal step (> 0) [live]

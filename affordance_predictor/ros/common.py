@@ -27,6 +27,10 @@ from ..scene import load_scene
 
 #: High-rate mocap streams: best effort, keep only the newest few.
 SENSOR_QOS = qos_profile_sensor_data
+#: The mocap streams of a lock-step replay (``mocap_reliable``): every message arrives, and the
+#: player can wait until it has (``Publisher.wait_for_all_acked``) before the sample that starts
+#: a cycle.
+LOCKSTEP_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 #: Goals and predictions: reliable, a small queue.
 RELIABLE_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 WORLD_FRAME = "world"
@@ -63,6 +67,8 @@ COMMON_PARAMETERS = {
     "rate_hz": (RATE_HZ, "cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz "
                         "period of the samples' stamps"),
     "threads": (TORCH_THREADS, "torch CPU threads for this node"),
+    "mocap_reliable": (False, "subscribe to the mocap topics with reliable delivery (for lock-step replays, which "
+                              "publish reliably; mocap drivers publish best effort, which this then cannot hear)"),
 }
 
 #: Allowed values of the node parameters that take one of a few words (the predictor's solver
@@ -140,7 +146,8 @@ class MocapNode(Node):
             # The mocap subscriptions live on this node, or on a separate input node that the
             # suite spins on its own lean executor.
             inputs = MocapInputs(input_node or self, self.scene, self.body, self.USES_OBJECTS,
-                                 float(self.param("rate_hz")))
+                                 float(self.param("rate_hz")),
+                                 LOCKSTEP_QOS if self.param("mocap_reliable") else SENSOR_QOS)
         self.inputs = inputs
         self.kin = inputs.kinematics
         #: The suite's in-process goal board (``online.cycle.GoalBoard``), shared by its nodes.
@@ -278,17 +285,18 @@ class MocapInputs:
     node; the nodes of one process (the suite) share a single instance, so each message is
     received and checked once."""
 
-    def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True, rate_hz: float = RATE_HZ):
+    def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True, rate_hz: float = RATE_HZ,
+                 qos: QoSProfile = SENSOR_QOS):
         self.node = node
         names = [spec.body_name for spec in scene.objects] if with_objects else []
         self.buffers = MocapBuffers(body, names, rate_hz)
         self.counters = Counters()
         self.kinematics = self.buffers.kinematics
-        node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, SENSOR_QOS)
+        node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, qos)
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
             node.create_subscription(PoseStamped, topic,
-                                     lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), SENSOR_QOS)
+                                     lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), qos)
 
     @property
     def skeleton(self) -> TimedBuffer:

@@ -1,12 +1,13 @@
 """Lock-step replay of a bag through running nodes.
 
 The nodes start a cycle on the first skeleton sample of each 50 ms period of the sample
-clock (``online.window.TickRule``). The player sends the bag in order, and before each sample
-that starts a cycle it publishes /clock at that sample's stamp, lets the messages before it
-settle, sends it, and waits for the predictor's answer stamped with it before going on. So the
-nodes see exactly the samples the offline evaluation sees, whatever the machine's speed.
-Nodes run with ``use_sim_time:=true`` (no solve budget; the suite's predictor waits for the
-affordance cycles of the previous sample).
+clock (``online.window.TickRule``). The player sends the bag in order (reliably), and before
+each sample that starts a cycle it publishes /clock at that sample's stamp, waits until the
+nodes acknowledged every message sent before it, sends it, and waits for the predictor's
+answer stamped with it before going on. So the nodes see exactly the samples the offline
+evaluation sees, whatever the machine's speed. Nodes run with ``use_sim_time:=true`` and
+``mocap_reliable:=true`` (no solve budget; the suite's predictor waits for the affordance
+cycles of the previous sample).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ class LockstepPlayer:
         from trajectory_msgs.msg import JointTrajectory
 
         from ..bags.io import BagError, bag_topics
-        from .common import RELIABLE_QOS, SENSOR_QOS
+        from .common import LOCKSTEP_QOS, RELIABLE_QOS
         from .messages import get_message
 
         self.node, self.bag = node, Path(bag)
@@ -59,7 +60,10 @@ class LockstepPlayer:
         if SKELETON not in self.topics:
             raise BagError(f"{bag}: lock-step replay needs {SKELETON} (the cycles follow the skeleton stamps)")
         self.types = {t: get_message(found[t]) for t in self.topics}
-        self.pubs = {t: node.create_publisher(self.types[t], t, SENSOR_QOS) for t in self.topics}
+        # Reliable, so that before each sample that starts a cycle the player can wait until the
+        # nodes (run with mocap_reliable:=true) hold everything sent before it.
+        self.pubs = {t: node.create_publisher(self.types[t], t, LOCKSTEP_QOS) for t in self.topics}
+        self._unacked: set[str] = set()
         self.clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=10))
         self.answer_timeout_s, self.pace_s, self.settle_s = answer_timeout_s, pace_s, settle_s
         self.rate_hz = rate_hz
@@ -96,6 +100,7 @@ class LockstepPlayer:
         out = self.types[topic]()
         copy_bag_message(msg, out)
         self.pubs[topic].publish(out)
+        self._unacked.add(topic)
         if topic == SKELETON and self.pace_s:
             time.sleep(self.pace_s)
 
@@ -122,16 +127,26 @@ class LockstepPlayer:
             if ticks(t_ns) is None or sent.at(window_times(stamp), until=stamp) is None:
                 self._publish(topic, msg)
                 continue
-            # A sample that starts a cycle: the clock at its stamp, the messages before it
-            # settled, then the sample, then its answer.
+            # A sample that starts a cycle: the clock at its stamp, every message before it
+            # received, then the sample, then its answer.
             self._clock(t_ns)
-            time.sleep(self.settle_s)
+            self._settle()
             self._publish(topic, msg)
             self._wait(t_ns, result, alive)
             bar.update(1)
         bar.close()
         result.seconds = time.perf_counter() - t_start
         return result
+
+    def _settle(self) -> None:
+        """Until the nodes acknowledged every message sent since the last cycle (reliable
+        delivery), then a moment for their input thread to take them."""
+        from rclpy.duration import Duration
+
+        for topic in self._unacked:
+            self.pubs[topic].wait_for_all_acked(Duration(seconds=self.answer_timeout_s))
+        self._unacked.clear()
+        time.sleep(self.settle_s)
 
     def _wait(self, t_ns: int, result: LockstepResult, alive) -> None:
         result.ticks += 1
@@ -168,7 +183,8 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
     if not use_running:
         # The suite started here and this player must hear each other: keep both on this host.
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        cmd = [str(Path(sys.executable).parent / "affordance_suite"), "--ros-args", "-p", "use_sim_time:=true"]
+        cmd = [str(Path(sys.executable).parent / "affordance_suite"), "--ros-args", "-p", "use_sim_time:=true",
+               "-p", "mocap_reliable:=true"]
         if models is not None:
             cmd += ["-p", f"models_dir:={Path(models).resolve()}"]
         if scene is not None:
@@ -181,6 +197,11 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from ..resources import resource_path
+
+    # The player's reliable writers need a short heartbeat period for wait_for_all_acked (set
+    # after the suite started: its own writers keep the defaults; a profile of the user's wins).
+    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(resource_path("fastdds_lockstep.xml")))
     rclpy.init()
     node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()

@@ -6,8 +6,9 @@
 With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, for nodes
 run with use_sim_time:=true. With --lockstep it waits, after each skeleton sample that starts
 a cycle (the first of each 50 ms of sample time), for the predictor's answer to it on
-/predicted_motion before going on (run the nodes with use_sim_time:=true). Truncated, corrupt
-or foreign bags give a clear error.
+/predicted_motion before going on (run the nodes with use_sim_time:=true and
+mocap_reliable:=true: the player publishes reliably and waits until everything sent before
+such a sample was received). Truncated, corrupt or foreign bags give a clear error.
 """
 
 from __future__ import annotations
