@@ -30,6 +30,9 @@ from ..scene import fits  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours", "oracle goal")
+TTC_ROWS = ("VRED", "ours", "oracle goal")
+#: Bins of the time to the next contact (s) for the error-by-time-to-contact table and plot.
+TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, np.inf)
 HORIZON_STEPS = np.array(HORIZONS_MS) // int(round(STEP_S * 1000)) - 1     # indices into the 30 steps
 
 
@@ -184,6 +187,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
+    by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
     outputs, vred_outputs, oracle_outputs, scored_stamps = [], {}, {}, set()
     conditioned = 0
     k = -1
@@ -233,12 +237,18 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         oracle_outputs[newest] = preds["oracle goal"]
         if not scored:
             continue
+        by_ttc.append((contact_times[nxt[0]] - newest if len(nxt) else np.inf,
+                       pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
+                       *[np.linalg.norm(body.positions(preds[r][-1:], KEY_JOINTS) - tk[-1:], axis=-1).sum()
+                         for r in TTC_ROWS]))
         if place.estimate is not None:
-            # Where the object really comes to rest: its pose once it stands on a surface again.
+            # Where the object really comes to rest: its pose at its next placement found in the
+            # track (``bag_contacts``). (Not the first pose on a surface after now: right after
+            # the grasp the object is still within reach of the surface it came from.)
             s, v = bag["objects"][place.carried]
-            later = np.nonzero((s > newest) & np.array([scene.surface_of(p, z_tol=0.03) is not None for p in v]))[0]
-            if len(later):
-                est, final = place.estimate, v[later[0]]
+            rest = [c[0] for c in contacts if c[1] == "place" and c[2] == place.carried and c[0] > newest]
+            if rest:
+                est, final = place.estimate, v[_nearest(s, np.array([rest[0]]))[0]]
                 place_err.append(float(np.sum((est.place_point[:2] - final[:2]) ** 2)))
                 surface = scene.surfaces[est.surface]
                 place_valid.append(fits(scene, surface, scene.object(place.carried),
@@ -276,7 +286,13 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
               "samples": len(grasp_err)},
              {"metric": "cycles conditioned on a goal", "value": conditioned / max(k + 1, 1), "samples": k + 1}]
     md += write_table(extra, ["metric", "value", "samples"], out / f"{path.name}_affordances")
+    ttc_rows = _by_time_to_contact(by_ttc)
+    md += write_table(ttc_rows, list(ttc_rows[0]) if ttc_rows else ["time to next contact (s)"],
+                      out / f"{path.name}_by_time_to_contact",
+                      f"{path.name}: 9 key joints (sum) 1.5 s ahead, and the time-to-contact model's error (capped "
+                      "at its 3 s), by the true time to the next contact (scored cycles)")
     log(md)
+    _plot_by_time_to_contact(ttc_rows, out / f"{path.name}_by_time_to_contact.png", path.name)
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
     for r, (errs, what) in enumerate(((errors, "every tick"), (errors_before, f"{BEFORE_CONTACT_S} s before contact"))):
         for ax, part in zip(axes[r], ("body", "wrist")):
@@ -294,6 +310,45 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
             "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
             "oracle_predictions": oracle_outputs, "scored": scored_stamps}
+
+
+def _by_time_to_contact(samples: list) -> list[dict]:
+    """Rows per bin of the true time to the next contact: mean 1.5 s error of each row, and the
+    time-to-contact model's mean absolute error (both capped at 3 s) where it ran."""
+    if not samples:
+        return []
+    a = np.array(samples, dtype=float)
+    rows = []
+    for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
+        m = (a[:, 0] >= lo) & (a[:, 0] < hi)
+        if not m.any():
+            continue
+        ran = m & np.isfinite(a[:, 1])
+        row = {"time to next contact (s)": f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}",
+               "cycles": int(m.sum())}
+        for i, name in enumerate(TTC_ROWS):
+            row[f"{name} (m)"] = float(a[m, 2 + i].mean())
+        row["ours / VRED"] = float(a[m, 3].mean() / max(a[m, 2].mean(), 1e-12))
+        row["time to contact MAE (s)"] = (float(np.abs(np.minimum(a[ran, 1], 3.0) - np.minimum(a[ran, 0], 3.0)).mean())
+                                          if ran.any() else None)
+        rows.append(row)
+    return rows
+
+
+def _plot_by_time_to_contact(rows: list[dict], png: Path, name: str) -> None:
+    if not rows:
+        return
+    fig, ax = plt.subplots(figsize=(6.5, 3.8), constrained_layout=True)
+    x = np.arange(len(rows))
+    for r in TTC_ROWS:
+        ax.plot(x, [row[f"{r} (m)"] for row in rows], marker="o", label=r)
+    ax.set_xticks(x, [row["time to next contact (s)"] for row in rows])
+    ax.set_xlabel("time to the next grasp or placement (s)")
+    ax.set_ylabel("error 1.5 s ahead, 9 key joints (m)")
+    ax.set_title(f"{name}: every scored cycle", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
 
 
 def _motion_rows(errors: dict) -> list[dict]:
