@@ -1,6 +1,6 @@
 """Live = offline: ``evaluate --live`` starts the suite with sim time, replays a bag in lock-step
 through it (each sample that starts a cycle waits for the predictor's answer), and the answers
-must be the offline pass's predictions, on every cycle."""
+must be the offline pass's predictions, on every cycle, also with the machine busy."""
 
 from __future__ import annotations
 
@@ -37,8 +37,14 @@ def _rows(path: Path) -> dict:
 def test_the_live_suite_predicts_exactly_what_the_offline_pass_predicts(short_bag, tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(120 + os.getpid() % 80))
     exe = Path(sys.executable).parent / "evaluate"
-    proc = subprocess.run([str(exe), str(short_bag), "--live", "--stride", "2", "--out", str(tmp_path)],
-                          env=env, capture_output=True, text=True, timeout=600)
+    # With the machine busy: a CPU-bound job beside the replay, the suite and the offline pass.
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        proc = subprocess.run([str(exe), str(short_bag), "--live", "--stride", "2", "--out", str(tmp_path)],
+                              env=env, capture_output=True, text=True, timeout=600)
+    finally:
+        busy.kill()
+        busy.wait()
     assert proc.returncode == 0, proc.stderr[-3000:]
     name = short_bag.name
     summary = json.loads((tmp_path / f"{name}_live_summary.json").read_text())

@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -321,3 +322,74 @@ def test_predictor_parameters_are_checked_over_the_parameter_service(graph):
         assert probe.count("/predicted_motion") > before
     finally:
         probe.destroy_client(client)
+
+
+def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path):
+    """replay --loop starts the bag again: its stamps jump back, and the suite takes the new
+    timeline (after a few samples) instead of refusing every later message."""
+    from affordance_predictor.bags import record_bag
+
+    record_bag(graph["session"], graph["scene"], tmp_path / "loop", start_s=20.0, duration_s=3.0, progress=False)
+    probe = graph["probe"]
+    before = probe.count("/predicted_motion")
+    exe = os.path.join(os.path.dirname(sys.executable), "replay")
+    proc = subprocess.Popen([exe, str(tmp_path / "loop"), "--loop"], env=dict(os.environ),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(10.5)                                  # three passes of 3 s
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+    time.sleep(0.5)
+    assert graph["suite"].poll() is None
+    with probe.lock:
+        new = probe.got["/predicted_motion"][before:]
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in new])
+    passes = np.split(stamps, np.nonzero(np.diff(stamps) < 0)[0] + 1)
+    assert len(passes) >= 2, stamps
+    # Every pass after the first one: predictions from 1 s of history on, ~20 Hz.
+    for p in passes[1:-1] if len(passes) > 2 else passes[1:]:
+        assert len(p) >= 20, [len(p) for p in passes]
+    assert diagnostics_value(probe, "predictor_node", "time jumps back (new timelines)") >= 1
+
+
+def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
+    """predictor_node alone (no place_node, no grasp_node): it keeps publishing the network's
+    prediction, and its diagnostics warn that nothing publishes the goals."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(60 + os.getpid() % 40), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    exe = os.path.join(os.path.dirname(sys.executable), "predictor_node")
+    node_proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    scene = load_scene()
+    session = simulate_session(scene, sample_people(1, 12)[0], 0.1, seed=12)
+    os.environ["ROS_DOMAIN_ID"], saved = env["ROS_DOMAIN_ID"], os.environ.get("ROS_DOMAIN_ID")
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        probe = Probe(scene, context)
+        executor = MultiThreadedExecutor(num_threads=2, context=context)
+        executor.add_node(probe)
+        threading.Thread(target=executor.spin, daemon=True).start()
+        deadline = time.time() + 60
+        while probe.count("/diagnostics") < 1 and time.time() < deadline:     # the node is up
+            time.sleep(0.2)
+        stream({"session": session, "probe": probe}, 0, 3.0)
+        time.sleep(0.5)
+        assert probe.count("/predicted_motion") > 20
+        with probe.lock:
+            last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status if st_.name == "predictor_node"][-1]
+        assert last.level == bytes([1]) and "no goal source" in last.message, last
+        assert "/affordance/place/goal" in last.message and "/affordance/grasp/goal" in last.message
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        if saved is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = saved
+        node_proc.send_signal(signal.SIGINT)
+        try:
+            assert node_proc.wait(timeout=20) == 0
+        finally:
+            if node_proc.poll() is None:
+                node_proc.kill()

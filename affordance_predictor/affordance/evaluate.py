@@ -15,7 +15,7 @@ from .dataset import load_arrays, surface_table  # noqa: E402
 from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset  # noqa: E402
 from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
 from .place import DEFAULT_VARIANT, VARIANTS, heuristic_baseline, place_tensors, predict, squared_error, valid  # noqa: E402
-from .report import write_table  # noqa: E402
+from .report import save_figure, write_table  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
           "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
@@ -103,7 +103,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
     ax.set_ylabel("valid-placement rate")
     ax.axhline(0.95, color="k", lw=0.6, ls="--")
     ax.legend(fontsize=7)
-    fig.savefig(out / "valid_rate_over_time.png", dpi=120)
+    save_figure(fig, out / "valid_rate_over_time.png", dpi=120)
     plt.close(fig)
     valid_rows = [{"time before placement (s)": float(t), **{LABELS[n]: float(curves[n][1][i]) for n in curves}}
                   for i, t in enumerate(next(iter(curves.values()))[0])] if curves else []
@@ -145,7 +145,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         ax.set_xlabel("time before placement (s)")
         ax.set_ylabel("accuracy")
         ax.legend(fontsize=8)
-        fig.savefig(out / "surface_accuracy.png", dpi=120)
+        save_figure(fig, out / "surface_accuracy.png", dpi=120)
         plt.close(fig)
     if results:
         # The figure shows the model the nodes use by default, else the first one there is.
@@ -203,7 +203,7 @@ def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) 
         ax.set_xlabel("u (m)")
         ax.set_ylabel("v (m)")
     fig.suptitle("placeability density on the table (white: occupied, cyan: kernels, green x: true place)")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 

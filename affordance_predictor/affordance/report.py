@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from ..atomic import written
+
 
 def fmt(value, digits: int = 4) -> str:
     if value is None:
@@ -15,9 +17,9 @@ def fmt(value, digits: int = 4) -> str:
 
 
 def write_table(rows: list[dict], columns: list[str], stem: Path, title: str = "") -> str:
-    """Write STEM.md and STEM.csv; returns the Markdown."""
+    """Write STEM.md and STEM.csv (each whole or not at all); returns the Markdown."""
     stem.parent.mkdir(parents=True, exist_ok=True)
-    with open(stem.with_suffix(".csv"), "w", newline="") as f:
+    with written(stem.with_suffix(".csv")) as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=columns)
         w.writeheader()
         for r in rows:
@@ -26,5 +28,12 @@ def write_table(rows: list[dict], columns: list[str], stem: Path, title: str = "
         "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     lines += ["| " + " | ".join(fmt(r.get(c)) for c in columns) + " |" for r in rows]
     md = "\n".join(lines) + "\n"
-    stem.with_suffix(".md").write_text(md)
+    with written(stem.with_suffix(".md")) as tmp:
+        tmp.write_text(md)
     return md
+
+
+def save_figure(fig, png: Path, **kwargs) -> None:
+    """``fig.savefig`` whole or not at all."""
+    with written(png) as tmp:
+        fig.savefig(tmp, **kwargs)

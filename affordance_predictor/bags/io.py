@@ -14,6 +14,8 @@ from typing import Iterator
 
 import numpy as np
 
+from ..atomic import written
+
 SKELETON_TOPIC = "/mocap/skeleton"
 
 
@@ -102,7 +104,8 @@ def record_bag(session, scene, out: str | Path, start_s: float = 0.0, duration_s
                               message.sequence)
             w.finish()
         shutil.move(str(Path(tmp) / "compressed.mcap"), mcaps[0])
-        shutil.copytree(raw, out)
+        with written(out) as partial:          # the bag appears whole, or not at all
+            shutil.copytree(raw, partial)
     return out
 
 

@@ -18,7 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from ..affordance.report import write_table  # noqa: E402
+from ..affordance.report import save_figure, write_table  # noqa: E402
+from ..atomic import written  # noqa: E402
 from ..bags.io import BagError, read_bag_messages  # noqa: E402
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody  # noqa: E402
 from ..data.history import HORIZON, STEP_S  # noqa: E402
@@ -137,6 +138,8 @@ class OnlineSuite:
         self.board.register(PLACE)
         self.board.register(GRASP)
         self._topics = {f"/mocap/objects/{o.topic_name}/pose": o.body_name for o in scene.objects}
+        # As the nodes: a jump back in time starts a new timeline.
+        self.buffers.reset_listeners.append(lambda _jump_s: (self.predictor.reset(), self.board.clear()))
 
     def feed(self, topic: str, msg) -> bool:
         """One bag message into the buffers; True when it starts a cycle (call ``cycle`` then).
@@ -304,7 +307,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             ax.set_title(f"{path.name}, {what}: {'9 key joints (sum)' if part == 'body' else 'right wrist'}",
                          fontsize=9)
             ax.legend(fontsize=8)
-    fig.savefig(out / f"{path.name}_motion.png", dpi=110)
+    save_figure(fig, out / f"{path.name}_motion.png", dpi=110)
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
@@ -347,7 +350,7 @@ def _plot_by_time_to_contact(rows: list[dict], png: Path, name: str) -> None:
     ax.set_ylabel("error 1.5 s ahead, 9 key joints (m)")
     ax.set_title(f"{name}: every scored cycle", fontsize=9)
     ax.legend(fontsize=8)
-    fig.savefig(png, dpi=110)
+    save_figure(fig, png, dpi=110)
     plt.close(fig)
 
 
@@ -377,16 +380,12 @@ def _next_grasp(bag, scene, newest, body, t, q):
 
 def write_predictions(out: Path, joint_names: list[str], outputs) -> None:
     """The predictions as /predicted_motion (trajectory_msgs/JointTrajectory) in a rosbag2 bag."""
-    import shutil
-
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     T = ts.types
-    if out.exists():
-        shutil.rmtree(out)
-    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+    with written(out) as partial, Writer(partial, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         conn = w.add_connection("/predicted_motion", "trajectory_msgs/msg/JointTrajectory", typestore=ts)
         for stamp, future in outputs:
             sec = int(stamp)
@@ -471,5 +470,6 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
                "unanswered": live.unanswered, "compared": n, "identical": same, "not_offline": missing,
                "max_key_joint_difference_m": max(pos_diffs) if pos_diffs else None,
                "max_joint_difference": max(diffs) if diffs else None, "seconds": live.seconds}
-    (out / f"{path.name}_live_summary.json").write_text(json.dumps(summary, indent=1))
+    with written(out / f"{path.name}_live_summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=1))
     return {"rows": rows, "before_contact": rows_b, **summary}

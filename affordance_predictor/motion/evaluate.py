@@ -29,7 +29,7 @@ from tqdm import tqdm  # noqa: E402
 
 from ..affordance.pipeline import dataset_scene  # noqa: E402
 from ..affordance.place_model import DEFAULT_MODEL_FILE  # noqa: E402
-from ..affordance.report import write_table  # noqa: E402
+from ..affordance.report import save_figure, write_table  # noqa: E402
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody, TorchFK  # noqa: E402
 from ..data import find_sessions, load_session  # noqa: E402
 from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, grasp_inputs, place_inputs, place_row,  # noqa: E402
@@ -218,6 +218,6 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
         ax.set_ylabel("mean error (m)")
         ax.set_title(title)
         ax.legend(fontsize=8)
-    fig.savefig(out / "table3_errors.png", dpi=120)
+    save_figure(fig, out / "table3_errors.png", dpi=120)
     plt.close(fig)
     return tables

@@ -136,6 +136,13 @@ class GoalBoard:
             entries.append((stamp, goal))
             self._cond.notify_all()
 
+    def clear(self) -> None:
+        """Forget every goal (time jumped back: a new timeline)."""
+        with self._cond:
+            for entries in self._entries.values():
+                entries.clear()
+            self._cond.notify_all()
+
     def offer(self, goal: Goal) -> None:
         self.post(goal.kind, goal.stamp, goal)
 

@@ -18,9 +18,13 @@ import numpy as np
 
 from ..body import HumanBody
 from ..data.history import HISTORY_LINKS, RATE_HZ, window_times
-from .inputs import SkeletonValidator, TimedBuffer, validate_pose
+from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose
 
 SKELETON_TOPIC = "/mocap/skeleton"
+#: A jump back in time (a looped bag, a reset clock) is taken as a new timeline once this many
+#: consecutive skeleton samples agree on it; until then they are rejected, so a single stray
+#: stamp cannot wipe the history.
+JUMP_CONFIRM = 3
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:
@@ -117,10 +121,49 @@ class MocapBuffers:
         self.trigger: tuple[int, float] | None = None
         #: Called with the tick index whenever a sample starts a cycle (the nodes wake up).
         self.listeners: list[Callable[[int], None]] = []
+        #: Called with the jump (s, > 0) when time jumped back and the buffers were cleared.
+        self.reset_listeners: list[Callable[[float], None]] = []
+        self.timelines = 1                        # how many timelines were seen (1 + the jumps back)
+        self._candidate: list[float] = []         # stamps of a possible new timeline
+        self._period_s = 1.0 / rate_hz
+        self._rate_hz = rate_hz
+
+    def _jump_back(self, stamp: float) -> None:
+        """A sample more than a period before the newest: the start of a new timeline once
+        ``JUMP_CONFIRM`` consecutive samples agree on it, else an InputError."""
+        cand = self._candidate
+        if not (cand and cand[-1] < stamp < cand[-1] + 1.0):
+            cand.clear()
+        cand.append(stamp)
+        last = self.validator.last_stamp
+        if len(cand) < JUMP_CONFIRM:
+            raise InputError(f"stamp {stamp:.6f} s is {last - stamp:.3f} s before the previous one ({last:.6f} s); "
+                             f"a new timeline (a looped bag, a reset clock) is taken after {JUMP_CONFIRM} such "
+                             "samples in a row")
+        self.reset()
+        for listener in list(self.reset_listeners):
+            listener(last - stamp)
+
+    def reset(self) -> None:
+        """Forget every sample: the next ones start a new timeline."""
+        self.validator.last_stamp = -np.inf
+        self.skeleton = TimedBuffer(seconds=self.skeleton.keep_s)
+        self.objects = {n: TimedBuffer(seconds=b.keep_s) for n, b in self.objects.items()}
+        self.object_last.clear()
+        self.ticks = TickRule(self._rate_hz)
+        self.trigger = None
+        self.kinematics._cache = None
+        self._candidate = []
+        self.timelines += 1
 
     def add_skeleton(self, names, positions, sec: int, nanosec: int) -> int | None:
         """Validate and buffer one skeleton sample; its tick index if it starts a cycle."""
-        sample = self.validator(names, positions, stamp_seconds(sec, nanosec))
+        stamp = stamp_seconds(sec, nanosec)
+        if stamp < self.validator.last_stamp - self._period_s:
+            self._jump_back(stamp)
+        else:
+            self._candidate = []
+        sample = self.validator(names, positions, stamp)
         if sample.scale:
             self.scale = sample.scale
         self.skeleton.add(sample.stamp, sample.q)

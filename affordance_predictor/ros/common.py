@@ -50,6 +50,7 @@ class Counters:
     rejected: dict[str, int] = field(default_factory=dict)
     cycles: int = 0
     skipped: int = 0
+    time_jumps: int = 0
     last_latency_ms: float = 0.0
 
     def reject(self, topic: str) -> None:
@@ -166,10 +167,16 @@ class MocapNode(Node):
         ``__init__``, once the node is ready), and say at 1 Hz when no sample comes."""
         self._guard = self.create_guard_condition(lambda: self.guarded(self._on_sample), self.cycle_group)
         self.inputs.buffers.listeners.append(lambda _tick: self._guard.trigger())
+        self.inputs.buffers.reset_listeners.append(lambda _jump_s: self.on_new_timeline())
         self.create_timer(1.0, self._watch, callback_group=self.cycle_group)
 
     def cycle(self, window: Window) -> None:
         """One cycle on ``window`` (the nodes override this)."""
+
+    def on_new_timeline(self) -> None:
+        """Time jumped back and the buffers were cleared (called from the input thread); nodes
+        with state of their own extend this."""
+        self._last_tick = None
 
     def _on_sample(self) -> None:
         win = self.start_cycle()
@@ -267,7 +274,8 @@ class MocapNode(Node):
         rejected = self.inputs.counters
         base = {"cycles": self.counters.cycles, "skipped cycles": self.counters.skipped,
                 "rejected messages": rejected.rejected_total + self.counters.rejected_total,
-                "cycle latency ms": round(self.counters.last_latency_ms, 2)}
+                "cycle latency ms": round(self.counters.last_latency_ms, 2),
+                "time jumps back (new timelines)": rejected.time_jumps}
         base.update({f"rejected {k}": v for k, v in {**rejected.rejected, **self.counters.rejected}.items()})
         base.update(values)
         status.values = [KeyValue(key=str(k), value=str(v)) for k, v in base.items()]
@@ -290,6 +298,7 @@ class MocapInputs:
         self.node = node
         names = [spec.body_name for spec in scene.objects] if with_objects else []
         self.buffers = MocapBuffers(body, names, rate_hz)
+        self.buffers.reset_listeners.append(self._on_reset)
         self.counters = Counters()
         self.kinematics = self.buffers.kinematics
         node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, qos)
@@ -309,6 +318,11 @@ class MocapInputs:
     @property
     def scale(self) -> dict[str, float]:
         return self.buffers.scale
+
+    def _on_reset(self, jump_s: float) -> None:
+        self.counters.time_jumps += 1
+        self.node.get_logger().warn(f"time jumped back by {jump_s:.3f} s (a looped bag or a reset clock): buffers "
+                                    "cleared, resuming on the new timeline", throttle_duration_sec=2.0)
 
     def _on_skeleton(self, msg: JointState) -> None:
         try:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
@@ -51,6 +52,9 @@ class PredictorNode(MocapNode):
                 self.create_subscription(PointStamped, f"/affordance/{kind}/goal",
                                          lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
         self._previous: float | None = None
+        self._goal_topics = [f"/affordance/{kind}/goal" for kind in (PLACE, GRASP)]
+        self._silent_sources: list[str] = []
+        self._sources_checked = -1.0
         self.start_cycles()
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
                                f"alpha1={self.config.alpha1}, alpha2={self.config.alpha2}, "
@@ -79,6 +83,13 @@ class PredictorNode(MocapNode):
             return
         self.board.offer(Goal(kind, np.array(p), stamp_to_s(msg.header.stamp)))
 
+    def on_new_timeline(self) -> None:
+        super().on_new_timeline()
+        self._previous = None
+        self.predictor.reset()
+        if not self.in_process:
+            self.board.clear()           # (the suite's board: its sources post a new timeline anyway)
+
     def cycle(self, window: Window) -> None:
         if self.in_process and self._previous is not None and self._sim_time():
             # Deterministic replays: the goals of the previous sample are made by the other
@@ -87,6 +98,12 @@ class PredictorNode(MocapNode):
         self._previous = window.stamp
         goal = self.board.goal_for(window.stamp, self.config.goal_timeout_s)
         out = self.predictor.run(window, goal)
+        level, message = 0, out.message
+        silent = self._missing_goal_sources()
+        if silent:
+            # Alone, the goals come from place_node and grasp_node: say when one is gone (the
+            # predictions go on, unconditioned while there is no goal, and resume when it is back).
+            level, message = 1, f"{message}; no goal source: nothing publishes {', '.join(silent)}"
         header = Header(frame_id=WORLD_FRAME)
         s_to_stamp(window.stamp, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, out.prediction.future))
@@ -95,8 +112,19 @@ class PredictorNode(MocapNode):
             keys = self.body.positions(out.prediction.future, KEY_JOINTS)
             self.marker_pub.publish(key_joint_markers(header, keys, out.prediction.conditioned))
         self.end_cycle()
-        self.publish_diagnostics(0, out.message, {**out.values,
+        self.publish_diagnostics(level, message, {**out.values, "goal sources": "in process" if self.in_process else
+                                                  f"{len(self._goal_topics) - len(silent)} of {len(self._goal_topics)}",
                                                   "input age s": round(self.input_age_s(window.stamp), 3)})
+
+    def _missing_goal_sources(self) -> list[str]:
+        """The goal topics nothing publishes (looked up at most once a second); none in the suite."""
+        if self.in_process:
+            return []
+        now = time.monotonic()
+        if now - self._sources_checked >= 1.0:
+            self._sources_checked = now
+            self._silent_sources = [t for t in self._goal_topics if self.count_publishers(t) == 0]
+        return self._silent_sources
 
 
 def main(args=None) -> int:
