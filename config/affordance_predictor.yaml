@@ -9,6 +9,9 @@ place_node:
   ros__parameters:
     # scene file (YAML/JSON); empty = the shipped default room
     scene_file: ""
+    # frame of every position in and out (z up, REP 103): poses stamped with another frame are
+    # rejected and counted
+    frame_id: "world"
     # MoGaze-style human URDF; empty = the shipped model
     urdf: ""
     # folder with the model weights; empty = the shipped weights
@@ -30,6 +33,9 @@ grasp_node:
   ros__parameters:
     # scene file (YAML/JSON); empty = the shipped default room
     scene_file: ""
+    # frame of every position in and out (z up, REP 103): poses stamped with another frame are
+    # rejected and counted
+    frame_id: "world"
     # MoGaze-style human URDF; empty = the shipped model
     urdf: ""
     # folder with the model weights; empty = the shipped weights
@@ -49,6 +55,9 @@ predictor_node:
   ros__parameters:
     # scene file (YAML/JSON); empty = the shipped default room
     scene_file: ""
+    # frame of every position in and out (z up, REP 103): poses stamped with another frame are
+    # rejected and counted
+    frame_id: "world"
     # MoGaze-style human URDF; empty = the shipped model
     urdf: ""
     # folder with the model weights; empty = the shipped weights

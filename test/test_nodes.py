@@ -356,7 +356,9 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
 def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
     """predictor_node alone (no place_node, no grasp_node): it keeps publishing the network's
     prediction, and its diagnostics warn that nothing publishes the goals."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(60 + os.getpid() % 40), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # A domain of its own, away from the suite this module runs (whose goals it must not hear).
+    env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ["ROS_DOMAIN_ID"]) + 100),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     exe = os.path.join(os.path.dirname(sys.executable), "predictor_node")
     node_proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     scene = load_scene()

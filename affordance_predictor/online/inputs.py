@@ -27,6 +27,12 @@ class SkeletonSample:
     scale: dict[str, float]
 
 
+def _short(name, limit: int = 40) -> str:
+    """A name for a log line: hostile names may be long or odd."""
+    text = str(name)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
 class SkeletonValidator:
     """Checks a JointState-like (names, positions, stamp) against the body model."""
 
@@ -37,17 +43,27 @@ class SkeletonValidator:
         self.last_stamp = -math.inf
 
     def __call__(self, names, positions, stamp: float) -> SkeletonSample:
+        # Cheap checks first, so that a hostile message costs little: its size is bounded by
+        # what the body model can name, and nothing below is worse than linear in it.
+        limit = len(self.index) + len(self.scale_names)
+        if len(names) > limit or len(positions) > limit:
+            raise InputError(f"{len(names)} joint names and {len(positions)} positions: more than the body "
+                             f"model's {limit} joints")
         names, positions = list(names), list(positions)
         if names == getattr(self, "_last_names", None):
             return self._fast(positions, stamp)      # same layout as the last good message
         if len(names) != len(positions):
             raise InputError(f"{len(names)} joint names but {len(positions)} positions")
         if len(set(names)) != len(names):
-            dup = sorted({n for n in names if names.count(n) > 1})
-            raise InputError(f"duplicated joint names {dup[:5]}")
+            seen, dup = set(), []
+            for n in names:
+                if n in seen:
+                    dup.append(n)
+                seen.add(n)
+            raise InputError(f"duplicated joint names {[_short(n) for n in dup[:5]]}")
         unknown = [n for n in names if n not in self.index and n not in self.scale_names]
         if unknown:
-            raise InputError(f"unknown joints {unknown[:5]} (not in the body model)")
+            raise InputError(f"unknown joints {[_short(n) for n in unknown[:5]]} (not in the body model)")
         missing = [n for n in self.joint_names if n not in set(names)]
         if missing:
             raise InputError(f"missing joints {missing[:5]} ({len(missing)} of {len(self.joint_names)})")

@@ -63,6 +63,8 @@ class Counters:
 
 COMMON_PARAMETERS = {
     "scene_file": ("", "scene file (YAML/JSON); empty = the shipped default room"),
+    "frame_id": (WORLD_FRAME, "frame of every position in and out (z up, REP 103): poses stamped with another "
+                              "frame are rejected and counted"),
     "urdf": ("", "MoGaze-style human URDF; empty = the shipped model"),
     "models_dir": ("", "folder with the model weights; empty = the shipped weights"),
     "rate_hz": (RATE_HZ, "cycle rate (Hz): a cycle starts on the first skeleton sample of each 1/rate_hz "
@@ -143,12 +145,13 @@ class MocapNode(Node):
         self.models_dir = Path(self.param("models_dir") or weights_dir())
         self.counters = Counters()
         self.period = 1.0 / float(self.param("rate_hz"))
+        self.frame_id = str(self.param("frame_id"))
         if inputs is None:
             # The mocap subscriptions live on this node, or on a separate input node that the
             # suite spins on its own lean executor.
             inputs = MocapInputs(input_node or self, self.scene, self.body, self.USES_OBJECTS,
                                  float(self.param("rate_hz")),
-                                 LOCKSTEP_QOS if self.param("mocap_reliable") else SENSOR_QOS)
+                                 LOCKSTEP_QOS if self.param("mocap_reliable") else SENSOR_QOS, self.frame_id)
         self.inputs = inputs
         self.kin = inputs.kinematics
         #: The suite's in-process goal board (``online.cycle.GoalBoard``), shared by its nodes.
@@ -294,8 +297,9 @@ class MocapInputs:
     received and checked once."""
 
     def __init__(self, node: Node, scene, body: HumanBody, with_objects: bool = True, rate_hz: float = RATE_HZ,
-                 qos: QoSProfile = SENSOR_QOS):
+                 qos: QoSProfile = SENSOR_QOS, frame_id: str = WORLD_FRAME):
         self.node = node
+        self.frame_id = frame_id
         names = [spec.body_name for spec in scene.objects] if with_objects else []
         self.buffers = MocapBuffers(body, names, rate_hz)
         self.buffers.reset_listeners.append(self._on_reset)
@@ -333,6 +337,12 @@ class MocapInputs:
 
     def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
         p, o = msg.pose.position, msg.pose.orientation
+        frame = msg.header.frame_id
+        if frame and frame != self.frame_id:
+            self.counters.reject(topic)
+            self.node.get_logger().warn(f"rejected {topic} message: frame {frame[:40]!r} is not {self.frame_id!r} "
+                                        "(the frame_id parameter)", throttle_duration_sec=2.0)
+            return
         try:
             self.buffers.add_pose(name, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp_to_s(msg.header.stamp))
         except InputError as exc:

@@ -11,7 +11,7 @@ from std_msgs.msg import Header
 from ..online.cycle import GRASP, GraspCycle
 from ..online.estimators import warm_up_window
 from ..online.window import Window
-from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
+from .common import RELIABLE_QOS, MocapNode, s_to_stamp
 from .messages import point_cloud, point_stamped
 from .run import run_node
 
@@ -43,7 +43,7 @@ class GraspNode(MocapNode):
                 self.board.post(GRASP, window.stamp, out.goal if out is not None else None)
         est = out.estimate
         if est is not None:
-            header = Header(frame_id=WORLD_FRAME)
+            header = Header(frame_id=self.frame_id)
             s_to_stamp(window.stamp, header.stamp)
             cols = {"x": est.points[:, 0], "y": est.points[:, 1], "z": est.points[:, 2]}
             if est.params.shape[1] == 5:

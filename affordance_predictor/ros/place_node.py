@@ -13,7 +13,7 @@ from ..affordance.place_model import DEFAULT_MODEL_FILE
 from ..online.cycle import PLACE, PlaceCycle
 from ..online.estimators import warm_up_window
 from ..online.window import Window
-from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp
+from .common import RELIABLE_QOS, MocapNode, s_to_stamp
 from .messages import occupancy_grid, point_cloud, point_stamped
 from .run import run_node
 
@@ -45,7 +45,7 @@ class PlaceNode(MocapNode):
                 self.board.post(PLACE, window.stamp, out.goal if out is not None else None)
         est = out.estimate
         if est is not None:
-            header = Header(frame_id=WORLD_FRAME)
+            header = Header(frame_id=self.frame_id)
             s_to_stamp(window.stamp, header.stamp)
             c = est.components
             self.density_pub.publish(point_cloud(header, {"x": c[:, 0], "y": c[:, 1], "z": c[:, 2],

@@ -17,13 +17,17 @@ from ..motion.goal import GoalConfig
 from ..online.cycle import GRASP, PLACE, Goal, GoalBoard, PredictorCycle
 from ..online.estimators import warm_up_window
 from ..online.window import Window
-from .common import RELIABLE_QOS, WORLD_FRAME, MocapNode, s_to_stamp, stamp_to_s
+from .common import RELIABLE_QOS, MocapNode, s_to_stamp, stamp_to_s
 from .messages import joint_trajectory, key_joint_markers
 from .run import run_node
 
 #: How long (wall time) a cycle on simulated time waits for the suite's affordance cycles of
 #: the previous sample; on wall time it never waits.
 SIM_GOAL_WAIT_S = 10.0
+#: Alone, a predictor that has received no goal on either topic for this long (wall time) says
+#: so: a killed place_node or grasp_node stays in the ROS graph for a while, so no publisher is
+#: not the only sign.
+GOALS_SILENT_S = 2.0
 
 
 class PredictorNode(MocapNode):
@@ -55,6 +59,7 @@ class PredictorNode(MocapNode):
         self._goal_topics = [f"/affordance/{kind}/goal" for kind in (PLACE, GRASP)]
         self._silent_sources: list[str] = []
         self._sources_checked = -1.0
+        self._goal_arrived = {t: time.monotonic() for t in self._goal_topics}
         self.start_cycles()
         self.get_logger().info(f"predictor_node: {self.predictor.vred.config.horizon} steps, "
                                f"alpha1={self.config.alpha1}, alpha2={self.config.alpha2}, "
@@ -81,6 +86,7 @@ class PredictorNode(MocapNode):
             self.counters.reject(f"/affordance/{kind}/goal")
             self.get_logger().warn(f"rejected /affordance/{kind}/goal: non-finite point", throttle_duration_sec=2.0)
             return
+        self._goal_arrived[f"/affordance/{kind}/goal"] = time.monotonic()
         self.board.offer(Goal(kind, np.array(p), stamp_to_s(msg.header.stamp)))
 
     def on_new_timeline(self) -> None:
@@ -104,7 +110,15 @@ class PredictorNode(MocapNode):
             # Alone, the goals come from place_node and grasp_node: say when one is gone (the
             # predictions go on, unconditioned while there is no goal, and resume when it is back).
             level, message = 1, f"{message}; no goal source: nothing publishes {', '.join(silent)}"
-        header = Header(frame_id=WORLD_FRAME)
+        elif not self.in_process:
+            now = time.monotonic()
+            ages = {t: now - a for t, a in self._goal_arrived.items()}
+            if min(ages.values()) > GOALS_SILENT_S:
+                level = 1
+                message = (f"{message}; no goal received for {min(ages.values()):.1f} s (last "
+                           + ", ".join(f"{t} {a:.1f} s ago" for t, a in sorted(ages.items(), key=lambda x: -x[1]))
+                           + "): is place_node or grasp_node running?")
+        header = Header(frame_id=self.frame_id)
         s_to_stamp(window.stamp, header.stamp)
         self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, out.prediction.future))
         if self.marker_pub.get_subscription_count() > 0:
