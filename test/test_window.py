@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from affordance_predictor.body import HumanBody
 from affordance_predictor.online.inputs import InputError
-from affordance_predictor.online.window import JUMP_CONFIRM, MocapBuffers, TickRule, stamp_ns
+from affordance_predictor.online.window import CONFIRM_S, MocapBuffers, TickRule, stamp_ns
 
 T0 = 1_700_000_000
 
@@ -60,6 +60,15 @@ def test_the_window_is_what_had_arrived_up_to_the_sample_that_started_the_cycle(
     assert after.stamp == before.stamp and np.array_equal(after.q, before.q)
 
 
+def test_a_stamp_far_ahead_is_refused_while_the_stream_goes_on(body):
+    buffers = MocapBuffers(body)
+    _feed(buffers, body, 2.0, 0.0)
+    names, q = list(body.joint_names), [float(v) for v in body.neutral()]
+    with pytest.raises(InputError, match="after the previous one"):
+        buffers.add_skeleton(names, q, T0 + 3600, 0)
+    assert len(_feed(buffers, body, 1.0, 2.0)) >= 19 and buffers.window().stamp < T0 + 3.1
+
+
 def test_a_looped_stream_starts_a_new_timeline(body):
     buffers = MocapBuffers(body, ["cup 1"])
     jumps = []
@@ -72,16 +81,22 @@ def test_a_looped_stream_starts_a_new_timeline(body):
         buffers.add_skeleton(names, q, T0, 0)
     assert not jumps and buffers.window() is not None
     _feed(buffers, body, 0.1, 3.0)                   # the stream goes on
-    # The bag starts again: refused until JUMP_CONFIRM samples agree, then a new timeline.
-    second = []
-    for k in range(JUMP_CONFIRM - 1):
+    # Old stamps interleaved with the stream, however many, are refused and change nothing.
+    for k in range(60):
         with pytest.raises(InputError):
             buffers.add_skeleton(names, q, T0, int(k / 120 * 1e9))
-    second = _feed(buffers, body, 3.0, (JUMP_CONFIRM - 1) / 120)
-    assert len(jumps) == 1 and jumps[0] == pytest.approx(3.1 - (JUMP_CONFIRM - 1) / 120, abs=0.02)
-    assert buffers.timelines == 2 and len(second) >= 59 and second[0] <= first[0] + 1
+        _feed(buffers, body, 1 / 120, 3.1 + k / 120)
+    assert not jumps and buffers.window() is not None
+    # The bag starts again (the old stream stops): refused for CONFIRM_S, then a new timeline.
+    refused = int(CONFIRM_S * 120)
+    for k in range(refused):
+        with pytest.raises(InputError):
+            buffers.add_skeleton(names, q, T0, int(k / 120 * 1e9))
+    second = _feed(buffers, body, 3.0, refused / 120)
+    assert len(jumps) == 1 and jumps[0] == pytest.approx(3.6 - refused / 120, abs=0.03)
+    assert buffers.timelines == 2 and len(second) >= 59 and second[0] <= first[0] + 1 + int(CONFIRM_S * 20)
     win = buffers.window()
-    assert win is not None and win.stamp < T0 + 3.1 and win.poses == {}
+    assert win is not None and win.stamp < T0 + 3.6 and win.poses == {}
     buffers.add_pose("cup 1", (1.0, 2.0, 0.7), (0, 0, 0, 1), win.stamp)   # object stamps start again too
     assert "cup 1" in buffers.window().poses
 

@@ -10,6 +10,7 @@ cycle starts the moment its sample arrives.
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Iterator
@@ -21,10 +22,14 @@ from ..data.history import HISTORY_LINKS, RATE_HZ, window_times
 from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose
 
 SKELETON_TOPIC = "/mocap/skeleton"
-#: A jump back in time (a looped bag, a reset clock) is taken as a new timeline once this many
-#: consecutive skeleton samples agree on it; until then they are rejected, so a single stray
-#: stamp cannot wipe the history.
-JUMP_CONFIRM = 3
+#: A sample more than a period before the newest (a looped bag, a reset clock) or more than
+#: ``JUMP_AHEAD_S`` after it is off the timeline. It is refused, unless the samples off the
+#: timeline go on, in order, with no sample on the timeline between them, for ``CONFIRM_S``:
+#: then they are a new timeline and the buffers start again. So stray stamps, however many,
+#: cannot wipe the history while the real stream goes on.
+JUMP_AHEAD_S = 1.0
+CONFIRM_S = 0.25
+MAX_GAP_S = 0.2               # between two samples of a new timeline
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:
@@ -128,18 +133,18 @@ class MocapBuffers:
         self._period_s = 1.0 / rate_hz
         self._rate_hz = rate_hz
 
-    def _jump_back(self, stamp: float) -> None:
-        """A sample more than a period before the newest: the start of a new timeline once
-        ``JUMP_CONFIRM`` consecutive samples agree on it, else an InputError."""
+    def _off_timeline(self, stamp: float) -> None:
+        """A sample off the timeline: an InputError, or, once such samples have gone on for
+        ``CONFIRM_S`` with none on the timeline between them, a new timeline."""
         cand = self._candidate
-        if not (cand and cand[-1] < stamp < cand[-1] + 1.0):
+        if not (cand and cand[-1] < stamp <= cand[-1] + MAX_GAP_S):
             cand.clear()
         cand.append(stamp)
         last = self.validator.last_stamp
-        if len(cand) < JUMP_CONFIRM:
-            raise InputError(f"stamp {stamp:.6f} s is {last - stamp:.3f} s before the previous one ({last:.6f} s); "
-                             f"a new timeline (a looped bag, a reset clock) is taken after {JUMP_CONFIRM} such "
-                             "samples in a row")
+        if cand[-1] - cand[0] < CONFIRM_S:
+            where = f"{last - stamp:.3f} s before" if stamp < last else f"{stamp - last:.3f} s after"
+            raise InputError(f"stamp {stamp:.6f} s is {where} the previous one ({last:.6f} s); a new timeline (a "
+                             f"looped bag, a reset clock) is taken once such samples go on for {CONFIRM_S} s")
         self.reset()
         for listener in list(self.reset_listeners):
             listener(last - stamp)
@@ -159,10 +164,12 @@ class MocapBuffers:
     def add_skeleton(self, names, positions, sec: int, nanosec: int) -> int | None:
         """Validate and buffer one skeleton sample; its tick index if it starts a cycle."""
         stamp = stamp_seconds(sec, nanosec)
-        if stamp < self.validator.last_stamp - self._period_s:
-            self._jump_back(stamp)
-        else:
-            self._candidate = []
+        last = self.validator.last_stamp
+        if math.isfinite(last) and math.isfinite(stamp) and not (
+                last - self._period_s <= stamp <= last + JUMP_AHEAD_S):
+            self._off_timeline(stamp)
+        elif math.isfinite(stamp) and stamp > last:
+            self._candidate = []                  # the timeline goes on
         sample = self.validator(names, positions, stamp)
         if sample.scale:
             self.scale = sample.scale
