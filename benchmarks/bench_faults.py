@@ -187,7 +187,8 @@ def main() -> None:
           + ("" if args.suite else f"; place_node killed (SIGKILL) at {killed_at:.1f} s, restarted at "
              f"{restarted_at:.1f} s"))
     print(f"/predicted_motion: {len(times) / max(t_end - w0, 1e-9):.2f} Hz over {t_end - w0:.1f} s, lowest 1 s "
-          f"{per_s.min():d} Hz, 1 s windows under 19.5 Hz: {int((per_s < 19.5).sum())} of {len(per_s)}; latency p50 "
+          f"{per_s.min():d} Hz, highest {per_s.max():d} Hz, 1 s windows under 19.5 Hz: {int((per_s < 19.5).sum())} of "
+          f"{len(per_s)}; latency p50 "
           f"{np.percentile(lat, 50):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms")
     print(f"node processes that died unasked: {deaths or 'none'}; alive at the end: {alive}; exit codes on SIGINT: "
           f"{codes}")

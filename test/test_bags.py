@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -110,3 +112,14 @@ def test_replay_executable(recorded, tmp_path):
     assert bad.returncode == 2 and "bag not found" in bad.stderr
     wrong = subprocess.run([exe, str(out), "--topics", "/nope"], env=env, capture_output=True, text=True, timeout=60)
     assert wrong.returncode == 2 and "not in the bag" in wrong.stderr
+    # ROS arguments after --ros-args (remapping) are ROS's, not the player's.
+    remapped = subprocess.run([exe, str(out), "--rate", "0", "--ros-args", "-r", "/mocap/skeleton:=/other/skeleton",
+                               "-r", "__node:=player"], env=env, capture_output=True, text=True, timeout=120)
+    assert remapped.returncode == 0, remapped.stderr
+    # Ctrl-C ends a looping replay cleanly: exit 0, no traceback.
+    looping = subprocess.Popen([exe, str(out), "--loop"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               text=True)
+    time.sleep(3.0)
+    looping.send_signal(signal.SIGINT)
+    _, err = looping.communicate(timeout=30)
+    assert looping.returncode == 0 and "Traceback" not in err, err

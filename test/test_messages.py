@@ -33,4 +33,8 @@ def test_occupancy_grid_and_markers():
     grid = occupancy_grid(Header(), dens, 0.05, np.eye(4), (1.2, 1.2))
     assert grid.info.width == 24 and max(grid.data) == 100 and grid.data[3 * 24 + 4] == 100
     markers = key_joint_markers(Header(), np.zeros((30, 9, 3)), True)
-    assert len(markers.markers) == 30 and len(markers.markers[0].points) == 9
+    # A DELETEALL of the namespace first, then one sphere list per step that expires by itself.
+    first, steps = markers.markers[0], markers.markers[1:]
+    assert first.action == first.DELETEALL and first.ns == steps[0].ns
+    assert len(steps) == 30 and len(steps[0].points) == 9 and {m.id for m in steps} == set(range(30))
+    assert all(m.action == m.ADD and 0 < m.lifetime.sec + m.lifetime.nanosec * 1e-9 <= 1.0 for m in steps)

@@ -156,7 +156,8 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
     stamps = {T0 + f / 120.0 for f in range(start, start + int(5.5 * 120))}
     s = traj.header.stamp.sec + traj.header.stamp.nanosec * 1e-9
     assert min(abs(s - x) for x in stamps) < 1e-6, "header stamp = the newest skeleton sample used"
-    assert len(got["/predicted_motion/markers"][-1].markers) == 30
+    markers = got["/predicted_motion/markers"][-1].markers       # a DELETEALL, then one list per step
+    assert len(markers) == 31 and markers[0].action == markers[0].DELETEALL
     # Grasp density before the grasp: one point per object, weights summing to 1.
     g = cloud_to_arrays(got["/affordance/grasp/density"][0])
     assert set(g) >= {"x", "y", "z", "sigma", "weight", "object"}

@@ -189,13 +189,15 @@ class MocapBuffers:
         self.object_last[name] = stamp
         self.objects[name].add(stamp, pose)
 
-    def window(self) -> Window | None:
-        """The window ending at the last sample that started a cycle, from what had arrived up
-        to that sample (so a sample arriving while a cycle runs changes nothing); None while
-        there is less than 1 s of history."""
-        if self.trigger is None:
+    def window(self, trigger: tuple[int, float] | None = None) -> Window | None:
+        """The window ending at the last sample that started a cycle (or at ``trigger``, an
+        earlier one: (tick, stamp)), from what had arrived up to that sample (so a sample
+        arriving while a cycle runs changes nothing); None while there is less than 1 s of
+        history."""
+        trigger = self.trigger if trigger is None else trigger
+        if trigger is None:
             return None
-        tick, newest = self.trigger
+        tick, newest = trigger
         times = window_times(newest)
         q = self.skeleton.at(times, until=newest)
         if q is None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
@@ -25,6 +27,8 @@ from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
 from ..resources import weights_dir
 from ..scene import load_scene
 
+#: The longest joint name a skeleton message may carry (bytes), for its size bound.
+MAX_JOINT_NAME_BYTES = 64
 #: High-rate mocap streams: best effort, keep only the newest few.
 SENSOR_QOS = qos_profile_sensor_data
 #: The mocap streams of a lock-step replay (``mocap_reliable``): every message arrives, and the
@@ -156,20 +160,22 @@ class MocapNode(Node):
         self.kin = inputs.kinematics
         #: The suite's in-process goal board (``online.cycle.GoalBoard``), shared by its nodes.
         self.board = board
-        # Cycles follow the data: the sample that starts one triggers this guard condition
-        # (from the input thread); its callback runs in the cycle group, so a cycle never
-        # waits behind input callbacks, and a trigger during a cycle starts at most one more.
+        # Cycles follow the data: the sample that starts one is queued and triggers a guard
+        # condition (from the input thread); its callback runs in the cycle group, so a cycle
+        # never waits behind input callbacks (``_on_sample`` decides which queued ones run).
         self.cycle_group = MutuallyExclusiveCallbackGroup()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE_QOS)
         self._last_tick: int | None = None
         self._cycles_at_watch = 0
         self._guard = None
+        #: Samples that started a cycle and wait for it: (tick, stamp), filled by the input thread.
+        self._pending: deque = deque(maxlen=64)
 
     def start_cycles(self) -> None:
         """Run ``cycle(window)`` on every sample that starts a cycle (call at the end of
         ``__init__``, once the node is ready), and say at 1 Hz when no sample comes."""
         self._guard = self.create_guard_condition(lambda: self.guarded(self._on_sample), self.cycle_group)
-        self.inputs.buffers.listeners.append(lambda _tick: self._guard.trigger())
+        self.inputs.buffers.listeners.append(self._on_trigger)
         self.inputs.buffers.reset_listeners.append(lambda _jump_s: self.on_new_timeline())
         self.create_timer(1.0, self._watch, callback_group=self.cycle_group)
 
@@ -180,12 +186,28 @@ class MocapNode(Node):
         """Time jumped back and the buffers were cleared (called from the input thread); nodes
         with state of their own extend this."""
         self._last_tick = None
+        self._pending.clear()
+
+    def _on_trigger(self, _tick: int) -> None:
+        """Input thread: a sample started a cycle; remember which and wake the cycle thread."""
+        self._pending.append(self.inputs.buffers.trigger)
+        self._guard.trigger()
 
     def _on_sample(self) -> None:
-        win = self.start_cycle()
-        if win is None:
+        """The cycles due: on wall time the newest sample's alone (a cycle that could not run in
+        its period is skipped, never queued); on simulated time (a lock-step replay) every
+        sample's, in order, so that no cycle of a replay depends on the machine's speed."""
+        due = []
+        while self._pending:
+            due.append(self._pending.popleft())
+        if not due:
             return
-        self.cycle(win)
+        if not self.get_parameter("use_sim_time").value:
+            due = due[-1:]
+        for trigger in due:
+            win = self.start_cycle(trigger)
+            if win is not None:
+                self.cycle(win)
 
     def _watch(self) -> None:
         """1 Hz: without cycles in the last second, say why."""
@@ -233,9 +255,10 @@ class MocapNode(Node):
     def objects(self) -> dict[str, TimedBuffer]:
         return self.inputs.objects
 
-    def window(self) -> Window | None:
-        """The window ending at the newest skeleton sample (``MocapBuffers.window``), or None."""
-        win = self.inputs.buffers.window()
+    def window(self, trigger: tuple[int, float] | None = None) -> Window | None:
+        """The window of the last (or the given) sample that started a cycle
+        (``MocapBuffers.window``), or None."""
+        win = self.inputs.buffers.window(trigger)
         if win is not None and win.scale and self.body is not self.kin.body:
             # In the suite the shared FK belongs to the first node; this node's own body
             # (used by its cycle alone, e.g. the predictor's goal optimiser) follows it.
@@ -251,12 +274,12 @@ class MocapNode(Node):
             self.counters.reject("cycle errors")
             self.get_logger().error(f"cycle failed: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
 
-    def start_cycle(self) -> Window | None:
+    def start_cycle(self, trigger: tuple[int, float] | None = None) -> Window | None:
         """Count the cycle, start its clock and return ``window()``; while the history is not yet
         1 s long, say so in diagnostics and return None. Periods whose cycle could not run (the
         previous one was still busy) count as skipped: they are never queued."""
         self._cycle_t0 = time.perf_counter()
-        win = self.window()
+        win = self.window(trigger)
         if win is None:
             self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
             return None
@@ -305,7 +328,11 @@ class MocapInputs:
         self.buffers.reset_listeners.append(self._on_reset)
         self.counters = Counters()
         self.kinematics = self.buffers.kinematics
-        node.create_subscription(JointState, "/mocap/skeleton", self._on_skeleton, qos)
+        # Raw: a message is measured before it is decoded, so a hostile one far larger than any
+        # skeleton (thousands of names) costs nothing but its bytes.
+        names = len(body.joint_names) + len(body.scale_joint_names)
+        self.max_skeleton_bytes = 256 + names * (8 + 4 + 4 + MAX_JOINT_NAME_BYTES)
+        node.create_subscription(JointState, "/mocap/skeleton", self._on_raw_skeleton, qos, raw=True)
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
             node.create_subscription(PoseStamped, topic,
@@ -327,6 +354,14 @@ class MocapInputs:
         self.counters.time_jumps += 1
         self.node.get_logger().warn(f"time jumped back by {jump_s:.3f} s (a looped bag or a reset clock): buffers "
                                     "cleared, resuming on the new timeline", throttle_duration_sec=2.0)
+
+    def _on_raw_skeleton(self, data: bytes) -> None:
+        if len(data) > self.max_skeleton_bytes:
+            self.counters.reject("/mocap/skeleton")
+            self.node.get_logger().warn(f"rejected /mocap/skeleton message: {len(data)} bytes, more than a skeleton "
+                                        f"of this body can take ({self.max_skeleton_bytes})", throttle_duration_sec=2.0)
+            return
+        self._on_skeleton(deserialize_message(data, JointState))
 
     def _on_skeleton(self, msg: JointState) -> None:
         try:

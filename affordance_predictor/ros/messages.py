@@ -73,15 +73,28 @@ def joint_trajectory(header, joint_names: list[str], future: np.ndarray, dt: flo
     return msg
 
 
+#: How long a viewer shows a predicted-joints marker without a newer one (s): a stopped
+#: predictor's last prediction disappears instead of staying forever.
+MARKER_LIFETIME_S = 0.5
+
+
 def key_joint_markers(header, positions: np.ndarray, conditioned: bool) -> MarkerArray:
-    """Predicted key joints as one sphere list per horizon step (fading with time)."""
+    """Predicted key joints as one sphere list per horizon step (fading with time), after a
+    DELETEALL of the namespace (a shorter prediction leaves no stale steps behind); each
+    expires after ``MARKER_LIFETIME_S``."""
     out = MarkerArray()
+    clear = Marker()
+    clear.header = header
+    clear.ns = "predicted_key_joints"
+    clear.action = Marker.DELETEALL
+    out.markers.append(clear)
     steps = len(positions)
     for k, pts in enumerate(positions):
         m = Marker()
         m.header = header
         m.ns = "predicted_key_joints"
         m.id = k
+        m.lifetime.sec, m.lifetime.nanosec = int(MARKER_LIFETIME_S), int(round(MARKER_LIFETIME_S % 1 * 1e9))
         m.type = Marker.SPHERE_LIST
         m.action = Marker.ADD
         m.scale.x = m.scale.y = m.scale.z = 0.04

@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--lockstep", action="store_true",
                    help="one 20 Hz tick at a time, each waiting for /predicted_motion (implies /clock)")
+    p.epilog = "ROS arguments go after --ros-args, e.g. --ros-args -r /mocap/skeleton:=/other/skeleton"
     p.add_argument("--answer-timeout", type=float, default=120.0,
                    help="lock-step: seconds to wait for an answer before counting it unanswered (only "
                         "nodes that died or were never started run into it)")
@@ -35,9 +36,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # Everything from --ros-args on is ROS's (remapping, -p use_sim_time:=true, ...).
+    cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    args = build_parser().parse_args(argv[:cut])
+    ros_args = argv[cut:]
     sys.setswitchinterval(0.0002)
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from tqdm import tqdm
@@ -57,7 +63,7 @@ def main(argv=None) -> int:
         return 2
     if args.lockstep:
         return _lockstep(args)
-    rclpy.init()
+    rclpy.init(args=["replay"] + ros_args if ros_args else None)
     node = rclpy.create_node("replay")
     pubs = {t: node.create_publisher(get_message(topics[t]), t, SENSOR_QOS) for t in wanted}
     clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=10)) if args.clock else None
@@ -84,8 +90,11 @@ def main(argv=None) -> int:
     except BagError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
         code = 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:                     # noqa: BLE001 - a publish racing Ctrl-C's shutdown
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
