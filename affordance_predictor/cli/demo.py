@@ -32,6 +32,10 @@ def run(args: argparse.Namespace) -> int:
     from ..viz.plane import render_plane_features
     from .main import main as cli
 
+    from ..ros.lockstep import use_player_profile
+
+    # Step 5 plays a bag in lock-step in this process, after step 4 has used DDS here already.
+    use_player_profile()
     t_start = time.perf_counter()
     torch.set_num_threads(2)
     args.out.mkdir(parents=True, exist_ok=True)

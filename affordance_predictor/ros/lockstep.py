@@ -167,6 +167,32 @@ class LockstepPlayer:
             result.joint_names = list(m.joint_names)
 
 
+def player_profile() -> str:
+    from ..resources import resource_path
+
+    return str(resource_path("fastdds_lockstep.xml"))
+
+
+def use_player_profile() -> None:
+    """The player's reliable writers need a short heartbeat period for wait_for_all_acked. Fast
+    DDS reads its profile file once per process, at the first participant: call this before
+    rclpy is first initialised in a process that will play in lock-step (a profile of the
+    user's wins)."""
+    import os
+
+    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", player_profile())
+
+
+def suite_env() -> dict:
+    """The environment for nodes started by the player: without the player's profile."""
+    import os
+
+    env = dict(os.environ)
+    if env.get("FASTRTPS_DEFAULT_PROFILES_FILE") == player_profile():
+        del env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+    return env
+
+
 def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, use_running: bool = False,
              topics: list[str] | None = None, answer_timeout_s: float = 120.0, node_name: str = "evaluate_lockstep",
              progress: bool = True, log=print, settings: list[str] | None = None) -> LockstepResult:
@@ -193,15 +219,11 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
             cmd += ["-p", item.replace("=", ":=", 1)]
         # Its log goes to a file: a pipe nobody reads during the replay could fill and block it.
         suite_log = tempfile.TemporaryFile("w+")
-        suite = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=suite_log, text=True)
+        suite = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=suite_log, text=True, env=suite_env())
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from ..resources import resource_path
-
-    # The player's reliable writers need a short heartbeat period for wait_for_all_acked (set
-    # after the suite started: its own writers keep the defaults; a profile of the user's wins).
-    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(resource_path("fastdds_lockstep.xml")))
+    use_player_profile()
     rclpy.init()
     node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()

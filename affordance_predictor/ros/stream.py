@@ -51,9 +51,11 @@ def live_suite(data: Path, scene) -> None:
     """The demo's live step: start ``affordance_suite``, feed it 12 s of person 2 of ``data`` in
     real time, and print what came back on /predicted_motion."""
     sys.setswitchinterval(0.0002)
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    from .lockstep import suite_env
+
+    env = dict(suite_env(), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(60 + os.getpid() % 40)))
-    os.environ.update(env)
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")})
     import rclpy
     from trajectory_msgs.msg import JointTrajectory
 
