@@ -80,6 +80,11 @@ class Kinematics:
             if apply_scale(self.body, scale):
                 self._cache = None
 
+    def clear(self) -> None:
+        """Forget the last computation (a new timeline)."""
+        with self._lock:
+            self._cache = None
+
     def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
         """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
         with self._lock:
@@ -157,7 +162,7 @@ class MocapBuffers:
         self.object_last.clear()
         self.ticks = TickRule(self._rate_hz)
         self.trigger = None
-        self.kinematics._cache = None
+        self.kinematics.clear()
         self._candidate = []
         self.timelines += 1
 

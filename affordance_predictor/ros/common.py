@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from ..affordance.grasp_model import HEADS as GRASP_HEADS
 from ..body import HumanBody
@@ -202,12 +203,16 @@ class MocapNode(Node):
             due.append(self._pending.popleft())
         if not due:
             return
-        if not self.get_parameter("use_sim_time").value:
+        if not self.sim_time():
             due = due[-1:]
         for trigger in due:
             win = self.start_cycle(trigger)
             if win is not None:
                 self.cycle(win)
+
+    def sim_time(self) -> bool:
+        """Whether the node runs on simulated time (``use_sim_time``: a replay drives /clock)."""
+        return bool(self.get_parameter("use_sim_time").value)
 
     def _watch(self) -> None:
         """1 Hz: without cycles in the last second, say why."""
@@ -312,6 +317,36 @@ class MocapNode(Node):
 
     def input_age_s(self, newest: float) -> float:
         return self.get_clock().now().nanoseconds * 1e-9 - newest
+
+
+class AffordanceNode(MocapNode):
+    """place_node and grasp_node: one affordance cycle (``online.cycle.PlaceCycle`` or
+    ``GraspCycle``) per window. In the suite every cycle posts on the goal board, with its goal
+    or none, even when it fails: the predictor waits for them on simulated time."""
+
+    def start_affordance(self, affordance) -> None:
+        """Use ``affordance`` (its ``run`` and ``kind``) from now on and start the cycles."""
+        self.affordance = affordance
+        if self.board is not None:
+            self.board.register(affordance.kind)
+        self.start_cycles()
+
+    def publish_estimate(self, estimate, header) -> None:
+        """Publish one estimate (the nodes override this)."""
+
+    def cycle(self, window: Window) -> None:
+        out = None
+        try:
+            out = self.affordance.run(window)
+        finally:
+            if self.board is not None:
+                self.board.post(self.affordance.kind, window.stamp, out.goal if out is not None else None)
+        if out.estimate is not None:
+            header = Header(frame_id=self.frame_id)
+            s_to_stamp(window.stamp, header.stamp)
+            self.publish_estimate(out.estimate, header)
+        self.end_cycle()
+        self.publish_diagnostics(out.level, out.message, {"input age s": round(self.input_age_s(window.stamp), 3)})
 
 
 class MocapInputs:

@@ -7,18 +7,16 @@ import sys
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Header
 
 from ..affordance.place_model import DEFAULT_MODEL_FILE
-from ..online.cycle import PLACE, PlaceCycle
-from ..online.estimators import warm_up_window
-from ..online.window import Window
-from .common import RELIABLE_QOS, MocapNode, s_to_stamp
+from ..online.cycle import PlaceCycle
+from ..online.estimators import PlaceEstimate, warm_up_window
+from .common import RELIABLE_QOS, AffordanceNode
 from .messages import occupancy_grid, point_cloud, point_stamped
 from .run import run_node
 
 
-class PlaceNode(MocapNode):
+class PlaceNode(AffordanceNode):
     PARAMETERS = {
         "place_model": (DEFAULT_MODEL_FILE, "placeability checkpoint in models_dir"),
         "point_estimate": ("expected", "goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)"),
@@ -26,38 +24,23 @@ class PlaceNode(MocapNode):
 
     def __init__(self, **kwargs):
         super().__init__("place_node", **kwargs)
-        self.place = PlaceCycle(self.scene, self.models_dir, self.param("place_model"), self.param("point_estimate"))
+        place = PlaceCycle(self.scene, self.models_dir, self.param("place_model"), self.param("point_estimate"))
         self.density_pub = self.create_publisher(PointCloud2, "/affordance/place/density", RELIABLE_QOS)
         self.goal_pub = self.create_publisher(PointStamped, "/affordance/place/goal", RELIABLE_QOS)
         self.heat_pub = self.create_publisher(OccupancyGrid, "/affordance/place/heatmap", RELIABLE_QOS)
-        self.place.estimator.warm_up(*warm_up_window(self.scene, self.body))
-        if self.board is not None:
-            self.board.register(PLACE)
-        self.start_cycles()
+        place.estimator.warm_up(*warm_up_window(self.scene, self.body))
+        self.start_affordance(place)
         self.get_logger().info(f"place_node: {len(self.scene.surfaces)} surfaces, models from {self.models_dir}")
 
-    def cycle(self, window: Window) -> None:
-        out = None
-        try:
-            out = self.place.run(window)
-        finally:
-            if self.board is not None:       # the predictor of the suite waits for every cycle
-                self.board.post(PLACE, window.stamp, out.goal if out is not None else None)
-        est = out.estimate
-        if est is not None:
-            header = Header(frame_id=self.frame_id)
-            s_to_stamp(window.stamp, header.stamp)
-            c = est.components
-            self.density_pub.publish(point_cloud(header, {"x": c[:, 0], "y": c[:, 1], "z": c[:, 2],
-                                                          "weight": c[:, 3], "sigma_u": c[:, 4], "sigma_v": c[:, 5],
-                                                          "surface": c[:, 6]}))
-            self.goal_pub.publish(point_stamped(header, est.goal))
-            if self.heat_pub.get_subscription_count() > 0:      # visualisation only
-                surface = self.scene.surfaces[est.surface]
-                self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution,
-                                                     surface.world_T_surface, surface.size))
-        self.end_cycle()
-        self.publish_diagnostics(out.level, out.message, {"input age s": round(self.input_age_s(window.stamp), 3)})
+    def publish_estimate(self, est: PlaceEstimate, header) -> None:
+        c = est.components
+        self.density_pub.publish(point_cloud(header, {"x": c[:, 0], "y": c[:, 1], "z": c[:, 2], "weight": c[:, 3],
+                                                      "sigma_u": c[:, 4], "sigma_v": c[:, 5], "surface": c[:, 6]}))
+        self.goal_pub.publish(point_stamped(header, est.goal))
+        if self.heat_pub.get_subscription_count() > 0:      # visualisation only
+            surface = self.scene.surfaces[est.surface]
+            self.heat_pub.publish(occupancy_grid(header, est.heatmap, est.heatmap_resolution,
+                                                 surface.world_T_surface, surface.size))
 
 
 def main(args=None) -> int:

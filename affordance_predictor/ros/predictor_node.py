@@ -72,13 +72,10 @@ class PredictorNode(MocapNode):
             self.predictor.configure(self.config)
             self._set_budget()
 
-    def _sim_time(self) -> bool:
-        return bool(self.get_parameter("use_sim_time").value)
-
     def _set_budget(self) -> None:
         """A real-time budget; on simulated time (lock-step replays wait for every answer) none."""
         ms = self.config.solve_budget_ms
-        self.predictor.budget_s = ms / 1e3 if ms > 0 and not self._sim_time() else None
+        self.predictor.budget_s = ms / 1e3 if ms > 0 and not self.sim_time() else None
 
     def _on_goal(self, msg: PointStamped, kind: str) -> None:
         p = (msg.point.x, msg.point.y, msg.point.z)
@@ -97,7 +94,7 @@ class PredictorNode(MocapNode):
             self.board.clear()           # (the suite's board: its sources post a new timeline anyway)
 
     def cycle(self, window: Window) -> None:
-        if self.in_process and self._previous is not None and self._sim_time():
+        if self.in_process and self._previous is not None and self.sim_time():
             # Deterministic replays: the goals of the previous sample are made by the other
             # cycles of this process; wait until they are in.
             self.board.wait_for(self._previous, SIM_GOAL_WAIT_S)
