@@ -58,8 +58,12 @@ def test_place_inputs_are_the_training_tensors(recorded):
         online = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                   view.poses_at(s["frame"]), s["object"])
         row = {k: v[s["surface"]:s["surface"] + 1] for k, v in online.items()}     # the true surface's row
-        _assert_same({k: v[i:i + 1] for k, v in train.items()}, row,
-                     ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others"))
+        keys = ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others")
+        _assert_same({k: v[i:i + 1] for k, v in train.items()}, row, keys)
+        # The next tick with the other objects where they were: the kept surface tensors.
+        again = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
+                                 view.poses_at(s["frame"]), s["object"])
+        _assert_same(online, again, keys)
 
 
 def test_grasp_inputs_are_the_training_tensors(recorded):

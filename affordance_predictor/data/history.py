@@ -93,11 +93,16 @@ def place_row(scene: Scene, links: np.ndarray, carried: np.ndarray, poses: Mappi
     return {"hist": place_history(links, carried), **place_surface_row(scene, poses, obj, surface_index)}
 
 
+def place_hist_input(hist: np.ndarray) -> torch.Tensor:
+    """Stacked ``place_history`` windows (B, 20, L + 1, 3) -> the models' history (B, 10, 6, 3)."""
+    return select_history(torch.as_tensor(np.asarray(hist, np.float32)), carried=True)
+
+
 def place_inputs(rows: Mapping[str, np.ndarray], scene: Scene) -> dict[str, torch.Tensor]:
     """Stacked ``place_row`` arrays (B, ...) -> the tensors of ``PlaceMDN`` and ``SurfaceScorer``."""
     surfaces = torch.from_numpy(surface_table(scene))
     idx = torch.as_tensor(np.asarray(rows["surface"]), dtype=torch.int64)
-    return {"hist": select_history(torch.as_tensor(np.asarray(rows["hist"], np.float32)), carried=True),
+    return {"hist": place_hist_input(rows["hist"]),
             "otype": one_hot_types(rows["otype"], len(scene.object_types)),
             "surface": surfaces[idx], "surface_idx": idx,
             "plane": torch.as_tensor(np.asarray(rows["plane"], np.float32)),

@@ -16,8 +16,8 @@ import torch
 from ..affordance.densities import mdn_log_prob
 from ..affordance.place_model import DEFAULT_MODEL_FILE
 from ..body import HumanBody
-from ..data.history import (HISTORY_LINKS, WRIST, grasp_inputs, place_history, place_inputs, place_surface_row,
-                            stack_rows)
+from ..data.history import (HISTORY_LINKS, WRIST, grasp_inputs, place_hist_input, place_history, place_inputs,
+                            place_surface_row, stack_rows)
 from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres
 
@@ -74,21 +74,18 @@ class PlaceEstimator:
         self.point = point
         self._rows_cache: tuple | None = None
 
-    def _surface_rows(self, poses: dict[str, np.ndarray], obj: str) -> list[dict]:
-        """``place_surface_row`` of every surface. They change only when another object moves
-        (by 1 mm, or turns), so the last ones are reused."""
+    def inputs(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
+               ) -> dict[str, torch.Tensor]:
+        """The model inputs for every surface (one row each): ``data.history.place_inputs``.
+        What it knows of the surfaces (``place_surface_row``) changes only when another object
+        moves (by 1 mm, or turns), so those tensors are kept and only the history is new."""
+        hist = np.repeat(place_history(links, carried_track)[None], len(self.scene.surfaces), 0)
         key = (obj, tuple(sorted((n, *np.round(p, 3)) for n, p in poses.items() if n != obj)))
         if self._rows_cache is None or self._rows_cache[0] != key:
             rows = [place_surface_row(self.scene, poses, obj, i) for i in range(len(self.scene.surfaces))]
-            self._rows_cache = (key, rows)
-        return self._rows_cache[1]
-
-    def inputs(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
-               ) -> dict[str, torch.Tensor]:
-        """The model inputs for every surface (one row each): ``data.history.place_inputs``."""
-        hist = place_history(links, carried_track)
-        return place_inputs(stack_rows([{"hist": hist, **row} for row in self._surface_rows(poses, obj)]),
-                            self.scene)
+            self._rows_cache = (key, place_inputs({"hist": hist, **stack_rows(rows)}, self.scene))
+            return dict(self._rows_cache[1])
+        return {**self._rows_cache[1], "hist": place_hist_input(hist)}
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
         """One estimate on a synthetic window (``warm_up_window``); nothing of it is kept."""
