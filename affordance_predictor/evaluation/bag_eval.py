@@ -226,8 +226,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         tk = body.positions(truth, KEY_JOINTS)
         nxt = np.nonzero(contact_times > newest)[0]
         contact_step = (int(round((contact_times[nxt[0]] - newest) / STEP_S)) if len(nxt) else 0)
+        body_1500 = {}                                   # 9 key joints 1.5 s ahead, per row
         for row, fut in preds.items():
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
+            body_1500[row] = d[-1].sum()
             if scored:
                 errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
@@ -242,8 +244,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             continue
         by_ttc.append((contact_times[nxt[0]] - newest if len(nxt) else np.inf,
                        pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
-                       *[np.linalg.norm(body.positions(preds[r][-1:], KEY_JOINTS) - tk[-1:], axis=-1).sum()
-                         for r in TTC_ROWS]))
+                       *[body_1500[r] for r in TTC_ROWS]))
         if place.estimate is not None:
             # Where the object really comes to rest: its pose at its next placement found in the
             # track (``bag_contacts``). (Not the first pose on a surface after now: right after
@@ -432,8 +433,9 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
         off = offline_preds[key]
         diffs.append(float(np.abs(live_future - off).max()))
         # The same prediction: every key joint within 1e-6 m of the offline one at every step.
-        pos = float(np.linalg.norm(body.positions(live_future, KEY_JOINTS) - body.positions(off, KEY_JOINTS),
-                                   axis=-1).max())
+        ours_joints = {"ours, live nodes": body.positions(live_future, KEY_JOINTS),  # (30, 9, 3), used twice
+                       "ours, offline": body.positions(off, KEY_JOINTS)}
+        pos = float(np.linalg.norm(ours_joints["ours, live nodes"] - ours_joints["ours, offline"], axis=-1).max())
         pos_diffs.append(pos)
         same += pos <= 1e-6
         is_before = bool(len(before)) and float(np.min(np.abs(before - stamp))) < STEP_S / 2
@@ -445,7 +447,8 @@ def score_live(path: Path, scene, live, offline: dict, out: Path, log=print) -> 
         for row, fut in (("zero velocity", zero), ("VRED", offline["vred_predictions"][key]),
                          ("ours, live nodes", live_future), ("ours, offline", off),
                          ("oracle goal", offline["oracle_predictions"][key])):
-            d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
+            d = np.linalg.norm((ours_joints[row] if row in ours_joints else body.positions(fut, KEY_JOINTS)) - tk,
+                               axis=-1)
             for target in [t_ for t_, on in ((rows_live, key in offline["scored"]), (rows_before, is_before)) if on]:
                 target[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 target[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
