@@ -26,25 +26,7 @@ import time
 
 import numpy as np
 
-PUBLISHER = r'''
-import sys
-sys.setswitchinterval(0.0002)
-import rclpy
-from affordance_predictor.ros.stream import SessionPublisher
-from affordance_predictor.scene import load_scene
-from affordance_predictor.sim.person import sample_people
-from affordance_predictor.sim.session import simulate_session
-seconds = float(sys.argv[1])
-scene = load_scene()
-session = simulate_session(scene, sample_people(5, 0)[4], seconds / 60 + 0.2, seed=2)
-rclpy.init()
-node = rclpy.create_node("bench_mocap")
-publisher = SessionPublisher(node, scene)
-print("ready", flush=True)
-publisher.stream(session, 0, seconds, objects_every=1)
-node.destroy_node()
-rclpy.shutdown()
-'''
+from bench_suite import publisher_command
 
 
 def hostile_messages(rng, joint_names, now: float):
@@ -142,7 +124,7 @@ def main() -> None:
     threading.Thread(target=rclpy.spin, args=(node,), daemon=True).start()
     while len(diags) < 3:
         time.sleep(0.2)
-    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(args.seconds)], env=env, stdout=subprocess.PIPE,
+    pub = subprocess.Popen(publisher_command(args.seconds, 1, seed=2), env=env, stdout=subprocess.PIPE,
                            text=True)
     pub.stdout.readline()
     t_start = time.time()

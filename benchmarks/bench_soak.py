@@ -21,30 +21,7 @@ import time
 
 import numpy as np
 
-from bench_suite import rss_mb
-
-PUBLISHER = r'''
-import sys
-sys.setswitchinterval(0.0002)
-import rclpy
-from affordance_predictor.ros.stream import SessionPublisher
-from affordance_predictor.scene import load_scene
-from affordance_predictor.sim.person import sample_people
-from affordance_predictor.sim.session import simulate_session
-seconds = float(sys.argv[1])
-scene = load_scene()
-session = simulate_session(scene, sample_people(5, 0)[4], min(seconds, 600.0) / 60 + 0.2, seed=3)
-rclpy.init()
-node = rclpy.create_node("soak_mocap")
-publisher = SessionPublisher(node, scene)
-print("ready", flush=True)
-left, length = seconds, session.frames / 120.0 - 0.1
-while left > 0:                       # loop the session: stamps are wall time, so they go on
-    publisher.stream(session, 0, min(left, length), objects_every=1)
-    left -= length
-node.destroy_node()
-rclpy.shutdown()
-'''
+from bench_suite import publisher_command, rss_mb
 
 
 def main() -> None:
@@ -84,8 +61,8 @@ def main() -> None:
     while len(diags) < 3:
         time.sleep(0.2)
     seconds = args.minutes * 60.0
-    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(seconds)], env=env, stdout=subprocess.PIPE,
-                           text=True)
+    pub = subprocess.Popen(publisher_command(seconds, 1, seed=3, session_s=min(seconds, 600.0)), env=env,
+                           stdout=subprocess.PIPE, text=True)
     pub.stdout.readline()
     t_start = time.time()
     print(f"{os.cpu_count()} CPU cores; {'three node processes' if args.separate else 'suite'}; {args.minutes:g} min "

@@ -22,6 +22,11 @@ import time
 
 import numpy as np
 
+#: The mocap source of the benchmarks, run as its own process:
+#:   python -c PUBLISHER SECONDS OBJECTS_EVERY SEED SESSION_S
+#: a generated person (seed SEED) played in real time, stamped with the wall clock, skeleton at
+#: 120 Hz and objects every OBJECTS_EVERY frames; a session of SESSION_S seconds (0: as long as
+#: the run) is looped for the SECONDS of the run.
 PUBLISHER = r'''
 import sys
 sys.setswitchinterval(0.0002)
@@ -30,17 +35,26 @@ from affordance_predictor.ros.stream import SessionPublisher
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
 from affordance_predictor.sim.session import simulate_session
-seconds, every = float(sys.argv[1]), int(sys.argv[2])
+seconds, every, seed, session_s = float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+session_s = session_s or seconds
 scene = load_scene()
-session = simulate_session(scene, sample_people(5, 0)[4], seconds / 60 + 0.2, seed=1)
+session = simulate_session(scene, sample_people(5, 0)[4], session_s / 60 + 0.2, seed=seed)
 rclpy.init()
 node = rclpy.create_node("bench_mocap")
 publisher = SessionPublisher(node, scene)
 print("ready", flush=True)
-publisher.stream(session, 0, seconds, objects_every=every)
+left = seconds
+while left > 0:                       # the stamps are wall time, so a looped session goes on
+    publisher.stream(session, 0, min(left, session_s), objects_every=every)
+    left -= session_s
 node.destroy_node()
 rclpy.shutdown()
 '''
+
+
+def publisher_command(seconds: float, objects_every: int = 1, seed: int = 1, session_s: float = 0.0) -> list[str]:
+    """The command line of the mocap source (``PUBLISHER``)."""
+    return [sys.executable, "-c", PUBLISHER, str(seconds), str(objects_every), str(seed), str(session_s)]
 
 
 def rss_mb(pid: int) -> float:
@@ -115,7 +129,7 @@ def main() -> None:
         time.sleep(0.2)
     rss_start = sum(rss_mb(p.pid) for p in procs)
     every = max(1, int(round(120 / args.objects_hz)))
-    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(args.seconds), str(every)], env=env,
+    pub = subprocess.Popen(publisher_command(args.seconds, every), env=env,
                            stdout=subprocess.PIPE, text=True)
     pub.stdout.readline()
     t_start = time.time()
