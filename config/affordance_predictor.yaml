@@ -3,7 +3,9 @@
 #   ros2 run affordance_predictor predictor_node --ros-args --params-file <share>/config/affordance_predictor.yaml
 # Every value is checked at start-up; a bad one stops the node with the reason. Parameters marked
 # 'live' can also be changed while the node runs (ros2 param set, or any SetParameters client);
-# the others are read-only after start-up.
+# the others are read-only after start-up. Numeric parameters carry their allowed range in their
+# descriptors (ros2 param describe NODE NAME): rate_hz 1-120, threads 1-64, and the solver's
+# settings as given by their checks (e.g. alpha1-alpha3 0-10000, solve_budget_ms 0-1000).
 
 place_node:
   ros__parameters:
@@ -70,6 +72,8 @@ predictor_node:
     # subscribe to the mocap topics with reliable delivery (for lock-step replays, which publish
     # reliably; mocap drivers publish best effort, which this then cannot hear)
     mocap_reliable: false
+    # prefix of the link names in /human_description
+    link_prefix: "human_"
     # weight of ||delta||^2 (stay close to the network's prediction) [live]
     alpha1: 1.0
     # weight of the squared wrist-to-goal distance at the goal step (> 0) [live]

@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 from std_msgs.msg import Header
 
+from affordance_predictor.body import HumanBody
+from affordance_predictor.body.description import bones, view_links
 from affordance_predictor.ros.messages import (
-    cloud_to_arrays, joint_trajectory, key_joint_markers, occupancy_grid, point_cloud,
+    cloud_to_arrays, joint_trajectory, links_cloud, occupancy_grid, place_markers, point_cloud, prediction_markers,
 )
 
 
@@ -32,9 +34,48 @@ def test_occupancy_grid_and_markers():
     dens[3, 4] = 1.0
     grid = occupancy_grid(Header(), dens, 0.05, np.eye(4), (1.2, 1.2))
     assert grid.info.width == 24 and max(grid.data) == 100 and grid.data[3 * 24 + 4] == 100
-    markers = key_joint_markers(Header(), np.zeros((30, 9, 3)), True)
-    # A DELETEALL of the namespace first, then one sphere list per step that expires by itself.
+    markers = prediction_markers(Header(), np.zeros((30, 9, 3)), True)
+    # A DELETEALL first, then one sphere list per step that expires by itself.
     first, steps = markers.markers[0], markers.markers[1:]
-    assert first.action == first.DELETEALL and first.ns == steps[0].ns
+    assert first.action == first.DELETEALL
     assert len(steps) == 30 and len(steps[0].points) == 9 and {m.id for m in steps} == set(range(30))
     assert all(m.action == m.ADD and 0 < m.lifetime.sec + m.lifetime.nanosec * 1e-9 <= 1.0 for m in steps)
+
+
+def test_skeleton_markers_draw_every_bone_now_and_every_fifth_step_coloured_by_time():
+    body = HumanBody.from_urdf()
+    names = [n for n, _ in view_links(body)]
+    pairs = bones(body)
+    future = np.tile(body.neutral(), (30, 1))
+    future[:, 0] = np.linspace(0.05, 1.5, 30)           # walking along x
+    links = body.positions(future, names)
+    now = body.positions(body.neutral()[None], names)[0]
+    arr = prediction_markers(Header(), links[:, :9], False, now, links, pairs)
+    by_ns = {m.ns: m for m in arr.markers[1:]}
+    skel_now, skel_pred = by_ns["skeleton_now"], by_ns["skeleton_predicted"]
+    assert skel_now.type == skel_now.LINE_LIST and len(skel_now.points) == 2 * len(pairs)
+    assert len(skel_pred.points) == 2 * len(pairs) * 6 and len(skel_pred.colors) == len(skel_pred.points)
+    # The last drawn skeleton is the one 1.5 s ahead (x moved by 1.5 m), and it is the reddest.
+    assert abs(skel_pred.points[-1].x - (now[pairs[-1][1], 0] + 1.5)) < 1e-6
+    assert skel_pred.colors[-1].r > skel_pred.colors[0].r and skel_pred.colors[-1].g < skel_pred.colors[0].g
+    assert all(0 < m.lifetime.nanosec * 1e-9 + m.lifetime.sec <= 1.0 for m in arr.markers[1:])
+
+
+def test_links_cloud_covers_the_horizon_with_time_link_and_radius():
+    positions = np.random.default_rng(0).normal(size=(30, 4, 3))
+    cloud = cloud_to_arrays(links_cloud(Header(), positions, [0.1, 0.05, 0.04, 0.03]))
+    assert set(cloud) == {"x", "y", "z", "t", "link", "radius"} and len(cloud["x"]) == 120
+    assert np.allclose(np.unique(cloud["t"]), 0.05 * np.arange(1, 31))
+    k = 7 * 4 + 2                                          # step 8, link 2
+    assert cloud["t"][k] == np.float32(0.4) and cloud["link"][k] == 2 and cloud["radius"][k] == np.float32(0.04)
+    assert np.allclose([cloud["x"][k], cloud["y"][k], cloud["z"][k]], positions[7, 2], atol=1e-6)
+
+
+def test_place_markers_one_disc_per_kernel_and_the_goal():
+    comps = np.array([[1.0, 2.0, 0.75, 0.7, 0.05, 0.02, 0], [1.2, 2.1, 0.75, 0.3, 0.04, 0.04, 1]])
+    arr = place_markers(Header(), comps, [0.0, np.pi / 2], (1.0, 2.0, 0.75))
+    assert arr.markers[0].action == arr.markers[0].DELETEALL
+    discs = [m for m in arr.markers if m.ns == "place_density"]
+    assert len(discs) == 2 and abs(discs[0].scale.x - 0.2) < 1e-9 and discs[0].color.a > discs[1].color.a
+    assert abs(discs[1].pose.orientation.z - np.sin(np.pi / 4)) < 1e-9     # along its surface's axes
+    assert [m.ns for m in arr.markers].count("place_goal") == 1

@@ -24,7 +24,9 @@ from hypothesis import strategies as st  # noqa: E402
 from nav_msgs.msg import OccupancyGrid  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState, PointCloud2  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
@@ -51,8 +53,12 @@ class Probe(Node):
         for topic, typ in (("/predicted_motion", JointTrajectory), ("/predicted_motion/markers", MarkerArray),
                            ("/affordance/place/density", PointCloud2), ("/affordance/place/goal", PointStamped),
                            ("/affordance/place/heatmap", OccupancyGrid), ("/affordance/grasp/density", PointCloud2),
-                           ("/affordance/grasp/goal", PointStamped), ("/diagnostics", DiagnosticArray)):
+                           ("/affordance/grasp/goal", PointStamped), ("/diagnostics", DiagnosticArray),
+                           ("/predicted_motion/links", PointCloud2), ("/affordance/place/markers", MarkerArray)):
             self.create_subscription(typ, topic, lambda m, t=topic: self._store(t, m), RELIABLE_QOS)
+        # Latched, as a viewer subscribes to a robot description.
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, "/human_description", lambda m: self._store("/human_description", m), latched)
 
     def _store(self, topic, msg):
         with self.lock:
@@ -156,8 +162,9 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
     stamps = {T0 + f / 120.0 for f in range(start, start + int(5.5 * 120))}
     s = traj.header.stamp.sec + traj.header.stamp.nanosec * 1e-9
     assert min(abs(s - x) for x in stamps) < 1e-6, "header stamp = the newest skeleton sample used"
-    markers = got["/predicted_motion/markers"][-1].markers       # a DELETEALL, then one list per step
-    assert len(markers) == 31 and markers[0].action == markers[0].DELETEALL
+    markers = got["/predicted_motion/markers"][-1].markers       # a DELETEALL, 30 steps, 2 skeletons
+    assert len(markers) == 33 and markers[0].action == markers[0].DELETEALL
+    assert {m.ns for m in markers[1:]} == {"predicted_key_joints", "skeleton_now", "skeleton_predicted"}
     # Grasp density before the grasp: one point per object, weights summing to 1.
     g = cloud_to_arrays(got["/affordance/grasp/density"][0])
     assert set(g) >= {"x", "y", "z", "sigma", "weight", "object"}
@@ -173,12 +180,57 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
     names = {st.name for d in got["/diagnostics"] for st in d.status}
     assert names == {"place_node", "grasp_node", "predictor_node"}
     keys = {kv.key for d in got["/diagnostics"] for st in d.status for kv in st.values}
-    assert {"cycle latency ms", "rejected messages", "skipped cycles", "input age s"} <= keys
-    # When the predictor conditions on a goal it also says where it expects the person to stand.
+    assert {"cycle latency ms", "rejected messages", "skipped cycles", "input age s", "cycle rate Hz"} <= keys
+    # When the predictor conditions on a goal it says so, and where it expects the person to stand.
     pred = [{kv.key: kv.value for kv in st.values} for d in got["/diagnostics"] for st in d.status
             if st.name == "predictor_node"]
+    assert any("conditioned on the" in v["outcomes in the last period"] for v in pred), pred[-3:]
     conditioned = [v for v in pred if v.get("goal", "none") != "none"]
-    assert conditioned and all(len(v["stance"].split(",")) == 2 for v in conditioned), pred[-3:]
+    assert all(len(v["stance"].split(",")) == 2 for v in conditioned), pred[-3:]
+    # The stream's stamps (T0 = 1000 s) are far from this wall clock: the input is stale, and says so.
+    levels = [st.level for d in got["/diagnostics"] for st in d.status if st.name == "predictor_node"]
+    assert bytes([1]) in levels or bytes([2]) in levels
+
+
+def test_an_outside_subscriber_sees_the_human_the_swept_volume_and_health_at_1_hz(graph):
+    """What a viewer or planner gets, read with the message definitions alone (no code of ours):
+    the latched URDF with visuals, every link over the 1.5 s horizon, markers that expire, and
+    one status a second per node."""
+    import xml.etree.ElementTree as ET
+
+    probe = graph["probe"]
+    with probe.lock:
+        got = {k: list(v) for k, v in probe.got.items()}
+    urdf = ET.fromstring(got["/human_description"][-1].data)
+    links = {link.get("name"): link for link in urdf.iter("link")}
+    assert all(n.startswith("human_") for n in links) and len([ln for ln in links.values() if ln.find("visual")
+                                                                is not None]) >= 20
+    joint_names = {j.get("name") for j in urdf.iter("joint")}
+    assert set(got["/predicted_motion"][-1].joint_names) <= joint_names
+    cloud = got["/predicted_motion/links"][-1]
+    fields = {f.name: f.offset for f in cloud.fields}
+    assert set(fields) == {"x", "y", "z", "t", "link", "radius"} and all(f.datatype == 7 for f in cloud.fields)
+    rows = np.frombuffer(bytes(cloud.data), dtype=np.float32).reshape(cloud.width, cloud.point_step // 4)
+    t = rows[:, fields["t"] // 4]
+    assert abs(t.max() - 1.5) < 1e-6 and abs(t.min() - 0.05) < 1e-6 and len(np.unique(t)) == 30
+    n_links = len(np.unique(rows[:, fields["link"] // 4]))
+    assert n_links >= 20 and cloud.width == 30 * n_links and rows[:, fields["radius"] // 4].min() > 0
+    traj_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in got["/predicted_motion"]}
+    assert (cloud.header.stamp.sec, cloud.header.stamp.nanosec) in traj_stamps, "the links of a published prediction"
+    for arr in got["/predicted_motion/markers"][-3:] + got.get("/affordance/place/markers", [])[-3:]:
+        adds = [m for m in arr.markers if m.action == m.ADD]
+        assert adds and all(0 < m.lifetime.sec + m.lifetime.nanosec * 1e-9 <= 1.0 for m in adds)
+    assert got.get("/affordance/place/markers"), "no place density markers while carrying"
+    # Diagnostics: about once a second per node (the stream ran 5.5 s), each with a hardware id.
+    stamps = {}
+    for d in got["/diagnostics"]:
+        for st_ in d.status:
+            stamps.setdefault(st_.name, []).append(d.header.stamp.sec + d.header.stamp.nanosec * 1e-9)
+            assert st_.hardware_id
+    for name, ts in stamps.items():
+        ts = np.array(ts)
+        span = ts.max() - ts.min()
+        assert span > 3.0 and (len(ts) - 1) / span <= 2.0, (name, len(ts), span)
 
 
 joint_states = st.builds(

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from affordance_predictor.ros.common import check_parameter
+from affordance_predictor.ros.common import RANGES, check_parameter, parameter_descriptor
 from affordance_predictor.ros.grasp_node import GraspNode
 from affordance_predictor.ros.place_node import PlaceNode
 from affordance_predictor.ros.predictor_node import PredictorNode
@@ -60,12 +60,35 @@ def test_the_parameter_file_lists_every_parameter_with_its_default():
     ("max_iterations", True, 4, False),     # a bool is not an integer here
     ("solve_budget_ms", 0, 20.0, True),
     ("goal_timeout_s", 0.0, 0.5, False),
+    ("rate_hz", 500.0, 20.0, False),
+    ("alpha3", 2e4, 30.0, False),
+    ("solve_budget_ms", 1000, 20.0, True),
 ])
 def test_parameter_checks(name, value, default, ok):
     reason = check_parameter(name, value, default)
     assert (reason is None) == ok, reason
     if not ok:
         assert name in reason
+
+
+def test_every_numeric_parameter_declares_the_range_its_check_enforces():
+    """What ``ros2 param describe`` and rqt show is what a change is checked against."""
+    for cls in NODES.values():
+        for name, (default, description) in cls.all_parameters().items():
+            d = parameter_descriptor(name, default, description, read_only=False)
+            if isinstance(default, bool) or not isinstance(default, (int, float)):
+                assert not d.floating_point_range and not d.integer_range, name
+                continue
+            assert name in RANGES, f"{name} has no declared range"
+            ranges = d.floating_point_range if isinstance(default, float) else d.integer_range
+            assert len(ranges) == 1, name
+            lo, hi = ranges[0].from_value, ranges[0].to_value
+            assert lo <= default <= hi, name
+            assert check_parameter(name, hi, default) is None, name
+            over = hi + (1 if isinstance(default, int) else 0.01 * abs(hi) + 0.01)
+            assert check_parameter(name, type(default)(over), default) is not None, name
+            under = lo - (1 if isinstance(default, int) else 0.01 * abs(lo) + 0.01)
+            assert check_parameter(name, type(default)(under), default) is not None, name
 
 
 def test_a_parameter_file_and_integers_for_floats_are_taken(tmp_path):
@@ -90,7 +113,7 @@ def test_a_parameter_file_and_integers_for_floats_are_taken(tmp_path):
 
 @pytest.mark.parametrize("exe, args, reason", [
     ("place_node", ["-p", "point_estimate:=best"], "point_estimate must be one of"),
-    ("grasp_node", ["-p", "rate_hz:=0.0"], "rate_hz must be > 0"),
+    ("grasp_node", ["-p", "rate_hz:=0.0"], "rate_hz must be within [1, 120]"),
     ("predictor_node", ["-p", "alpha2:=0.0"], "alpha2 must be > 0"),
     ("affordance_suite", ["-p", "threads:=zero"], "threads must be an integer"),
 ])

@@ -56,9 +56,12 @@ MU_UP = 4.0                  # the second damping of each update is MU_UP^2 x th
 MU_MAX = 1e8                 # the damping at which it gives up a linearisation
 
 
-def _setting(default, description: str, *, low: float | None = None, above: float | None = None, choices=None):
+def _setting(default, description: str, *, low: float | None = None, above: float | None = None,
+             high: float | None = None, choices=None):
+    """A setting: its default, description and allowed values (``low`` <= v, ``above`` < v,
+    v <= ``high``, or one of ``choices``)."""
     return field(default=default, metadata={"description": description, "low": low, "above": above,
-                                            "choices": choices})
+                                            "high": high, "choices": choices})
 
 
 @dataclass(frozen=True)
@@ -68,23 +71,26 @@ class GoalConfig:
     file, the bag evaluation, Table III and ``bench_goal`` are all built from it: a new setting
     is one field here."""
 
-    alpha1: float = _setting(1.0, "weight of ||delta||^2 (stay close to the network's prediction)", low=0.0)
-    alpha2: float = _setting(30.0, "weight of the squared wrist-to-goal distance at the goal step (> 0)", above=0.0)
+    alpha1: float = _setting(1.0, "weight of ||delta||^2 (stay close to the network's prediction)", low=0.0,
+                             high=1e4)
+    alpha2: float = _setting(30.0, "weight of the squared wrist-to-goal distance at the goal step (> 0)", above=0.0,
+                             high=1e4)
     alpha3: float = _setting(30.0, "weight of the squared distance of the base (x, y) from where the stance model "
                                    "expects the person to stand at the goal step (0 = the wrist goal alone, the "
-                                   "paper's objective)", low=0.0)
+                                   "paper's objective)", low=0.0, high=1e4)
     controls: str = _setting("ramp", "weights of ||delta_t||^2 over the horizon: ramp (late controls cheap, the "
                                      "bend grows towards the goal) or uniform (the paper's ||delta||^2)",
                              choices=CONTROL_PROFILES)
     max_iterations: int = _setting(4, "most Gauss-Newton linearisations (adjoint passes) per cycle "
-                                      "(0 = never condition on goals)", low=0)
-    goal_timeout_s: float = _setting(0.5, "a goal older than this (by its stamp) is not used", above=0.0)
+                                      "(0 = never condition on goals)", low=0, high=100)
+    goal_timeout_s: float = _setting(0.5, "a goal older than this (by its stamp) is not used", above=0.0,
+                                   high=10.0)
     solve_budget_ms: float = _setting(20.0, "time budget of one goal solve: the optimiser's updates stop after it "
                                             "and the best controls so far are used (0 = no budget; not applied "
-                                            "with use_sim_time or offline)", low=0.0)
+                                            "with use_sim_time or offline)", low=0.0, high=1000.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
-                                           "unconditioned", low=0.0)
+                                           "unconditioned", low=0.0, high=5.0)
 
     def __post_init__(self):
         for f in fields(self):
@@ -112,7 +118,21 @@ class GoalConfig:
             return f"{name} must be > {m['above']:g}" + (" (the goal's weight)" if name == "alpha2" else "")
         if m["low"] is not None and not value >= m["low"]:
             return f"{name} must be >= {m['low']:g}" + (" (0 = no budget)" if name == "solve_budget_ms" else "")
+        if m["high"] is not None and not value <= m["high"]:
+            return f"{name} must be <= {m['high']:g}"
         return None
+
+    @classmethod
+    def ranges(cls) -> dict[str, tuple[float, float]]:
+        """name -> (lowest, highest) allowed value of every numeric setting (a strict lower
+        bound, ``above``, is given as its value: the node's parameter descriptors hold inclusive
+        ranges, and ``check`` refuses the bound itself)."""
+        out = {}
+        for f in fields(cls):
+            m = f.metadata
+            if m["choices"] is None and m["high"] is not None:
+                out[f.name] = (m["low"] if m["low"] is not None else m["above"], m["high"])
+        return out
 
     def assign(self, assignments) -> "GoalConfig":
         """A copy with ``NAME=VALUE`` strings applied (command lines: ``--set alpha3=0``)."""

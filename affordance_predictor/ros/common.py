@@ -10,8 +10,10 @@ from pathlib import Path
 import torch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -23,6 +25,7 @@ from ..body import HumanBody
 from ..data.history import RATE_HZ
 from ..motion.goal import GoalConfig
 from ..online.cycle import TORCH_THREADS
+from ..online.health import Health
 from ..online.inputs import InputError, TimedBuffer
 from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
 from ..resources import weights_dir
@@ -82,9 +85,25 @@ COMMON_PARAMETERS = {
 #: Allowed values of the node parameters that take one of a few words (the predictor's solver
 #: settings are checked by ``GoalConfig``).
 CHOICES = {"point_estimate": ("expected", "mode"), "grasp_head": GRASP_HEADS}
-#: Numeric parameters that must be > 0.
-POSITIVE = ("rate_hz",)
 GOAL_SETTINGS = GoalConfig.parameters()
+#: Allowed ranges (inclusive) of the numeric parameters, declared in their descriptors (so that
+#: ``ros2 param describe`` and rqt show them) and checked on every change.
+RANGES = {"rate_hz": (1.0, 120.0), "threads": (1, 64), **GoalConfig.ranges()}
+#: How often each node publishes its status on /diagnostics (s, wall time).
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+def parameter_descriptor(name: str, default, description: str, read_only: bool) -> ParameterDescriptor:
+    """The descriptor a node declares ``name`` with: description, read-only flag and range.
+    Dynamic typing, so that ``rate_hz:=20`` (an integer) is taken; ``check_parameter`` types."""
+    d = ParameterDescriptor(description=description, dynamic_typing=True, read_only=read_only)
+    if name in RANGES:
+        lo, hi = RANGES[name]
+        if isinstance(default, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        else:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return d
 
 
 def check_parameter(name: str, value, default) -> str | None:
@@ -103,10 +122,8 @@ def check_parameter(name: str, value, default) -> str | None:
         return f"{name} must be {want}, not {value!r}"
     if name in CHOICES and value not in CHOICES[name]:
         return f"{name} must be one of {CHOICES[name]}, not {value!r}"
-    if name in POSITIVE and value <= 0:
-        return f"{name} must be > 0"
-    if name == "threads" and value < 1:
-        return "threads must be >= 1"
+    if name in RANGES and not RANGES[name][0] <= value <= RANGES[name][1]:
+        return f"{name} must be within [{RANGES[name][0]:g}, {RANGES[name][1]:g}], not {value!r}"
     return None
 
 
@@ -129,9 +146,14 @@ class MocapNode(Node):
         super().__init__(name, **kwargs)
         params = self.all_parameters()
         for pname, (default, description) in params.items():
-            # Dynamic typing, so that rate_hz:=20 (an integer) is taken; our checks do the typing.
-            self.declare_parameter(pname, default, ParameterDescriptor(
-                description=description, dynamic_typing=True, read_only=pname not in self.LIVE_PARAMETERS))
+            try:
+                self.declare_parameter(pname, default, parameter_descriptor(pname, default, description,
+                                                                             pname not in self.LIVE_PARAMETERS))
+            except InvalidParameterValueException as exc:
+                # A start-up value outside the declared range: say why in our words.
+                given = getattr(self, "_parameter_overrides", {}).get(pname)
+                reason = check_parameter(pname, given.value, default) if given is not None else None
+                raise ValueError(f"{name}: bad parameter: {reason or exc}") from None
         # Start-up values (-p NAME:=VALUE, --params-file) get the same checks as later changes.
         startup = self._check_parameters([self.get_parameter(pname) for pname in params])
         if not startup.successful:
@@ -166,19 +188,22 @@ class MocapNode(Node):
         # never waits behind input callbacks (``_on_sample`` decides which queued ones run).
         self.cycle_group = MutuallyExclusiveCallbackGroup()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE_QOS)
+        #: The cycles of the current reporting period (``online.health``), published at 1 Hz.
+        self.health = Health()
         self._last_tick: int | None = None
-        self._cycles_at_watch = 0
         self._guard = None
         #: Samples that started a cycle and wait for it: (tick, stamp), filled by the input thread.
         self._pending: deque = deque(maxlen=64)
 
     def start_cycles(self) -> None:
         """Run ``cycle(window)`` on every sample that starts a cycle (call at the end of
-        ``__init__``, once the node is ready), and say at 1 Hz when no sample comes."""
+        ``__init__``, once the node is ready), and publish the node's status once a second (on
+        the wall clock: a stopped /clock must not silence it)."""
         self._guard = self.create_guard_condition(lambda: self.guarded(self._on_sample), self.cycle_group)
         self.inputs.buffers.listeners.append(self._on_trigger)
         self.inputs.buffers.reset_listeners.append(lambda _jump_s: self.on_new_timeline())
-        self.create_timer(1.0, self._watch, callback_group=self.cycle_group)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, lambda: self.guarded(self.publish_health),
+                          callback_group=self.cycle_group, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def cycle(self, window: Window) -> None:
         """One cycle on ``window`` (the nodes override this)."""
@@ -214,13 +239,41 @@ class MocapNode(Node):
         """Whether the node runs on simulated time (``use_sim_time``: a replay drives /clock)."""
         return bool(self.get_parameter("use_sim_time").value)
 
-    def _watch(self) -> None:
-        """1 Hz: without cycles in the last second, say why."""
-        if self.counters.cycles == self._cycles_at_watch:
-            newest = self.skeleton.newest_stamp
-            self.publish_diagnostics(1, "waiting for skeleton data on /mocap/skeleton" if newest is None else
-                                     "no new skeleton sample in the last second", {})
-        self._cycles_at_watch = self.counters.cycles
+    def health_problems(self) -> list[tuple[int, str]]:
+        """Problems of this node beyond its inputs and cycles, as (level, text), for the status
+        (nodes extend this; called once a period)."""
+        return []
+
+    def publish_health(self) -> None:
+        """The status of the last period on /diagnostics (``online.health.Health.report``)."""
+        rejected = self.inputs.counters
+        counters = {"cycles": self.counters.cycles, "skipped cycles": self.counters.skipped,
+                    "rejected messages": rejected.rejected_total + self.counters.rejected_total,
+                    "time jumps back (new timelines)": rejected.time_jumps}
+        counters.update({f"rejected {k}": v for k, v in {**rejected.rejected, **self.counters.rejected}.items()})
+        arrival = self.inputs.last_arrival
+        level, message, values = self.health.report(
+            DIAGNOSTICS_PERIOD_S, newest_input_s=self.skeleton.newest_stamp,
+            now_s=self.get_clock().now().nanoseconds * 1e-9,
+            since_input_s=None if arrival is None else time.monotonic() - arrival,
+            errors_total=self.counters.rejected.get("cycle errors", 0), problems=self.health_problems(),
+            counters=counters)
+        status = DiagnosticStatus(level=bytes([level]), name=self.get_name(), message=message,
+                                  hardware_id=self.hardware_id)
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [status]
+        self.diag_pub.publish(arr)
+        self.after_health(values)
+
+    def after_health(self, values: dict) -> None:
+        """Called after each status (nodes extend this, e.g. to clear stale markers)."""
+
+    @property
+    def hardware_id(self) -> str:
+        """What the status is about: the tracked person, as seen in ``frame_id``."""
+        return f"human tracked on /mocap/skeleton in frame {self.frame_id!r}"
 
     # ------------------------------------------------------------------ parameters
     def param(self, name: str):
@@ -286,7 +339,7 @@ class MocapNode(Node):
         self._cycle_t0 = time.perf_counter()
         win = self.window(trigger)
         if win is None:
-            self.publish_diagnostics(1, "waiting for 1 s of skeleton data", {})
+            self.health.cycle(1, "waiting for 1 s of skeleton data")
             return None
         if self._last_tick is not None and win.tick > self._last_tick + 1 and win.tick - self._last_tick < 20:
             self.counters.skipped += win.tick - self._last_tick - 1       # (a longer gap: no data came)
@@ -299,21 +352,10 @@ class MocapNode(Node):
     def end_cycle(self) -> None:
         self.counters.last_latency_ms = (time.perf_counter() - self._cycle_t0) * 1e3
 
-    def publish_diagnostics(self, level: int, message: str, values: dict) -> None:
-        status = DiagnosticStatus(level=bytes([level]), name=self.get_name(), message=message,
-                                  hardware_id="affordance_predictor")
-        rejected = self.inputs.counters
-        base = {"cycles": self.counters.cycles, "skipped cycles": self.counters.skipped,
-                "rejected messages": rejected.rejected_total + self.counters.rejected_total,
-                "cycle latency ms": round(self.counters.last_latency_ms, 2),
-                "time jumps back (new timelines)": rejected.time_jumps}
-        base.update({f"rejected {k}": v for k, v in {**rejected.rejected, **self.counters.rejected}.items()})
-        base.update(values)
-        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in base.items()]
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [status]
-        self.diag_pub.publish(arr)
+    def report_cycle(self, level: int, message: str, values: dict, stamp: float, series: dict | None = None) -> None:
+        """One finished cycle on the window of ``stamp``, for the next status (after
+        ``end_cycle``)."""
+        self.health.cycle(level, message, values, self.counters.last_latency_ms, self.input_age_s(stamp), series)
 
     def input_age_s(self, newest: float) -> float:
         return self.get_clock().now().nanoseconds * 1e-9 - newest
@@ -346,7 +388,9 @@ class AffordanceNode(MocapNode):
             s_to_stamp(window.stamp, header.stamp)
             self.publish_estimate(out.estimate, header)
         self.end_cycle()
-        self.publish_diagnostics(out.level, out.message, {"input age s": round(self.input_age_s(window.stamp), 3)})
+        self.report_cycle(out.level, out.message, {}, window.stamp,
+                          {"latency of cycles with an estimate ms": self.counters.last_latency_ms}
+                          if out.estimate is not None else None)
 
 
 class MocapInputs:
@@ -363,6 +407,8 @@ class MocapInputs:
         self.buffers.reset_listeners.append(self._on_reset)
         self.counters = Counters()
         self.kinematics = self.buffers.kinematics
+        #: When (``time.monotonic``) the newest accepted skeleton sample arrived; None before.
+        self.last_arrival: float | None = None
         # Raw: a message is measured before it is decoded, so a hostile one far larger than any
         # skeleton (thousands of names) costs nothing but its bytes.
         names = len(body.joint_names) + len(body.scale_joint_names)
@@ -399,11 +445,19 @@ class MocapInputs:
         self._on_skeleton(deserialize_message(data, JointState))
 
     def _on_skeleton(self, msg: JointState) -> None:
+        frame = msg.header.frame_id
+        if frame and frame != self.frame_id:
+            self.counters.reject("/mocap/skeleton")
+            self.node.get_logger().warn(f"rejected /mocap/skeleton message: frame {frame[:40]!r} is not "
+                                        f"{self.frame_id!r} (the frame_id parameter)", throttle_duration_sec=2.0)
+            return
         try:
             self.buffers.add_skeleton(msg.name, msg.position, msg.header.stamp.sec, msg.header.stamp.nanosec)
         except InputError as exc:
             self.counters.reject("/mocap/skeleton")
             self.node.get_logger().warn(f"rejected /mocap/skeleton message: {exc}", throttle_duration_sec=2.0)
+            return
+        self.last_arrival = time.monotonic()
 
     def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
         p, o = msg.pose.position, msg.pose.orientation

@@ -7,6 +7,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PointStamped
 from nav_msgs.msg import OccupancyGrid
 from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -73,36 +74,111 @@ def joint_trajectory(header, joint_names: list[str], future: np.ndarray, dt: flo
     return msg
 
 
-#: How long a viewer shows a predicted-joints marker without a newer one (s): a stopped
-#: predictor's last prediction disappears instead of staying forever.
+#: How long a viewer shows a marker without a newer one (s): a stopped node's last markers
+#: disappear instead of staying forever (and a DELETEALL follows once the node notices).
 MARKER_LIFETIME_S = 0.5
+#: The predicted skeletons drawn in ``/predicted_motion/markers``: every 5th step (each 250 ms).
+SKELETON_EVERY = 5
 
 
-def key_joint_markers(header, positions: np.ndarray, conditioned: bool) -> MarkerArray:
-    """Predicted key joints as one sphere list per horizon step (fading with time), after a
-    DELETEALL of the namespace (a shorter prediction leaves no stale steps behind); each
-    expires after ``MARKER_LIFETIME_S``."""
+def _marker(header, ns: str, mid: int, kind: int) -> Marker:
+    m = Marker()
+    m.header = header
+    m.ns = ns
+    m.id = mid
+    m.type = kind
+    m.action = Marker.ADD
+    m.lifetime.sec, m.lifetime.nanosec = int(MARKER_LIFETIME_S), int(round(MARKER_LIFETIME_S % 1 * 1e9))
+    m.pose.orientation.w = 1.0
+    return m
+
+
+def delete_all(header, ns: str = "") -> Marker:
+    """A DELETEALL (of everything shown from this topic; RViz reads an empty namespace as all)."""
+    m = Marker()
+    m.header = header
+    m.ns = ns
+    m.action = Marker.DELETEALL
+    return m
+
+
+def _time_colour(frac: float) -> ColorRGBA:
+    """Colour by time along the horizon: green now, through yellow, to red at 1.5 s."""
+    return ColorRGBA(r=float(min(1.0, 2 * frac)), g=float(min(1.0, 2 * (1 - frac))), b=0.1, a=0.9)
+
+
+def prediction_markers(header, key_positions: np.ndarray, conditioned: bool, now: np.ndarray | None = None,
+                       links: np.ndarray | None = None, bones=()) -> MarkerArray:
+    """The prediction for viewers, after a DELETEALL (a shorter prediction leaves no stale
+    markers behind), each marker expiring after ``MARKER_LIFETIME_S``:
+
+    * ``predicted_key_joints``: one sphere list per horizon step (green when conditioned on a
+      goal, amber when not), fading with time;
+    * with ``links`` (T, L, 3), ``now`` (L, 3) and ``bones`` (index pairs): ``skeleton_now``, the
+      skeleton of the newest sample as a white line list, and ``skeleton_predicted``, every
+      ``SKELETON_EVERY``-th predicted skeleton as one line list coloured by time."""
     out = MarkerArray()
-    clear = Marker()
-    clear.header = header
-    clear.ns = "predicted_key_joints"
-    clear.action = Marker.DELETEALL
-    out.markers.append(clear)
-    steps = len(positions)
-    for k, pts in enumerate(positions):
-        m = Marker()
-        m.header = header
-        m.ns = "predicted_key_joints"
-        m.id = k
-        m.lifetime.sec, m.lifetime.nanosec = int(MARKER_LIFETIME_S), int(round(MARKER_LIFETIME_S % 1 * 1e9))
-        m.type = Marker.SPHERE_LIST
-        m.action = Marker.ADD
+    out.markers.append(delete_all(header))
+    steps = len(key_positions)
+    for k, pts in enumerate(key_positions):
+        m = _marker(header, "predicted_key_joints", k, Marker.SPHERE_LIST)
         m.scale.x = m.scale.y = m.scale.z = 0.04
-        m.pose.orientation.w = 1.0
         m.color.r, m.color.g, m.color.b = (0.1, 0.8, 0.2) if conditioned else (0.8, 0.6, 0.1)
         m.color.a = float(1.0 - 0.8 * k / max(steps - 1, 1))
         m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
         out.markers.append(m)
+    if links is not None and now is not None and len(bones):
+        a, b = np.array([i for i, _ in bones]), np.array([j for _, j in bones])
+        m = _marker(header, "skeleton_now", 0, Marker.LINE_LIST)
+        m.scale.x = 0.02
+        m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+        seg = np.stack([now[a], now[b]], axis=1).reshape(-1, 3)
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in seg]
+        out.markers.append(m)
+        m = _marker(header, "skeleton_predicted", 0, Marker.LINE_LIST)
+        m.scale.x = 0.012
+        m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+        for k in range(SKELETON_EVERY - 1, len(links), SKELETON_EVERY):
+            colour = _time_colour((k + 1) / len(links))
+            seg = np.stack([links[k][a], links[k][b]], axis=1).reshape(-1, 3)
+            m.points += [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in seg]
+            m.colors += [colour] * len(seg)
+        out.markers.append(m)
+    return out
+
+
+def links_cloud(header, positions: np.ndarray, radii, dt: float = 0.05) -> PointCloud2:
+    """Every link's predicted position at every horizon step: ``positions`` (T, L, 3) ->
+    PointCloud2 with fields ``x y z t link radius`` (t: seconds from the header stamp, step k at
+    k * dt; link: index into the links list; radius: the segment's capsule radius, m)."""
+    steps, n = positions.shape[:2]
+    t = np.repeat(np.arange(1, steps + 1) * dt, n)
+    link = np.tile(np.arange(n), steps)
+    r = np.tile(np.asarray(radii, dtype=float), steps)
+    flat = positions.reshape(-1, 3)
+    return point_cloud(header, {"x": flat[:, 0], "y": flat[:, 1], "z": flat[:, 2], "t": t, "link": link,
+                                "radius": r})
+
+
+def place_markers(header, components: np.ndarray, yaws, goal) -> MarkerArray:
+    """The placeability mixture for viewers: one flat disc per kernel (semi-axes 2 sigma along
+    the surface's axes, opacity by weight) and the goal p* as a sphere, after a DELETEALL."""
+    out = MarkerArray()
+    out.markers.append(delete_all(header))
+    peak = float(components[:, 3].max()) if len(components) else 1.0
+    for i, (x, y, z, w, su, sv, surface) in enumerate(components):
+        m = _marker(header, "place_density", i, Marker.CYLINDER)
+        m.pose.position = Point(x=float(x), y=float(y), z=float(z) + 0.002)
+        yaw = float(yaws[int(surface)])
+        m.pose.orientation.z, m.pose.orientation.w = float(np.sin(yaw / 2)), float(np.cos(yaw / 2))
+        m.scale.x, m.scale.y, m.scale.z = float(4 * su), float(4 * sv), 0.004
+        m.color = ColorRGBA(r=0.2, g=0.4, b=1.0, a=float(0.1 + 0.8 * w / (peak or 1.0)))
+        out.markers.append(m)
+    m = _marker(header, "place_goal", 0, Marker.SPHERE)
+    m.pose.position = Point(x=float(goal[0]), y=float(goal[1]), z=float(goal[2]))
+    m.scale.x = m.scale.y = m.scale.z = 0.05
+    m.color = ColorRGBA(r=1.0, g=0.2, b=0.2, a=1.0)
+    out.markers.append(m)
     return out
 
 

@@ -7,13 +7,16 @@ import sys
 import threading
 
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 
 from ..data import DatasetError
 from ..scene import SceneError
 from ..models import CheckpointError
 
-STARTUP_ERRORS = (CheckpointError, SceneError, DatasetError, FileNotFoundError, ValueError)
+#: A start-up value outside a parameter's declared range is refused by rclpy itself.
+STARTUP_ERRORS = (CheckpointError, SceneError, DatasetError, FileNotFoundError, ValueError,
+                  InvalidParameterValueException)
 
 
 def print_help(prog: str, doc: str, node_classes) -> None:
