@@ -21,7 +21,7 @@ setup(
     ],
     # Plain-pip dependencies; the ROS 2 Python wheels come from requirements.txt (or the ROS
     # installation) and are declared in package.xml.
-    install_requires=["numpy", "scipy", "pyyaml", "h5py", "tqdm", "matplotlib", "torch>=2.13,<2.15",
+    install_requires=["numpy", "pyyaml", "h5py", "tqdm", "matplotlib", "torch>=2.13,<2.15",
                       "pin", "mcap", "mcap-ros2-support", "rosbags"],
     zip_safe=False,
     maintainer="affordance_predictor maintainers",

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -87,6 +86,7 @@ def main() -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
 
+    from affordance_predictor.online.health import parse_series
     from affordance_predictor.ros.common import RELIABLE_QOS
 
     bindir = os.path.dirname(sys.executable)
@@ -104,22 +104,23 @@ def main() -> None:
     reasons, cycle_ms, node_ms, input_age_ms, cuts, costs = {}, [], {}, [], [0], []
 
     def on_diag(msg):
+        # Each node reports once a second, with the per-cycle series of that second.
         for st in msg.status:
             values = diags[st.name] = {kv.key: kv.value for kv in st.values}
             if st.name == "predictor_node":
-                if "cycle latency ms" in values:
-                    cycle_ms.append(float(values["cycle latency ms"]))
+                cycle_ms.extend(parse_series(values.get("cycle latencies ms (last period)", "")))
                 if "solves cut by the time budget" in values:
                     cuts[0] = max(cuts[0], int(values["solves cut by the time budget"]))
-                if st.message.startswith("conditioned"):
-                    costs.append(float(values.get("optimiser cost", "nan")))
-                if "input age s" in values:
-                    input_age_ms.append(1e3 * float(values["input age s"]))
-                key = re.sub(r"[0-9.]+ s", "N s", st.message.split(":")[0].split(" at step")[0])
-                reasons[key] = reasons.get(key, 0) + 1
-            elif st.message.startswith(("carrying ", "next grasp")) and "cycle latency ms" in values:
+                costs.extend(parse_series(values.get("objective of conditioned solves (last period)", "")))
+                input_age_ms.extend(1e3 * v for v in parse_series(values.get("input ages s (last period)", "")))
+                outcomes = values.get("outcomes in the last period", "none")
+                for item in outcomes.split("; ") if outcomes != "none" else ():
+                    key, _, count = item.rpartition(": ")
+                    reasons[key] = reasons.get(key, 0) + int(count)
+            else:
                 # The affordance nodes' cycles that computed an estimate.
-                node_ms.setdefault(st.name, []).append(float(values["cycle latency ms"]))
+                node_ms.setdefault(st.name, []).extend(
+                    parse_series(values.get("latency of cycles with an estimate ms (last period)", "")))
 
     node.create_subscription(JointTrajectory, "/predicted_motion", on_traj, RELIABLE_QOS)
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, RELIABLE_QOS)
@@ -174,7 +175,7 @@ def main() -> None:
     if input_age_ms:
         print(f"predictor input age (newest skeleton stamp to its diagnostics, after the trajectory and markers): p50 "
               f"{np.percentile(input_age_ms, 50):.1f} ms, p99 {np.percentile(input_age_ms, 99):.1f} ms")
-    for name, values in sorted(node_ms.items()):
+    for name, values in sorted((k, v) for k, v in node_ms.items() if v):
         print(f"{name} cycle compute time (cycles with an estimate): p50 {np.percentile(values, 50):.1f} ms, "
               f"p99 {np.percentile(values, 99):.1f} ms")
     print(f"goal solves cut by the predictor's time budget (solve_budget_ms): {cuts[0]} of {len(costs)} conditioned")

@@ -123,3 +123,49 @@ def test_replay_executable(recorded, tmp_path):
     looping.send_signal(signal.SIGINT)
     _, err = looping.communicate(timeout=30)
     assert looping.returncode == 0 and "Traceback" not in err, err
+
+
+def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded):
+    """A listener (plain rclpy) hears /clock once per mocap frame, in order, and the skeleton
+    on the topic it was remapped to."""
+    import threading
+
+    import rclpy
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    _, _, out = recorded
+    times = sorted({t for _, t, _ in read_bag_messages(out)})
+    env = dict(os.environ, ROS_DOMAIN_ID=str(95 + os.getpid() % 60), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    saved = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("clock_listener", context=context)
+        clocks, skeletons = [], []
+        node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                 QoSProfile(depth=1000))
+        node.create_subscription(JointState, "/other/skeleton", lambda m: skeletons.append(m),
+                                 qos_profile_sensor_data)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        threading.Thread(target=executor.spin, daemon=True).start()
+        time.sleep(1.0)
+        exe = os.path.join(os.path.dirname(sys.executable), "replay")
+        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--ros-args", "-r",
+                               "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        time.sleep(0.5)
+        executor.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+        if saved is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = saved
+    assert len(clocks) >= 0.9 * len(times) and len(clocks) <= len(times), (len(clocks), len(times))
+    assert all(b > a for a, b in zip(clocks, clocks[1:])), "one /clock per bag time, in order"
+    assert set(clocks) <= set(times)
+    assert len(skeletons) > 0.5 * 120 * 2, len(skeletons)

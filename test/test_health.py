@@ -56,3 +56,11 @@ def test_node_problems_and_warning_cycles_raise_the_level():
     h.cycle(OK, "conditioned on the place goal at step 30")
     level, message, _ = _report(h, problems=[(WARN, "3 of 20 goal solves in the last period cut by the time budget")])
     assert level == WARN and message.startswith("3 of 20") and message.endswith("step 30")
+
+
+def test_a_note_is_said_once_and_is_not_a_cycle():
+    h = Health()
+    h.note(WARN, "waiting for 1 s of skeleton data")
+    level, message, values = _report(h)
+    assert level == WARN and "waiting for 1 s" in message and values["cycles in the last period"] == 0
+    assert _report(h)[0] == OK

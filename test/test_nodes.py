@@ -448,3 +448,38 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
         finally:
             if node_proc.poll() is None:
                 node_proc.kill()
+
+
+def test_a_namespace_applies_to_every_topic_but_diagnostics():
+    """`ros2 launch ... namespace:=person1` (or -r __ns:=/person1): the suite's topics move under
+    the namespace, its inputs included; /diagnostics stays where aggregators look for it."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ["ROS_DOMAIN_ID"]) + 60),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    exe = os.path.join(os.path.dirname(sys.executable), "affordance_suite")
+    proc = subprocess.Popen([exe, "--ros-args", "-r", "__ns:=/person1"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    saved = os.environ["ROS_DOMAIN_ID"]
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("graph_reader", context=context)
+        names: set[str] = set()
+        deadline = time.time() + 60
+        while "/person1/predicted_motion/links" not in names and time.time() < deadline:
+            time.sleep(0.5)
+            names = {n for n, _ in node.get_topic_names_and_types()}
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+        os.environ["ROS_DOMAIN_ID"] = saved
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert {"/person1/predicted_motion", "/person1/predicted_motion/links", "/person1/human_description",
+            "/person1/affordance/place/goal", "/person1/affordance/grasp/density", "/person1/mocap/skeleton",
+            "/diagnostics"} <= names, sorted(names)
+    assert "/predicted_motion" not in names and "/mocap/skeleton" not in names

@@ -20,17 +20,81 @@ def console_scripts() -> list[str]:
     return sorted(ep.name for ep in eps if ep.group == "console_scripts")
 
 
-def test_package_xml_validates_and_declares_ros_dependencies():
+#: Where each imported top-level module comes from: its rosdep key.
+ROSDEP_KEY = {
+    "rclpy": "rclpy", "rcl_interfaces": "rcl_interfaces", "builtin_interfaces": "builtin_interfaces",
+    "std_msgs": "std_msgs", "sensor_msgs": "sensor_msgs", "geometry_msgs": "geometry_msgs",
+    "trajectory_msgs": "trajectory_msgs", "nav_msgs": "nav_msgs", "visualization_msgs": "visualization_msgs",
+    "diagnostic_msgs": "diagnostic_msgs", "rosgraph_msgs": "rosgraph_msgs", "launch": "launch",
+    "launch_ros": "launch_ros", "ament_index_python": "ament_index_python", "pinocchio": "pinocchio",
+    "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "h5py": "python3-h5py",
+    "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm", "pytest": "python3-pytest",
+    "hypothesis": "python3-hypothesis", "catkin_pkg": "python3-catkin-pkg",
+}
+#: Keys that resolve on Jazzy: the ROS packages of the jazzy distribution, and the rosdep keys of
+#: rosdistro's python.yaml that install a Ubuntu 24.04 package. (python3-torch resolves on
+#: jammy only; python3-pytorch-pip was retired; mcap and rosbags have no key.)
+JAZZY_KEYS = {
+    "rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "sensor_msgs", "geometry_msgs", "trajectory_msgs",
+    "nav_msgs", "visualization_msgs", "diagnostic_msgs", "rosgraph_msgs", "launch", "launch_ros",
+    "ament_index_python", "pinocchio", "python3-numpy", "python3-scipy", "python3-yaml", "python3-h5py",
+    "python3-matplotlib", "python3-tqdm", "python3-pytest", "python3-hypothesis", "python3-catkin-pkg",
+}
+#: Imported modules with no Jazzy key: installed from PyPI (requirements.txt), by distribution name.
+PIP_ONLY = {"torch": "torch", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support", "rosbags": "rosbags"}
+
+
+def _imports(paths) -> set[str]:
+    """Top-level modules imported anywhere in these files (also inside functions)."""
+    import ast
+
+    found = set()
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                found.add(node.module.split(".")[0])
+    return {m for m in found if m not in sys.stdlib_module_names and m != PACKAGE}
+
+
+def _package():
     from catkin_pkg.package import parse_package
 
     pkg = parse_package(str(ROOT / "package.xml"))
     pkg.validate()
+    return pkg
+
+
+def test_package_xml_validates():
+    pkg = _package()
     assert pkg.name == PACKAGE and pkg.package_format == 3
     assert pkg.get_build_type() == "ament_python"
-    deps = {d.name for d in pkg.exec_depends}
-    used = {"rclpy", "sensor_msgs", "geometry_msgs", "trajectory_msgs", "nav_msgs",
-            "visualization_msgs", "diagnostic_msgs", "std_msgs", "rosgraph_msgs"}
-    assert used <= deps, f"missing exec_depend: {sorted(used - deps)}"
+
+
+def test_package_xml_declares_what_the_package_imports_with_keys_that_resolve_on_jazzy():
+    pkg = _package()
+    run = {d.name for d in pkg.exec_depends}
+    test = {d.name for d in pkg.test_depends}
+    assert not (run | test) - JAZZY_KEYS, f"keys that do not resolve on Jazzy: {sorted((run | test) - JAZZY_KEYS)}"
+    runtime = _imports(list((ROOT / PACKAGE).rglob("*.py")) + list((ROOT / "launch").glob("*.py")))
+    local = {p.stem for p in (ROOT / "test").glob("*.py")}
+    tests = _imports(list((ROOT / "test").glob("*.py"))) - runtime - local
+    unknown = (runtime | tests) - set(ROSDEP_KEY) - set(PIP_ONLY)
+    assert not unknown, f"imports with no known source: {sorted(unknown)} (add a rosdep key or a pip-only entry)"
+    need_run = {ROSDEP_KEY[m] for m in runtime if m in ROSDEP_KEY}
+    need_test = {ROSDEP_KEY[m] for m in tests if m in ROSDEP_KEY}
+    assert need_run <= run, f"imported but not exec_depend: {sorted(need_run - run)}"
+    assert need_test <= run | test, f"imported by the tests but not declared: {sorted(need_test - run - test)}"
+    assert run <= need_run, f"exec_depend that nothing imports: {sorted(run - need_run)}"
+    # What has no key is installed by pip, pinned in requirements.txt and named in the README.
+    pinned = {line.split("==")[0].split("[")[0].strip() for line in (ROOT / "requirements.txt").read_text().splitlines()
+              if line.strip() and not line.startswith("#")}
+    readme = (ROOT / "README.md").read_text()
+    for module, dist in PIP_ONLY.items():
+        if module in runtime:
+            assert dist in pinned, f"{dist} is not pinned in requirements.txt"
+            assert f"`{dist}`" in readme, f"the README does not name the pip-only dependency {dist}"
 
 
 def test_every_message_package_imports():

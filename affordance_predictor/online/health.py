@@ -52,6 +52,12 @@ class Health:
         self._cycles: list[_Cycle] = []
         self._last: _Cycle | None = None
         self._errors_reported = 0
+        self._notes: dict[str, int] = {}
+
+    def note(self, level: int, message: str) -> None:
+        """A state of the node that is not a cycle ("waiting for 1 s of skeleton data"), said
+        in the next status."""
+        self._notes[message] = max(level, self._notes.get(message, level))
 
     def cycle(self, level: int, message: str, values: dict | None = None, latency_ms: float = 0.0,
               input_age_s: float | None = None, series: dict | None = None) -> None:
@@ -85,6 +91,8 @@ class Health:
                                 "(replaying a bag? publish /clock, e.g. replay --clock, and run with "
                                 "use_sim_time:=true)"))
         found += list(problems)
+        found += [(lv, text) for text, lv in self._notes.items()]
+        self._notes = {}
         worst_cycle = max((c.level for c in cycles), default=OK)
         level = max([worst_cycle] + [lv for lv, _ in found])
         last = self._last

@@ -339,7 +339,7 @@ class MocapNode(Node):
         self._cycle_t0 = time.perf_counter()
         win = self.window(trigger)
         if win is None:
-            self.health.cycle(1, "waiting for 1 s of skeleton data")
+            self.health.note(1, "waiting for 1 s of skeleton data")
             return None
         if self._last_tick is not None and win.tick > self._last_tick + 1 and win.tick - self._last_tick < 20:
             self.counters.skipped += win.tick - self._last_tick - 1       # (a longer gap: no data came)
@@ -413,10 +413,10 @@ class MocapInputs:
         # skeleton (thousands of names) costs nothing but its bytes.
         names = len(body.joint_names) + len(body.scale_joint_names)
         self.max_skeleton_bytes = 256 + names * (8 + 4 + 4 + MAX_JOINT_NAME_BYTES)
-        node.create_subscription(JointState, "/mocap/skeleton", self._on_raw_skeleton, qos, raw=True)
+        node.create_subscription(JointState, "mocap/skeleton", self._on_raw_skeleton, qos, raw=True)
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
-            node.create_subscription(PoseStamped, topic,
+            node.create_subscription(PoseStamped, topic[1:],
                                      lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), qos)
 
     @property

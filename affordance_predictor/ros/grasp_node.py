@@ -23,8 +23,8 @@ class GraspNode(AffordanceNode):
         super().__init__("grasp_node", **kwargs)
         head = self.param("grasp_head")          # checked with the other parameters at start-up
         grasp = GraspCycle(self.scene, self.models_dir, head)
-        self.density_pub = self.create_publisher(PointCloud2, "/affordance/grasp/density", RELIABLE_QOS)
-        self.goal_pub = self.create_publisher(PointStamped, "/affordance/grasp/goal", RELIABLE_QOS)
+        self.density_pub = self.create_publisher(PointCloud2, "affordance/grasp/density", RELIABLE_QOS)
+        self.goal_pub = self.create_publisher(PointStamped, "affordance/grasp/goal", RELIABLE_QOS)
         grasp.estimator.warm_up(*warm_up_window(self.scene, self.body))
         self.names = [o.body_name for o in self.scene.objects]
         self.start_affordance(grasp)

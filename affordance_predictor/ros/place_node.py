@@ -27,10 +27,10 @@ class PlaceNode(AffordanceNode):
     def __init__(self, **kwargs):
         super().__init__("place_node", **kwargs)
         place = PlaceCycle(self.scene, self.models_dir, self.param("place_model"), self.param("point_estimate"))
-        self.density_pub = self.create_publisher(PointCloud2, "/affordance/place/density", RELIABLE_QOS)
-        self.goal_pub = self.create_publisher(PointStamped, "/affordance/place/goal", RELIABLE_QOS)
-        self.heat_pub = self.create_publisher(OccupancyGrid, "/affordance/place/heatmap", RELIABLE_QOS)
-        self.marker_pub = self.create_publisher(MarkerArray, "/affordance/place/markers", RELIABLE_QOS)
+        self.density_pub = self.create_publisher(PointCloud2, "affordance/place/density", RELIABLE_QOS)
+        self.goal_pub = self.create_publisher(PointStamped, "affordance/place/goal", RELIABLE_QOS)
+        self.heat_pub = self.create_publisher(OccupancyGrid, "affordance/place/heatmap", RELIABLE_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "affordance/place/markers", RELIABLE_QOS)
         self._yaws = [float(np.arctan2(s.world_T_surface[1, 0], s.world_T_surface[0, 0])) for s in self.scene.surfaces]
         place.estimator.warm_up(*warm_up_window(self.scene, self.body))
         self.start_affordance(place)

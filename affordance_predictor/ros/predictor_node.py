@@ -53,10 +53,10 @@ class PredictorNode(MocapNode):
         # then finds a node that is ready.
         self.predictor.warm_up(*warm_up_window(self.scene, self.body))
         self._set_budget()
-        self.traj_pub = self.create_publisher(JointTrajectory, "/predicted_motion", RELIABLE_QOS)
-        self.marker_pub = self.create_publisher(MarkerArray, "/predicted_motion/markers", RELIABLE_QOS)
-        self.links_pub = self.create_publisher(PointCloud2, "/predicted_motion/links", RELIABLE_QOS)
-        self.description_pub = self.create_publisher(String, "/human_description", DESCRIPTION_QOS)
+        self.traj_pub = self.create_publisher(JointTrajectory, "predicted_motion", RELIABLE_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, "predicted_motion/markers", RELIABLE_QOS)
+        self.links_pub = self.create_publisher(PointCloud2, "predicted_motion/links", RELIABLE_QOS)
+        self.description_pub = self.create_publisher(String, "human_description", DESCRIPTION_QOS)
         links = view_links(self.body)
         self.view_names = [n for n, _ in links]
         self.view_radii = [r for _, r in links]
@@ -71,10 +71,11 @@ class PredictorNode(MocapNode):
         if not self.in_process:
             self.board = GoalBoard()
             for kind in (PLACE, GRASP):
-                self.create_subscription(PointStamped, f"/affordance/{kind}/goal",
+                self.create_subscription(PointStamped, f"affordance/{kind}/goal",
                                          lambda msg, k=kind: self._on_goal(msg, k), RELIABLE_QOS)
         self._previous: float | None = None
-        self._goal_topics = [f"/affordance/{kind}/goal" for kind in (PLACE, GRASP)]
+        # Relative names (a namespace applies); resolved for what the diagnostics say.
+        self._goal_topics = [self.resolve_topic_name(f"affordance/{kind}/goal") for kind in (PLACE, GRASP)]
         self._silent_sources: list[str] = []
         self._sources_checked = -1.0
         self._goal_arrived = {t: time.monotonic() for t in self._goal_topics}
@@ -102,7 +103,7 @@ class PredictorNode(MocapNode):
             self.counters.reject(f"/affordance/{kind}/goal")
             self.get_logger().warn(f"rejected /affordance/{kind}/goal: non-finite point", throttle_duration_sec=2.0)
             return
-        self._goal_arrived[f"/affordance/{kind}/goal"] = time.monotonic()
+        self._goal_arrived[self._goal_topics[(PLACE, GRASP).index(kind)]] = time.monotonic()
         self.board.offer(Goal(kind, np.array(p), stamp_to_s(msg.header.stamp)))
 
     def on_new_timeline(self) -> None:

@@ -3,8 +3,8 @@
     replay BAG [--rate 2.0] [--clock] [--topics /mocap/skeleton ...] [--loop]
     replay BAG --lockstep
 
-With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, for nodes
-run with use_sim_time:=true. With --lockstep it waits, after each skeleton sample that starts
+With --clock it also publishes /clock (rosgraph_msgs/Clock) from the bag's stamps, once per
+bag time (before that time's messages), for nodes run with use_sim_time:=true. With --lockstep it waits, after each skeleton sample that starts
 a cycle (the first of each 50 ms of sample time), for the predictor's answer to it on
 /predicted_motion before going on (run the nodes with use_sim_time:=true and
 mocap_reliable:=true: the player publishes reliably and waits until everything sent before
@@ -70,7 +70,7 @@ def main(argv=None) -> int:
     code = 0
     try:
         while True:
-            t_wall0 = t_bag0 = None
+            t_wall0 = t_bag0 = last_clock = None
             for topic, t_ns, msg in tqdm(read_bag_messages(args.bag, wanted), desc="replay", unit="msg"):
                 if t_bag0 is None:
                     t_wall0, t_bag0 = time.perf_counter(), t_ns
@@ -78,13 +78,15 @@ def main(argv=None) -> int:
                     delay = t_wall0 + (t_ns - t_bag0) * 1e-9 / args.rate - time.perf_counter()
                     if delay > 0:
                         time.sleep(delay)
-                ros_msg = get_message(topics[topic])()
-                copy_bag_message(msg, ros_msg)
-                pubs[topic].publish(ros_msg)
-                if clock_pub is not None:
+                if clock_pub is not None and t_ns != last_clock:
+                    # Once per bag time (a mocap frame), before that time's messages.
                     c = Clock()
                     c.clock.sec, c.clock.nanosec = int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)
                     clock_pub.publish(c)
+                    last_clock = t_ns
+                ros_msg = get_message(topics[topic])()
+                copy_bag_message(msg, ros_msg)
+                pubs[topic].publish(ros_msg)
             if not args.loop:
                 break
     except BagError as exc:
