@@ -16,7 +16,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
         (f"share/{PACKAGE}/resources", glob(f"{PACKAGE}/resources/*.urdf") + glob(f"{PACKAGE}/resources/*.yaml")),
     ],
     # Plain-pip dependencies; the ROS 2 Python wheels come from requirements.txt (or the ROS

@@ -45,3 +45,16 @@ def test_evaluate_without_checkpoints_is_a_clear_error(what, tmp_path, capsys):
     assert main(["evaluate", what, "--models", str(tmp_path / "missing"), "--out", str(tmp_path / "out")]) == 2
     assert "models folder not found" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_view_bag_draws_the_viewer_topics_of_a_conditioned_placement(tmp_path, capsys):
+    from pathlib import Path
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "p4_table_and_shelves"
+    out = tmp_path / "viewer.png"
+    assert main(["view-bag", str(bag), "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert out.stat().st_size > 50_000
+    assert "conditioned True" in said and "goal place" in said and "links 30" in said
+    assert main(["view-bag", str(bag), "--out", str(out), "--at", "1e6"]) == 2      # beyond the bag
+    assert "give --at SECONDS" in capsys.readouterr().err

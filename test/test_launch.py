@@ -4,6 +4,7 @@ what they set on the nodes, the layouts it offers, and that every file it names 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 from affordance_predictor.ros.grasp_node import GraspNode
@@ -45,7 +46,7 @@ def test_the_default_parameter_file_is_the_installed_one():
     default = ast.unparse(_kw(_arguments()["params_file"], "default_value"))
     assert "FindPackageShare" in default and "'config'" in default and "'affordance_predictor.yaml'" in default
     setup = (ROOT / "setup.py").read_text()
-    assert '(f"share/{PACKAGE}/config", glob("config/*.yaml"))' in setup
+    assert '(f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz"))' in setup
     assert (ROOT / "config" / "affordance_predictor.yaml").is_file()
     assert '(f"share/{PACKAGE}/launch", glob("launch/*.py"))' in setup
 
@@ -80,3 +81,25 @@ def test_both_layouts_start_installed_executables_in_the_namespace():
     # The suite must not be given a node name: it would rename all three of its nodes.
     suite = next(c for c in nodes if ast.unparse(_kw(c, "executable")) == "'affordance_suite'")
     assert _kw(suite, "name") is None
+
+
+def test_the_rviz_config_shows_topics_the_nodes_publish_with_matching_qos():
+    import yaml
+
+    config = yaml.safe_load((ROOT / "config" / "affordance_predictor.rviz").read_text())
+    manager = config["Visualization Manager"]
+    assert manager["Global Options"]["Fixed Frame"] == "world"
+    topics = {}
+    for display in manager["Displays"]:
+        t = display.get("Topic") or display.get("Description Topic")
+        if t is not None:
+            topics[t["Value"]] = t
+    published = set()
+    for path in (ROOT / "affordance_predictor" / "ros").glob("*_node.py"):
+        published |= {"/" + m for m in re.findall(r'create_publisher\([A-Za-z0-9]+, "([a-z_/]+)"', path.read_text())}
+    assert set(topics) <= published, sorted(set(topics) - published)
+    assert {"/human_description", "/predicted_motion/markers", "/predicted_motion/links",
+            "/affordance/place/markers"} <= set(topics)
+    # The description is latched: a viewer needs transient local to get it after the node started.
+    assert topics["/human_description"]["Durability Policy"] == "Transient Local"
+    assert all(t["Reliability Policy"] == "Reliable" for t in topics.values())     # as the nodes publish

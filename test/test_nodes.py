@@ -267,6 +267,24 @@ def test_nodes_alive_and_publishing_after_the_fuzz(graph):
     assert diagnostics_value(probe, "predictor_node", "rejected messages") > 0
 
 
+def test_input_in_another_frame_is_rejected_and_counted(graph):
+    """frame_id is world: a skeleton or pose stamped in another frame is refused and counted."""
+    session, probe = graph["session"], graph["probe"]
+    before = diagnostics_value(probe, "place_node", "rejected /mocap/skeleton")
+    before = 0.0 if np.isnan(before) else before
+    for k in range(5):
+        js = JointState(name=list(session.joint_names), position=[float(v) for v in session.q[100 + k]])
+        js.header.frame_id = "camera_link"
+        s_to_stamp(T0 + 2500.0 + k / 120.0, js.header.stamp)
+        probe.skel.publish(js)
+        time.sleep(0.01)
+    deadline = time.time() + 5.0
+    while diagnostics_value(probe, "place_node", "rejected /mocap/skeleton") < before + 5 and time.time() < deadline:
+        time.sleep(0.2)
+    assert diagnostics_value(probe, "place_node", "rejected /mocap/skeleton") >= before + 5
+    assert graph["suite"].poll() is None
+
+
 def test_burst_of_ten_times_the_rate(graph):
     session, probe = graph["session"], graph["probe"]
     names = session.joint_names

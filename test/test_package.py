@@ -130,6 +130,9 @@ def test_colcon_builds_an_ament_python_package(colcon_install):
     assert (prefix / "share/ament_index/resource_index/packages" / PACKAGE).is_file()
     assert (prefix / "share" / PACKAGE / "package.xml").is_file()
     assert (prefix / "share" / PACKAGE / "config" / "affordance_predictor.yaml").is_file()
+    # What the launch file's default params_file and `rviz2 -d` point at.
+    assert (prefix / "share" / PACKAGE / "config" / "affordance_predictor.rviz").is_file()
+    assert (prefix / "share" / PACKAGE / "launch" / "affordance_predictor.launch.py").is_file()
     hooks = list((prefix / "share" / PACKAGE / "hook").glob("ament_prefix_path.*"))
     assert hooks, "no ament_prefix_path hook: colcon did not build it as ament_python"
 

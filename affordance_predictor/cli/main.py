@@ -16,6 +16,7 @@ COMMANDS = {
     "train": ("train_cmd", "train the placeability, graspability or motion models"),
     "evaluate": ("evaluate_cmd", "evaluate models on the held-out people (tables and plots)"),
     "record-bag": ("bag_cmd", "write a session as a rosbag2 (MCAP) directory"),
+    "view-bag": ("view_cmd", "draw what RViz/Foxglove show for one cycle of a bag (the viewer topics) to a PNG"),
 }
 
 

@@ -14,14 +14,14 @@ from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from ..body import KEY_JOINTS
-from ..body.description import DEFAULT_PREFIX, bones, description_urdf, view_links
+from ..body.description import DEFAULT_PREFIX, description_urdf
 from ..motion.goal import GoalConfig
 from ..online.cycle import GRASP, PLACE, Goal, GoalBoard, PredictorCycle
 from ..online.estimators import warm_up_window
 from ..online.window import Window
 from .common import RELIABLE_QOS, MocapNode, s_to_stamp, stamp_to_s
-from .messages import delete_all, joint_trajectory, links_cloud, prediction_markers
+from .messages import delete_all, joint_trajectory
+from .views import PredictionViews
 from .run import run_node
 
 #: How long (wall time) a cycle on simulated time waits for the suite's affordance cycles of
@@ -57,11 +57,7 @@ class PredictorNode(MocapNode):
         self.marker_pub = self.create_publisher(MarkerArray, "predicted_motion/markers", RELIABLE_QOS)
         self.links_pub = self.create_publisher(PointCloud2, "predicted_motion/links", RELIABLE_QOS)
         self.description_pub = self.create_publisher(String, "human_description", DESCRIPTION_QOS)
-        links = view_links(self.body)
-        self.view_names = [n for n, _ in links]
-        self.view_radii = [r for _, r in links]
-        self.view_bones = bones(self.body)
-        self._key_index = [self.view_names.index(k) for k in KEY_JOINTS]
+        self.views = PredictionViews(self.body)
         self._described: tuple | None = None
         self._markers_shown = False
         self._describe()
@@ -139,13 +135,11 @@ class PredictorNode(MocapNode):
         want_links = self.links_pub.get_subscription_count() > 0
         if not (want_markers or want_links):
             return
-        links = self.body.positions(out.prediction.future, self.view_names)
+        links = self.views.links(out.prediction.future)
         if want_links:
-            self.links_pub.publish(links_cloud(header, links, self.view_radii))
+            self.links_pub.publish(self.views.cloud(header, links))
         if want_markers:
-            now = self.body.positions(window.q[-1:], self.view_names)[0]
-            self.marker_pub.publish(prediction_markers(header, links[:, self._key_index], out.prediction.conditioned,
-                                                       now, links, self.view_bones))
+            self.marker_pub.publish(self.views.markers(header, links, window.q[-1], out.prediction.conditioned))
             self._markers_shown = True
 
     def _describe(self) -> None:
