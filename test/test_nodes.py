@@ -207,6 +207,12 @@ def test_an_outside_subscriber_sees_the_human_the_swept_volume_and_health_at_1_h
                                                                 is not None]) >= 20
     joint_names = {j.get("name") for j in urdf.iter("joint")}
     assert set(got["/predicted_motion"][-1].joint_names) <= joint_names
+    # Sent again once the person's segment lengths arrived: the elbow sits at the measured offset.
+    elbow = next(j for j in urdf.iter("joint") if j.get("name") == "rElbowRotX")
+    offset = [float(v) for v in elbow.find("origin").get("xyz").split()]
+    scale = graph["session"].scale
+    assert np.allclose(offset, [scale[f"rElbowTrans{a}"] for a in "XYZ"], atol=1e-6), offset
+    assert len(got["/human_description"]) >= 2, "the default body first, then the measured one"
     cloud = got["/predicted_motion/links"][-1]
     fields = {f.name: f.offset for f in cloud.fields}
     assert set(fields) == {"x", "y", "z", "t", "link", "radius"} and all(f.datatype == 7 for f in cloud.fields)
