@@ -186,3 +186,48 @@ def test_joint_limits_hold_a_natural_pose(body):
     bent[idx[0]] = np.radians(60)
     assert body.positions(bent, "rAnkle")[0, 0, 0] < body.positions(q, "rAnkle")[0, 0, 0] - 0.1
     assert isinstance(body.model, pin.Model)
+
+
+def _mogaze_style(text: str) -> str:
+    """Our URDF in the naming of MoGaze's own (humoro data/human.urdf): every link named like
+    the joint above it, the root link 'base', no fixed joints (so no end frames)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(text)
+    fixed = [j for j in root.findall("joint") if j.get("type") == "fixed"]
+    gone = {j.find("child").get("link") for j in fixed}
+    for j in fixed:
+        root.remove(j)
+    for link in list(root.findall("link")):
+        if link.get("name") in gone:
+            root.remove(link)
+    rename = {"world": "base"}
+    rename.update({j.find("child").get("link"): j.get("name") for j in root.findall("joint")})
+    for link in root.findall("link"):
+        link.set("name", rename[link.get("name")])
+    for j in root.findall("joint"):
+        for tag in ("parent", "child"):
+            j.find(tag).set("link", rename[j.find(tag).get("link")])
+    return ET.tostring(root, encoding="unicode")
+
+
+def test_a_mogaze_style_urdf_loads_with_equal_kinematics(tmp_path):
+    from affordance_predictor.body.skeleton import BALL_JOINTS, END_FRAMES, scale_for_height
+    from affordance_predictor.body.urdf import human_urdf
+
+    path = tmp_path / "human.urdf"
+    path.write_text(_mogaze_style(human_urdf()))
+    mogaze, ours = HumanBody.from_urdf(path), HumanBody.from_urdf()
+    assert mogaze.joint_names == ours.joint_names and len(mogaze.scale_joint_names) == len(ours.scale_joint_names)
+    scale = scale_for_height(1.63)
+    mogaze.set_scale(scale)
+    ours.set_scale(scale)
+    q = np.random.default_rng(7).uniform(-0.6, 0.6, (10, 66))
+    q[:, 2] += 0.9
+    segments = [s for s, _ in BALL_JOINTS]
+    assert np.abs(mogaze.positions(q, segments) - ours.positions(q, segments)).max() < 1e-6
+    # Its own link names work as well (the segment link is the last rotation's).
+    assert np.abs(mogaze.positions(q, ["rWristRotZ_link"]) - ours.positions(q, ["rWrist"])).max() < 1e-9
+    # The end frames our models read (eyes, hands, heels) are added at the skeleton's offsets.
+    assert set(END_FRAMES) <= set(mogaze.link_names)
+    assert np.abs(mogaze.positions(q, list(END_FRAMES)) - ours.positions(q, list(END_FRAMES))).max() < 1e-6

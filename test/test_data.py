@@ -39,7 +39,7 @@ def test_round_trip(written):
     assert back.ground_truth["actions"][0]["type"] == "grasp"
     with h5py.File(out / "p1_1_human_data.hdf5") as f:
         assert f["data"].shape == (session.frames, 66)
-        assert f.attrs["description"][0] == b"baseTransX"
+        assert f["data"].attrs["description"][0] == b"baseTransX"
 
 
 def test_load_reorders_to_the_body(written, tmp_path):
@@ -48,12 +48,12 @@ def test_load_reorders_to_the_body(written, tmp_path):
     # A file with the columns in another order loads in the body's order.
     perm = np.random.default_rng(0).permutation(66)
     with h5py.File(out / "p1_1_human_data.hdf5") as f:
-        attrs = dict(f.attrs)
+        attrs = dict(f["data"].attrs)
     with h5py.File(tmp_path / "p1_1_human_data.hdf5", "w") as f:
-        f.create_dataset("data", data=session.q[:, perm])
+        data = f.create_dataset("data", data=session.q[:, perm])
         for k, v in attrs.items():
-            f.attrs[k] = v
-        f.attrs["description"] = np.array([session.joint_names[i].encode() for i in perm])
+            data.attrs[k] = v
+        data.attrs["description"] = np.array([session.joint_names[i].encode() for i in perm])
     for suffix in ("object_data.hdf5", "segmentations.hdf5"):
         (tmp_path / f"p1_1_{suffix}").write_bytes((out / f"p1_1_{suffix}").read_bytes())
     back = load_session(tmp_path, 1, joint_names=body.joint_names)
@@ -72,30 +72,93 @@ def test_clear_errors(written, tmp_path):
     with pytest.raises(DatasetError, match="missing p3_1_human_data.hdf5"):
         load_session(out, 3)
     _copy(out, tmp_path)
-    with h5py.File(tmp_path / "p1_1_human_data.hdf5", "r+") as f:
-        data = f["data"][()]
+
+    def replace_data(f, values, attrs):
         del f["data"]
-        f.create_dataset("data", data=data[:, :60])
+        new = f.create_dataset("data", data=values)
+        for k, v in attrs.items():
+            new.attrs[k] = v
+
+    with h5py.File(tmp_path / "p1_1_human_data.hdf5", "r+") as f:
+        data, attrs = f["data"][()], dict(f["data"].attrs)
+        replace_data(f, data[:, :60], attrs)
     with pytest.raises(DatasetError, match=r"shape \(\d+, 60\) but 'description' names 66"):
         load_session(tmp_path, 1)
     with h5py.File(tmp_path / "p1_1_human_data.hdf5", "r+") as f:
-        del f["data"]
         bad = data.copy()
         bad[10, 3] = np.nan
-        f.create_dataset("data", data=bad)
+        replace_data(f, bad, attrs)
     with pytest.raises(DatasetError, match="NaN or inf"):
         load_session(tmp_path, 1)
     with h5py.File(tmp_path / "p1_1_human_data.hdf5", "r+") as f:
-        del f["data"]
-        f.create_dataset("data", data=data)
-        names = [n.decode() for n in f.attrs["description"]]
+        names = [n.decode() for n in attrs["description"]]
         names[7] = "tailRotX"
-        f.attrs["description"] = np.array([n.encode() for n in names])
+        replace_data(f, data, {**attrs, "description": np.array([n.encode() for n in names])})
     with pytest.raises(DatasetError, match="unknown: \\['tailRotX'\\]"):
         load_session(tmp_path, 1, joint_names=HumanBody.from_urdf().joint_names)
     (tmp_path / "p1_1_human_data.hdf5").write_bytes(b"not hdf5")
     with pytest.raises(DatasetError, match="not a readable HDF5"):
         load_session(tmp_path, 1)
+
+
+def test_our_files_read_the_way_the_mogaze_tools_read_them(written):
+    """humoro's readers, done with plain h5py: Trajectory.loadTrajHDF5 (attributes of 'data'),
+    objectParser.parseHDF5 (body names '<name> <int id>'), SegmentManager (fields start, end,
+    label)."""
+    out, _, session = written
+    with h5py.File(out / "p1_1_human_data.hdf5", "r") as f:
+        dset = f["data"]
+        description = [x.decode("utf-8") for x in dset.attrs["description"]]
+        startframe = dset.attrs["startframe"]
+        keys = [x.decode("utf-8") for x in dset.attrs["keys_fixed"]]
+        fixed = dict(zip(keys, dset.attrs["values_fixed"]))
+        assert description == session.joint_names and startframe == 0 and dset[:].shape == (session.frames, 66)
+        assert fixed == pytest.approx(session.scale)
+    with h5py.File(out / "p1_1_object_data.hdf5", "r") as f:
+        ids = [int(name.split()[1]) for name in f["bodies"].keys()]
+        # The scene's objects and the eye tracker (goggles), every one with an integer id.
+        assert len(ids) == len(session.objects) + 1 and all(f["bodies"][n][0:-1].shape[1] == 7 for n in f["bodies"])
+    with h5py.File(out / "p1_1_segmentations.hdf5", "r") as f:
+        ds = f["segments"]
+        rows = [(ds[i, "start"], ds[i, "end"], ds[i, "label"].decode("utf-8")) for i in range(len(ds))]
+    assert rows == session.segments
+
+
+def test_a_session_written_as_the_mogaze_tools_write_it_loads(written, tmp_path):
+    """Trajectory.storeTrajHDF5 (str lists as attributes of 'data'), rigid bodies under
+    'bodies', a resizable SegmentManager table: our reader takes it, in the body's column order."""
+    out, _, session = written
+    perm = np.random.default_rng(1).permutation(66)
+    with h5py.File(tmp_path / "p2_1_human_data.hdf5", "w") as f:
+        dset = f.create_dataset("data", data=session.q[:, perm])
+        dset.attrs["description"] = [session.joint_names[i] for i in perm]
+        dset.attrs["startframe"] = 0
+        dset.attrs["keys_fixed"] = list(session.scale)
+        dset.attrs["values_fixed"] = list(session.scale.values())
+    with h5py.File(tmp_path / "p2_1_object_data.hdf5", "w") as f:
+        for name, track in session.objects.items():
+            f.create_dataset(f"bodies/{name}", data=track)
+    dt = np.dtype([("start", np.int64), ("end", np.int64), ("label", "S32")])
+    with h5py.File(tmp_path / "p2_1_segmentations.hdf5", "w") as f:
+        ds = f.create_dataset("segments", (0,), maxshape=(None,), dtype=dt, chunks=True)
+        ds.resize((len(session.segments),))
+        for i, (a, b, label) in enumerate(session.segments):
+            ds[i, "start"], ds[i, "end"], ds[i, "label"] = a, b, label
+    back = load_session(tmp_path, 2, joint_names=HumanBody.from_urdf().joint_names)
+    assert np.array_equal(back.q, session.q) and back.scale == pytest.approx(session.scale)
+    assert back.segments == session.segments and set(back.objects) == set(session.objects)
+
+
+def test_the_older_layout_still_loads_with_a_warning(written, tmp_path):
+    out, _, session = written
+    _copy(out, tmp_path)
+    with h5py.File(tmp_path / "p1_1_human_data.hdf5", "r+") as f:
+        for k, v in dict(f["data"].attrs).items():
+            f.attrs[k] = v
+            del f["data"].attrs[k]
+    with pytest.warns(UserWarning, match="attributes of the file"):
+        back = load_session(tmp_path, 1)
+    assert back.joint_names == session.joint_names and back.scale == pytest.approx(session.scale)
 
 
 def test_events_and_split():
@@ -129,3 +192,39 @@ def test_windows(written):
         assert 0.05 < np.linalg.norm(g["wrist_at_grasp"] - g["object_pos"]) < 0.3
     seq = motion_sequence(view.session)
     assert seq.shape == (len(range(0, session.frames, 6)), 66)
+
+
+def test_gaze_is_written_as_mogaze_writes_it_and_read_both_ways(written):
+    """pN_K_gaze_data.hdf5 with 'gaze' (vector in columns 2-4) and its 'calibration', the tracker
+    as 'goggles <id>': read as humoro's load_gaze and player do (R(goggles) R(calibration) v), it
+    gives the generated world direction; our loader gives the same and keeps goggles out of the
+    objects."""
+    from affordance_predictor.data.gaze import quaternion_to_rotation
+
+    out, _, session = written
+    with h5py.File(out / "p1_1_gaze_data.hdf5", "r") as f:
+        data = f["gaze"][:]
+        calibration = f["gaze"].attrs["calibration"]
+    vector = data[:, 2:5]
+    assert vector.shape == (session.frames, 3) and calibration.shape == (4,)
+    with h5py.File(out / "p1_1_object_data.hdf5", "r") as f:
+        goggles_name = next(n for n in f["bodies"] if n.startswith("goggles "))
+        int(goggles_name.split()[1])
+        goggles = f["bodies"][goggles_name][:]
+    rot = quaternion_to_rotation(goggles[:, 3:7]) @ quaternion_to_rotation(calibration)
+    world = np.einsum("tij,tj->ti", rot, vector)
+    world /= np.linalg.norm(world, axis=1, keepdims=True)
+    assert np.abs(world - session.gaze.direction).max() < 1e-9
+    assert np.abs(goggles[:, :3] - session.gaze.origin).max() < 1e-12
+    back = load_session(out, 1)
+    assert not any(n.startswith("goggles") for n in back.objects)
+    assert np.abs(back.gaze["direction"] - session.gaze.direction).max() < 1e-9 and back.gaze["valid"].all()
+
+
+def test_a_gaze_file_without_goggles_is_a_clear_error(written, tmp_path):
+    out, _, session = written
+    _copy(out, tmp_path)
+    with h5py.File(tmp_path / "p1_1_object_data.hdf5", "r+") as f:
+        del f["bodies"][next(n for n in f["bodies"] if n.startswith("goggles "))]
+    with pytest.raises(DatasetError, match="no 'goggles <id>' body"):
+        load_session(tmp_path, 1)

@@ -177,3 +177,28 @@ def test_second_room_generates(tmp_path):
     scene = load_scene(shipped_scene_path("second_room"))
     session = simulate_session(scene, sample_people(1, 1)[0], 1.0, seed=1)
     assert len(events_from_segments(session.segments)) >= 8
+
+
+def test_gaze_follows_the_eye_hand_facts_and_leaves_the_body_as_it_was():
+    from affordance_predictor.sim.gaze import eye_in_head_deg, gaze_lead_s, landmark_point
+
+    scene = load_scene()
+    person = sample_people(1, 21)[0]
+    session = simulate_session(scene, person, 2.0, seed=21)
+    assert np.array_equal(session.q, simulate_session(scene, person, 2.0, seed=21, gaze=False).q)
+    gaze = session.gaze
+    assert np.allclose(np.linalg.norm(gaze.direction, axis=1), 1.0)
+    # The eyes stay within about 30 degrees of the head (plus tracker noise).
+    assert np.percentile(eye_in_head_deg(gaze), 99) < 33.0
+    leads = gaze_lead_s(gaze, session.actions, lambda a: landmark_point(scene, a))
+    landed = [x for x in leads if x["lead_s"] is not None]
+    # Gaze is on (nearly) every contact landmark before the hand gets there ...
+    assert len(landed) >= 0.95 * len(leads)
+    assert np.median([x["lead_s"] for x in landed]) >= 0.6
+    # ... and it is sent there 0.1 s after the previous contact, not before.
+    contacts = sorted(a["contact"] for a in session.actions)
+    for i in range(1, len(contacts)):
+        first = np.nonzero(gaze.landmark == i)[0]
+        assert len(first) and first[0] >= contacts[i - 1] + 0.1 * 120 - 1, (i, first[:1], contacts[i - 1])
+    # While walking, fixations alternate between the path and the goal.
+    assert (gaze.landmark == -1).mean() > 0.05 and (gaze.landmark >= 0).mean() > 0.5

@@ -29,6 +29,45 @@ def shipped_urdf_path() -> Path:
     return Path(str(resources.files("affordance_predictor") / "resources" / "human.urdf"))
 
 
+#: Suffix given to a link that has its joint's name (MoGaze's URDF), so that names are unique.
+LINK_SUFFIX = "_link"
+
+
+def _with_standard_frames(model: pin.Model) -> pin.Model:
+    """The model with unique frame names and the links and end frames our code asks for.
+
+    MoGaze's own URDF (humoro ``data/human.urdf``) names every link like the joint above it
+    (``rWristRotZ`` is both) and has no fixed joints. Pinocchio's reduction stops on such
+    duplicates, so a link that has its joint's name gets ``LINK_SUFFIX``. Where the model lacks
+    a segment link (``rWrist``), it is added at that segment's last rotation joint
+    (``rWristRotZ``); where it lacks an end frame (``rHand``, ``eyes``, ``lHeel``, ...), it is
+    added at the skeleton's offset for the default height (the segment lengths of a URDF like
+    MoGaze's arrive later, with the data)."""
+    joint_names = {model.names[j] for j in range(1, model.njoints)}
+    model = model.copy()
+    for i, frame in enumerate(model.frames):
+        if frame.type == pin.FrameType.BODY and frame.name in joint_names:
+            model.frames[i].name = frame.name + LINK_SUFFIX
+    have = {f.name for f in model.frames}
+    for segment, _parent in skeleton.BALL_JOINTS:
+        joint = f"{segment}RotZ"
+        if segment not in have and joint in joint_names:
+            jid = model.getJointId(joint)
+            parent = model.getFrameId(joint, pin.FrameType.JOINT)
+            model.addFrame(pin.Frame(segment, jid, parent, pin.SE3.Identity(), pin.FrameType.BODY))
+    have = {f.name for f in model.frames}
+    missing = [n for n, (seg, _) in skeleton.END_FRAMES.items() if n not in have and seg in have]
+    if missing:
+        height = skeleton.DEFAULT_HEIGHT_M
+        for name in missing:
+            seg, offset = skeleton.END_FRAMES[name]
+            fid = model.getFrameId(seg, pin.FrameType.BODY)
+            parent = model.frames[fid]
+            placement = parent.placement * pin.SE3(np.eye(3), np.asarray(offset) * height)
+            model.addFrame(pin.Frame(name, parent.parentJoint, fid, placement, pin.FrameType.BODY))
+    return model
+
+
 def _return_freed_memory() -> None:
     """Hand the heap's free pages back to the system (glibc ``malloc_trim``). A rebuilt reduced
     model frees the old one (about 10 MB); without this the process keeps those pages, so a
@@ -45,6 +84,7 @@ class HumanBody:
     def __init__(self, full_model: pin.Model, scale: Mapping[str, float] | None = None,
                  source: str = "<model>"):
         self.source = source
+        full_model = _with_standard_frames(full_model)
         self._full = full_model
         names = [full_model.names[j] for j in range(1, full_model.njoints)]
         for j in range(1, full_model.njoints):
@@ -100,7 +140,11 @@ class HumanBody:
         # Index in Pinocchio's configuration of each state joint: q_pin[pin_index] = q_state.
         self.pin_index = np.array([self.model.joints[self.model.getJointId(n)].idx_q
                                    for n in self.joint_names], dtype=int)
-        self._frame_ids = {self.model.frames[i].name: i for i in range(len(self.model.frames))}
+        # By name, a body frame before a joint frame of the same name (MoGaze's URDF names every
+        # link like its joint).
+        rank = {pin.FrameType.BODY: 0, pin.FrameType.OP_FRAME: 1, pin.FrameType.JOINT: 2}
+        frames = sorted(range(len(self.model.frames)), key=lambda i: -rank.get(self.model.frames[i].type, 3))
+        self._frame_ids = {self.model.frames[i].name: i for i in frames}
         self.lower = np.asarray(self.model.lowerPositionLimit, dtype=float)[self.pin_index]
         self.upper = np.asarray(self.model.upperPositionLimit, dtype=float)[self.pin_index]
 

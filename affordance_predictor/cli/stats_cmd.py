@@ -65,6 +65,37 @@ def session_stats(view) -> dict:
         if moving[a] and b - a > session.fps * 0.8:
             out["walk_peak_mps"].append(float(pelvis_speed[a:b].max()))
     out["wrist_speed"] = wrist_speed
+    out["gaze"] = gaze_leads(session, events) if session.gaze is not None else []
+    return out
+
+
+#: Published eye-hand timing (HUMAN_MOTION_FACTS.md), printed next to the data's.
+GAZE_FACTS = ("eyes on the next object ~0.6 s, at times ~1 s, before manipulation (Land et al. 1999; "
+              "Land & Hayhoe 2001); gaze shifts to the next target ~0.1 s after the previous contact "
+              "(Bowman et al. 2009)")
+
+
+def gaze_leads(session, events, tolerance_deg: float = 5.0) -> list[dict]:
+    """For each grasp and placement: how long before it the gaze first landed on its landmark
+    (the object where it is grasped, where it is put down), after the previous event, within
+    ``tolerance_deg``; and how long after the previous event that was."""
+    gaze = session.gaze
+    out = []
+    prev = 0
+    for e in events:
+        track = session.objects.get(e.obj)
+        if track is None or e.frame <= prev:
+            prev = max(prev, e.frame)
+            continue
+        point = track[min(e.frame + (1 if e.kind == "place" else 0), session.frames - 1), :3]
+        to = point - gaze["origin"][prev:e.frame + 1]
+        to /= np.clip(np.linalg.norm(to, axis=1, keepdims=True), 1e-9, None)
+        cos = (to * gaze["direction"][prev:e.frame + 1]).sum(1)
+        on = np.flatnonzero((cos > np.cos(np.radians(tolerance_deg))) & gaze["valid"][prev:e.frame + 1])
+        first = prev + int(on[0]) if len(on) else None
+        out.append({"kind": e.kind, "lead_s": None if first is None else (e.frame - first) / session.fps,
+                    "after_previous_s": None if first is None or prev == 0 else (first - prev) / session.fps})
+        prev = e.frame
     return out
 
 
@@ -113,6 +144,18 @@ def run(args: argparse.Namespace) -> int:
     print("  peak wrist speed per reach (relative to the pelvis):", _percentiles([v for s in stats for v in s["reach_peak_mps"]], "m/s"))
     print("  peak walking speed per bout:", _percentiles([v for s in stats for v in s["walk_peak_mps"]], "m/s"))
     print("  carry duration:", _percentiles([v for s in stats for v in s["carry_s"]], "s"))
+    leads = [g for s in stats for g in s["gaze"]]
+    if leads:
+        print("\neye gaze (first within 5 degrees of the landmark, after the previous grasp or placement):")
+        for kind in ("grasp", "place"):
+            mine = [g for g in leads if g["kind"] == kind]
+            landed = [g["lead_s"] for g in mine if g["lead_s"] is not None]
+            share = np.mean(np.asarray(landed) >= 0.6) if landed else float("nan")
+            print(f"  lead before the {kind}: " + _percentiles(landed, "s")
+                  + f"; on the landmark >= 0.6 s before: {100 * share:.0f} %; never on it: {len(mine) - len(landed)}")
+        after = [g["after_previous_s"] for g in leads if g["after_previous_s"] is not None]
+        print("  landed after the previous event:", _percentiles(after, "s"))
+        print(f"  published: {GAZE_FACTS}")
     png = args.png or args.dataset / "session.png"
     render_session_topdown(first_view, first_stats, png)
     print(f"\ntop-down view of person {first_view.session.person} -> {png}")

@@ -4,11 +4,19 @@ Per person N and take K, in one folder:
 
 * ``pN_K_human_data.hdf5``: dataset ``data`` (frames, 66) at 120 Hz, joint values in the order
   of its attribute ``description``; attributes ``startframe``, ``keys_fixed``, ``values_fixed``
-  (the fixed segment-length joints).
+  (the fixed segment-length joints). The attributes sit on the dataset ``data``, where the
+  MoGaze tools (humoro's ``Trajectory``) write and read them; files from older versions of this
+  package hold them on the file and are still read, with a warning.
 * ``pN_K_object_data.hdf5``: group ``bodies``, one dataset per rigid body ``"<name> <id>"``,
   (frames, 7) = x, y, z, qx, qy, qz, qw.
-* ``pN_K_segmentations.hdf5``: dataset ``segments`` of (startframe, endframe, label); label is
-  the moving object's name or ``null``.
+* ``pN_K_segmentations.hdf5``: dataset ``segments`` of (start, end, label) records (label 32
+  bytes), as humoro's ``SegmentManager`` writes them; label is the moving object's name or
+  ``null``.
+* ``pN_K_gaze_data.hdf5`` (eye gaze, optional): dataset ``gaze``, one row per frame (time,
+  confidence, then the gaze vector in the eye tracker's frame in columns 2–4), attribute
+  ``calibration`` (qx qy qz qw) on it; the tracker is the rigid body ``goggles <id>`` of the
+  object file. The world direction is R(goggles) R(calibration) v, as humoro's player turns it
+  (``sim.gaze.world_direction``); the loader hands it over as ``RecordedSession.gaze``.
 * ``pN_K_ground_truth.json`` (our generator only): person, and per action the type, object,
   surfaces, frames and contact poses.
 """
@@ -17,12 +25,15 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
+
+from .gaze import GOGGLES, is_goggles, world_direction
 
 FPS = 120.0
 _NAME = re.compile(r"^p(\d+)_(\d+)_human_data\.hdf5$")
@@ -42,6 +53,9 @@ class RecordedSession:
     objects: dict[str, np.ndarray]        # body name -> (T, 7)
     segments: list[tuple[int, int, str]]
     ground_truth: dict[str, Any] | None = None
+    #: Eye gaze when the folder has it: "origin" (T, 3) eyes (the goggles), "direction" (T, 3)
+    #: unit world direction, "valid" (T,) bool.
+    gaze: dict[str, np.ndarray] | None = None
     startframe: int = 0
     fps: float = FPS
     source: str = ""
@@ -55,7 +69,9 @@ class RecordedSession:
 def _paths(folder: Path, person: int, take: int) -> dict[str, Path]:
     stem = folder / f"p{person}_{take}"
     return {"human": Path(f"{stem}_human_data.hdf5"), "objects": Path(f"{stem}_object_data.hdf5"),
-            "segments": Path(f"{stem}_segmentations.hdf5"), "truth": Path(f"{stem}_ground_truth.json")}
+            "segments": Path(f"{stem}_segmentations.hdf5"), "truth": Path(f"{stem}_ground_truth.json"),
+            "gaze": Path(f"{stem}_gaze_data.hdf5")}
+
 
 
 def write_session(folder: str | Path, session, person: int | None = None, take: int = 1) -> dict[str, Path]:
@@ -65,17 +81,32 @@ def write_session(folder: str | Path, session, person: int | None = None, take: 
     person = person if person is not None else session.person.index
     paths = _paths(folder, person, take)
     with h5py.File(paths["human"], "w") as f:
-        f.create_dataset("data", data=np.asarray(session.q, dtype=np.float64))
-        f.attrs["description"] = np.array([n.encode() for n in session.joint_names])
-        f.attrs["startframe"] = 0
+        data = f.create_dataset("data", data=np.asarray(session.q, dtype=np.float64))
+        data.attrs["description"] = np.array([n.encode() for n in session.joint_names])
+        data.attrs["startframe"] = 0
         keys = sorted(session.scale)
-        f.attrs["keys_fixed"] = np.array([k.encode() for k in keys])
-        f.attrs["values_fixed"] = np.array([session.scale[k] for k in keys], dtype=np.float64)
+        if keys:
+            data.attrs["keys_fixed"] = np.array([k.encode() for k in keys])
+            data.attrs["values_fixed"] = np.array([session.scale[k] for k in keys], dtype=np.float64)
+    gaze = getattr(session, "gaze", None)
     with h5py.File(paths["objects"], "w") as f:
         group = f.create_group("bodies")
         for name, track in session.objects.items():
             group.create_dataset(name, data=np.asarray(track, dtype=np.float64))
-    seg_dtype = np.dtype([("startframe", np.int64), ("endframe", np.int64), ("label", "S64")])
+        if gaze is not None and hasattr(gaze, "goggles"):
+            group.create_dataset(GOGGLES, data=np.asarray(gaze.goggles, dtype=np.float64))
+    if gaze is not None and hasattr(gaze, "vector"):
+        rows = np.zeros((len(gaze.vector), 5))
+        rows[:, 0] = np.arange(len(gaze.vector)) / FPS
+        rows[:, 1] = 1.0
+        rows[:, 2:5] = gaze.vector
+        with h5py.File(paths["gaze"], "w") as f:
+            f.create_dataset("gaze", data=rows).attrs["calibration"] = np.asarray(gaze.calibration, dtype=np.float64)
+    too_long = [lab for _, _, lab in session.segments if len(lab.encode()) > 32]
+    if too_long:
+        raise DatasetError(f"segment labels longer than 32 bytes cannot be written in the MoGaze layout: "
+                           f"{too_long[:3]}")
+    seg_dtype = np.dtype([("start", np.int64), ("end", np.int64), ("label", "S32")])
     rows = np.array([(a, b, lab.encode()) for a, b, lab in session.segments], dtype=seg_dtype)
     with h5py.File(paths["segments"], "w") as f:
         f.create_dataset("segments", data=rows)
@@ -126,12 +157,20 @@ def load_session(folder: str | Path, person: int, take: int = 1, joint_names: li
             if "data" not in f:
                 raise DatasetError(f"{paths['human']}: no dataset 'data'")
             q = np.asarray(f["data"][()], dtype=np.float64)
-            if "description" not in f.attrs:
-                raise DatasetError(f"{paths['human']}: attribute 'description' (joint names) is missing")
-            names = _decode(f.attrs["description"])
-            start = int(f.attrs.get("startframe", 0))
-            keys = _decode(f.attrs.get("keys_fixed", []))
-            values = np.asarray(f.attrs.get("values_fixed", []), dtype=float).ravel()
+            attrs = f["data"].attrs
+            if "description" not in attrs and "description" in f.attrs:
+                warnings.warn(f"{paths['human']}: the joint names and segment lengths are attributes of the file, "
+                              "as older versions of affordance_predictor wrote them; MoGaze's tools read them from "
+                              "the dataset 'data' (write the session again to convert it)", stacklevel=2)
+                attrs = f.attrs
+            if "description" not in attrs:
+                raise DatasetError(f"{paths['human']}: attribute 'description' (joint names) of the dataset 'data' "
+                                   "is missing; a MoGaze human file keeps description, startframe, keys_fixed "
+                                   "and values_fixed on 'data'")
+            names = _decode(attrs["description"])
+            start = int(attrs.get("startframe", 0))
+            keys = _decode(attrs.get("keys_fixed", []))
+            values = np.asarray(attrs.get("values_fixed", []), dtype=float).ravel()
     except OSError as exc:
         raise DatasetError(f"{paths['human']}: not a readable HDF5 file ({exc})") from exc
     if q.ndim != 2 or q.shape[1] != len(names):
@@ -150,7 +189,7 @@ def load_session(folder: str | Path, person: int, take: int = 1, joint_names: li
                                f"(unknown: {unknown[:5]}, missing: {missing[:5]})")
         order = [names.index(n) for n in joint_names]
         q, names = q[:, order], list(joint_names)
-    objects = {}
+    objects, goggles = {}, None
     with h5py.File(paths["objects"], "r") as f:
         if "bodies" not in f:
             raise DatasetError(f"{paths['objects']}: no group 'bodies'")
@@ -160,11 +199,43 @@ def load_session(folder: str | Path, person: int, take: int = 1, joint_names: li
                 raise DatasetError(f"{paths['objects']}: body {name!r} has shape {track.shape}; expected (frames, 7)")
             if len(track) != len(q):
                 raise DatasetError(f"{paths['objects']}: body {name!r} has {len(track)} frames, the skeleton {len(q)}")
-            objects[name] = track
+            if is_goggles(name):
+                goggles = track          # the eye tracker: the gaze's origin, not an object
+            else:
+                objects[name] = track
     segments = _read_segments(paths["segments"], len(q))
     truth = json.loads(paths["truth"].read_text()) if paths["truth"].is_file() else None
+    gaze = _read_gaze(paths["gaze"], goggles, len(q)) if paths["gaze"].is_file() else None
     return RecordedSession(person, take, q, names, dict(zip(keys, values.tolist())), objects, segments, truth,
-                           start, FPS, str(folder))
+                           gaze, start, FPS, str(folder))
+
+
+def _read_gaze(path: Path, goggles: np.ndarray | None, frames: int) -> dict[str, np.ndarray]:
+    """The world gaze of a gaze file and the goggles track (MoGaze's layout)."""
+    if goggles is None:
+        raise DatasetError(f"{path}: there is a gaze file but no 'goggles <id>' body in the object file; the gaze "
+                           "vector is in the eye tracker's frame and needs the tracker's pose")
+    try:
+        with h5py.File(path, "r") as f:
+            if "gaze" not in f:
+                raise DatasetError(f"{path}: no dataset 'gaze'")
+            rows = np.asarray(f["gaze"][()], dtype=np.float64)
+            if "calibration" not in f["gaze"].attrs:
+                raise DatasetError(f"{path}: the dataset 'gaze' has no attribute 'calibration' (a quaternion)")
+            calibration = np.asarray(f["gaze"].attrs["calibration"], dtype=np.float64).ravel()
+    except OSError as exc:
+        raise DatasetError(f"{path}: not a readable HDF5 file ({exc})") from exc
+    if rows.ndim != 2 or rows.shape[1] < 5 or calibration.shape != (4,):
+        raise DatasetError(f"{path}: 'gaze' has shape {rows.shape} and calibration {calibration.shape}; expected "
+                           "(frames, >= 5) with the vector in columns 2-4, and a quaternion")
+    rows = rows[:frames]                      # MoGaze's gaze files may hold one row more
+    if len(rows) < frames:
+        rows = np.concatenate([rows, np.repeat(rows[-1:], frames - len(rows), 0)])
+    vector = rows[:, 2:5]
+    valid = np.isfinite(vector).all(1) & (np.linalg.norm(np.nan_to_num(vector), axis=1) > 1e-9)
+    vector = np.where(valid[:, None], vector, np.array([0.0, 0.0, 1.0]))
+    return {"origin": goggles[:, :3].copy(), "direction": world_direction(goggles, vector, calibration),
+            "valid": valid}
 
 
 def find_sessions(folder: str | Path) -> list[tuple[int, int]]:

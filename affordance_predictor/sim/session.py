@@ -33,6 +33,8 @@ UPPER = ("pelvis", "torso", "neck", "head", "linnerShoulder", "lShoulder", "lElb
          "rinnerShoulder", "rShoulder", "rElbow", "rWrist")
 LEGS = ("lHip", "lKnee", "lAnkle", "rHip", "rKnee", "rAnkle")
 MAX_IK_ERROR_M = 0.012
+#: Third entry of the gaze's random seed (its stream is independent of the body's).
+GAZE_STREAM = 0x6A7E
 
 
 @dataclass
@@ -45,6 +47,7 @@ class Session:
     objects: dict[str, np.ndarray]        # body name -> (T, 7) x y z qx qy qz qw
     segments: list[tuple[int, int, str]]  # (start, end, label or "null"), inclusive frames
     actions: list[dict] = field(default_factory=list)
+    gaze: "Gaze | None" = None           # eye gaze (sim.gaze), written as MoGaze writes it
 
     @property
     def frames(self) -> int:
@@ -428,5 +431,15 @@ def segments_from_moves(moves: list[tuple[int, int, str]], n: int) -> list[tuple
     return segments
 
 
-def simulate_session(scene: Scene, person: PersonParams, minutes: float, seed: int = 0) -> Session:
-    return SessionBuilder(scene, person, seed).build(minutes)
+def simulate_session(scene: Scene, person: PersonParams, minutes: float, seed: int = 0,
+                     gaze: bool = True) -> Session:
+    """One session; with ``gaze`` also the eye gaze (``sim.gaze``), drawn from a random stream
+    of its own so that the body motion of a seed does not depend on it."""
+    builder = SessionBuilder(scene, person, seed)
+    session = builder.build(minutes)
+    if gaze:
+        from .gaze import simulate_gaze
+
+        rng = np.random.default_rng([person.seed, seed, GAZE_STREAM])
+        session.gaze = simulate_gaze(scene, builder.body, session.q, session.actions, rng)
+    return session
