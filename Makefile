@@ -34,7 +34,7 @@ data: $(STAMP)
 
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit.
-SHIPPED = place_mlp_penalty_free place_surface grasp_gaussian grasp_vmf grasp_object motion_vred motion_contact motion_stance
+SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance
 weights: data
 	$(BIN)/affordance-predictor train grasp --data data/default --out models
 	$(BIN)/affordance-predictor train place --data data/default --out models

@@ -13,7 +13,7 @@ from affordance_predictor.affordance.grasp import grasp_tensors
 from affordance_predictor.affordance.place import place_tensors
 from affordance_predictor.bags import read_bag_messages, record_bag
 from affordance_predictor.body import HumanBody
-from affordance_predictor.data.history import WRIST, cue_inputs
+from affordance_predictor.data.history import WRIST, cue_inputs, gaze_inputs
 from affordance_predictor.data.windows import SessionView, place_samples
 from affordance_predictor.evaluation.bag_eval import OnlineSuite
 from affordance_predictor.motion.contact import SAMPLE_EVERY, contact_samples
@@ -60,6 +60,9 @@ def test_place_inputs_are_the_training_tensors(recorded):
         row = {k: v[s["surface"]:s["surface"] + 1] for k, v in online.items()}     # the true surface's row
         keys = ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others")
         _assert_same({k: v[i:i + 1] for k, v in train.items()}, row, keys)
+        # The gaze the training tensors hold is the window's, as the estimator is handed it.
+        g = gaze_inputs(view.gaze_window(frames)[0][None], None, 1)
+        _assert_same({k: v[i:i + 1] for k, v in train.items()}, g, ("gaze", "gaze_on"))
         # The next tick with the other objects where they were: the kept surface tensors.
         again = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                  view.poses_at(s["frame"]), s["object"])
@@ -82,6 +85,8 @@ def test_grasp_inputs_are_the_training_tensors(recorded):
         assert names == [o.body_name for o in scene.objects]
         _assert_same({"hist": train["hist"][i:i + 1], "objects": train["objects"][i:i + 1],
                       "otypes": train["otypes"][i:i + 1]}, online, ("hist", "objects", "otypes"))
+        g = gaze_inputs(view.gaze_window(frames)[0][None], None, 1)
+        _assert_same({"gaze": train["gaze"][i:i + 1], "gaze_on": train["gaze_on"][i:i + 1]}, g, ("gaze", "gaze_on"))
 
 
 def test_contact_and_stance_inputs_are_the_training_tensors(recorded):
@@ -128,6 +133,8 @@ def test_the_nodes_window_from_a_bag_is_the_recorded_window(recorded, tmp_path):
             continue                   # (the nodes start 0.05 s earlier, the tolerance of their lookup)
         np.testing.assert_array_equal(window.q, session.q[frames])
         np.testing.assert_allclose(window.links, view.links[frames], atol=1e-6, rtol=0)
+        # /mocap/gaze comes with every skeleton sample: the window's gaze is the recorded one.
+        np.testing.assert_allclose(window.gaze, session.gaze.direction[frames], atol=1e-12, rtol=0)
         # The bag holds the objects at 30 Hz (every 4th frame): the newest pose is that of the
         # last such frame, a track's samples the nearest ones that had arrived.
         for name, pose in window.poses.items():

@@ -123,3 +123,57 @@ def test_warm_up_leaves_no_trace(scene):
     p_warm.warm_up(q, links, poses)
     e1, e2 = p_fresh.estimate(links, track, table, obj), p_warm.estimate(links, track, table, obj)
     assert np.array_equal(e1.components, e2.components)
+
+
+def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones():
+    """/mocap/gaze is optional: with it the surface and object heads that read the gaze score the
+    candidates, without it the shipped heads do, exactly as before."""
+    import numpy as np
+
+    from affordance_predictor.online.estimators import GraspEstimator, PlaceEstimator, warm_up_window
+    from affordance_predictor.resources import weights_dir
+    from affordance_predictor.scene import load_scene
+    from affordance_predictor.body import HumanBody
+
+    scene, body = load_scene(), HumanBody.from_urdf()
+    q, links, poses = warm_up_window(scene, body)
+    place, grasp = PlaceEstimator(scene, weights_dir()), GraspEstimator(scene, weights_dir())
+    assert place.gaze_scorer is not None and grasp.gaze_scorer is not None
+    obj = scene.objects[0].body_name
+    track = np.repeat(poses[obj][None], len(links), 0)
+    plain = place.estimate(links, track, poses, obj)
+    # Looking at the first shelf level from the eyes: a steady gaze on it.
+    eyes = links[-1, 3]
+    level = scene.surfaces[1]
+    direction = level.to_world(np.zeros(2)) - eyes
+    gaze = np.repeat((direction / np.linalg.norm(direction))[None], len(links), 0)
+    looked = place.estimate(links, track, poses, obj, gaze)
+    assert not np.allclose(plain.surface_probs, looked.surface_probs)
+    assert np.array_equal(plain.surface_probs, place.estimate(links, track, poses, obj, None).surface_probs)
+    assert abs(looked.surface_probs.sum() - 1) < 1e-5
+    g_plain, g_looked = grasp.estimate(links, poses), grasp.estimate(links, poses, gaze)
+    assert not np.allclose(g_plain.weights, g_looked.weights) and abs(g_looked.weights.sum() - 1) < 1e-5
+
+
+def test_the_gaze_stream_is_validated_and_windowed():
+    from affordance_predictor.online.window import MocapBuffers
+
+    body = HumanBody.from_urdf()
+    buffers = MocapBuffers(body, [])
+    q = body.neutral()
+    t0 = 100.0
+    for k in range(150):                                      # 1.25 s of skeleton at 120 Hz
+        t = t0 + k / 120.0
+        buffers.add_skeleton(body.joint_names, q, int(t), int(round((t % 1) * 1e9)))
+    assert buffers.window() is not None and buffers.window().gaze is None       # no gaze stream: none
+    for k in range(150):
+        buffers.add_gaze((0.0, 0.6, -0.8), t0 + k / 120.0)
+    win = buffers.window()
+    assert win.gaze.shape == (20, 3) and np.allclose(win.gaze, [0.0, 0.6, -0.8])
+    for bad, match in (((0.0, 0.0, 2.0), "length"), ((float("nan"), 0.0, 1.0), "non-finite")):
+        with pytest.raises(InputError, match=match):
+            buffers.add_gaze(bad, t0 + 2.0)
+    with pytest.raises(InputError, match="not after"):
+        buffers.add_gaze((1.0, 0.0, 0.0), t0)
+    buffers.reset()
+    assert len(buffers.gaze.stamps) == 0

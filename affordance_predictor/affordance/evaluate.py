@@ -16,6 +16,8 @@ from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset  # no
 from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
 from .place import DEFAULT_VARIANT, VARIANTS, heuristic_baseline, place_tensors, predict, squared_error, valid  # noqa: E402
 from .report import save_figure, write_table  # noqa: E402
+from .grasp_model import OBJECT_GAZE_FILE  # noqa: E402
+from .place_model import SURFACE_GAZE_FILE  # noqa: E402
 
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
           "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
@@ -116,6 +118,11 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         test = sets["test"]
         with torch.no_grad():
             logits = scorer(test["hist"], test["otype"], surfaces)
+            with_gaze = None
+            if (models / SURFACE_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
+                gazer = load_model(models / SURFACE_GAZE_FILE)
+                with_gaze = torch.softmax(gazer(test["hist"], test["otype"], surfaces, test["gaze"], test["gaze_on"]),
+                                          -1)
         prob = torch.softmax(logits, -1)
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
@@ -129,14 +136,26 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         _, p_true = _by_tte(prob.gather(1, test["surface_idx"][:, None])[:, 0], test["tte"])
         cols = ["time before placement (s)", "surface accuracy", "piece of furniture accuracy", "mean confidence",
                 "mean probability of the true surface"]
-        surface_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, acc_piece, confidence, p_true)]
+        columns = [t, acc, acc_piece, confidence, p_true]
+        if with_gaze is not None:
+            pred_g = with_gaze.argmax(-1)
+            _, acc_g = _by_tte(pred_g == test["surface_idx"], test["tte"])
+            _, piece_g = _by_tte(piece[pred_g] == piece[test["surface_idx"]], test["tte"])
+            cols += ["surface accuracy with gaze", "piece of furniture accuracy with gaze"]
+            columns += [acc_g, piece_g]
+        surface_rows = [dict(zip(cols, map(float, row))) for row in zip(*columns)]
         ece = calibration_error(prob, test["surface_idx"])
         write_table(surface_rows, cols, out / "surface_accuracy",
-                    "Which surface: accuracy and confidence of the surface head on the held-out people "
-                    f"(expected calibration error over all times: {ece:.3f})")
+                    "Which surface: accuracy and confidence of the surface head on the held-out people, without "
+                    f"eye gaze (and of {SURFACE_GAZE_FILE} with it, where the data has gaze; expected calibration "
+                    f"error without gaze over all times: {ece:.3f})")
         i1 = int(np.argmin(np.abs(t - 1.0)))
         log(f"surface accuracy at 1.0 s before placement: {acc[i1]:.3f} (overall {float(correct.float().mean()):.3f}); "
             f"piece of furniture: {acc_piece[i1]:.3f}; expected calibration error {ece:.3f}")
+        if with_gaze is not None:
+            i05 = int(np.argmin(np.abs(t - 0.5)))
+            log(f"with gaze: surface accuracy {acc_g[i1]:.3f} at 1.0 s, {acc_g[i05]:.3f} at 0.5 s; piece of furniture "
+                f"{piece_g[i1]:.3f} at 1.0 s; expected calibration error {calibration_error(with_gaze, test['surface_idx']):.3f}")
         fig, ax = plt.subplots(figsize=(5.5, 3.5), constrained_layout=True)
         ax.plot(t, acc, marker="o", ms=3, label="surface (level)")
         ax.plot(t, acc_piece, marker="o", ms=3, label="piece of furniture")
@@ -240,15 +259,29 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
         test = sets["test"]
         with torch.no_grad():
             prob = torch.softmax(scorer(test["hist"], test["objects"], test["otypes"]), -1)
+            with_gaze = None
+            if (models / OBJECT_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
+                gazer = load_model(models / OBJECT_GAZE_FILE)
+                with_gaze = torch.softmax(gazer(test["hist"], test["objects"], test["otypes"], test["gaze"],
+                                                test["gaze_on"]), -1)
         correct = prob.argmax(-1) == test["target_object"]
         t, acc = _by_tte(correct, test["tte"])
         _, confidence = _by_tte(prob.max(-1).values, test["tte"])
         ece = calibration_error(prob, test["target_object"])
         cols = ["time before grasp (s)", "object accuracy", "mean confidence"]
-        object_rows = [dict(zip(cols, map(float, row))) for row in zip(t, acc, confidence)]
+        columns = [t, acc, confidence]
+        if with_gaze is not None:
+            _, acc_g = _by_tte(with_gaze.argmax(-1) == test["target_object"], test["tte"])
+            cols.append("object accuracy with gaze")
+            columns.append(acc_g)
+        object_rows = [dict(zip(cols, map(float, row))) for row in zip(*columns)]
         write_table(object_rows, cols, out / "object_accuracy",
-                    "Which object: accuracy and confidence of the object head on the held-out people "
-                    f"(expected calibration error over all times: {ece:.3f})")
+                    "Which object: accuracy and confidence of the object head on the held-out people, without eye "
+                    f"gaze (and of {OBJECT_GAZE_FILE} with it, where the data has gaze; expected calibration error "
+                    f"without gaze over all times: {ece:.3f})")
         at_time = float(acc[np.argmin(np.abs(t - time_s))])
         log(f"next-object accuracy at {time_s:.1f} s before the grasp: {at_time:.3f}; expected calibration error {ece:.3f}")
+        if with_gaze is not None:
+            log(f"with gaze: next-object accuracy {float(acc_g[np.argmin(np.abs(t - time_s))]):.3f} at {time_s:.1f} s; "
+                f"expected calibration error {calibration_error(with_gaze, test['target_object']):.3f}")
     return {"rows": rows, "object": object_rows}

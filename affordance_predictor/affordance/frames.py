@@ -30,3 +30,68 @@ def history_features(hist: torch.Tensor) -> torch.Tensor:
 
 def history_dim(steps: int, points: int) -> int:
     return steps * points * 3 + points * 3
+
+
+# ---------------------------------------------------------------------- eye gaze
+#: A gaze ray counts as landing on a surface this far outside its edges (m).
+GAZE_HIT_MARGIN_M = 0.05
+
+
+def gaze_dim(steps: int) -> int:
+    """Gaze features per candidate: two per step, and the presence flag."""
+    return 2 * steps + 1
+
+
+def _gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.Tensor:
+    """Presence (B,), with whole gaze windows dropped at random while training, so that one set
+    of weights serves streams with and without gaze."""
+    if training and dropout > 0:
+        gaze_on = gaze_on * (torch.rand_like(gaze_on) >= dropout).float()
+    return gaze_on
+
+
+def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surfaces: torch.Tensor,
+                          training: bool = False, dropout: float = 0.0) -> torch.Tensor:
+    """Where the gaze lands, per candidate surface: eyes (B, T, 3) and unit gaze (B, T, 3) in the
+    world, presence (B,), surfaces (S, 7) -> (B, S, 2T + 1): at each step, whether the surface
+    is the first one the gaze ray meets (within its edges plus ``GAZE_HIT_MARGIN_M``), and the
+    cosine between the gaze and the direction to the surface's nearest point; then the
+    presence flag. Zero without gaze."""
+    b, t = eyes.shape[:2]
+    s = surfaces.shape[0]
+    c, sn = torch.cos(surfaces[:, 2]), torch.sin(surfaces[:, 2])                     # (S,)
+    dx = eyes[:, :, None, 0] - surfaces[:, 0]
+    dy = eyes[:, :, None, 1] - surfaces[:, 1]
+    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - surfaces[:, 3]   # (B, T, S)
+    gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
+    gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
+    gz = gaze[:, :, None, 2].expand(b, t, s)
+    half_u, half_v = surfaces[:, 4] / 2, surfaces[:, 5] / 2
+    down = gz < -1e-3
+    dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.full_like(ez, float("inf")))
+    hu, hv = eu + dist.clamp(max=50.0) * gu, ev + dist.clamp(max=50.0) * gv
+    inside = (hu.abs() <= half_u + GAZE_HIT_MARGIN_M) & (hv.abs() <= half_v + GAZE_HIT_MARGIN_M) & (dist > 0) & down
+    dist = torch.where(inside, dist, torch.full_like(dist, float("inf")))
+    first = (dist == dist.min(-1, keepdim=True).values) & torch.isfinite(dist)             # (B, T, S)
+    nu = torch.maximum(torch.minimum(eu, half_u), -half_u)
+    nv = torch.maximum(torch.minimum(ev, half_v), -half_v)
+    to = torch.stack([nu - eu, nv - ev, -ez], -1)
+    cos = (to * torch.stack([gu, gv, gz], -1)).sum(-1) / torch.linalg.norm(to, dim=-1).clamp_min(1e-3)
+    on = _gaze_gate(gaze_on, training, dropout)[:, None, None]
+    feats = torch.cat([first.float().permute(0, 2, 1), cos.permute(0, 2, 1)], -1) * on       # (B, S, 2T)
+    return torch.cat([feats, on.expand(b, s, 1)], -1)
+
+
+def object_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, objects: torch.Tensor,
+                         training: bool = False, dropout: float = 0.0) -> torch.Tensor:
+    """Where the gaze points, per candidate object: eyes and gaze (B, T, 3), presence (B,),
+    objects (B, O, 3) -> (B, O, 2T + 1): at each step, the cosine between the gaze and the
+    direction to the object, and whether it is the object the gaze points closest to; then the
+    presence flag. Zero without gaze."""
+    b, o = objects.shape[:2]
+    to = objects[:, None] - eyes[:, :, None]                                            # (B, T, O, 3)
+    cos = (to * gaze[:, :, None]).sum(-1) / torch.linalg.norm(to, dim=-1).clamp_min(1e-3)
+    closest = (cos == cos.max(-1, keepdim=True).values).float()
+    on = _gaze_gate(gaze_on, training, dropout)[:, None, None]
+    feats = torch.cat([cos.permute(0, 2, 1), closest.permute(0, 2, 1)], -1) * on
+    return torch.cat([feats, on.expand(b, o, 1)], -1)

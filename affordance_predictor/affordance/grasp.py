@@ -17,7 +17,8 @@ WRIST = 4                      # index of the right wrist in the selected histor
 
 def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
     # The model inputs, built as online (``data.history.grasp_inputs``).
-    x = grasp_inputs(arrays["hist"], arrays["objects"], arrays["otype"], len(scene.object_types))
+    x = grasp_inputs(arrays["hist"], arrays["objects"], arrays["otype"], len(scene.object_types),
+                     arrays.data.get("gaze"), arrays.data.get("gaze_on"))
     target = torch.from_numpy(arrays["target_object"])
     rows = torch.arange(len(target))
     objects, otypes = x["objects"], x["otypes"]                                     # (B, O, 3), (B, O, n)
@@ -31,6 +32,7 @@ def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
         "target_object": target,
         "object_surface": torch.from_numpy(arrays["object_surface"])[rows, target],
         "tte": torch.from_numpy(arrays["tte"]),
+        "gaze": x["gaze"], "gaze_on": x["gaze_on"],
     }
 
 
@@ -47,7 +49,7 @@ def grasp_loss(model: GraspNet, batch: dict):
 
 
 def object_loss(model: ObjectScorer, batch: dict):
-    logits = model(batch["hist"], batch["objects"], batch["otypes"])
+    logits = model(batch["hist"], batch["objects"], batch["otypes"], batch.get("gaze"), batch.get("gaze_on"))
     loss = F.cross_entropy(logits, batch["target_object"])
     return loss, {"ce": float(loss.detach())}
 

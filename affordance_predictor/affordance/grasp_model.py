@@ -14,9 +14,13 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .frames import history_dim, history_features
+from .frames import gaze_dim, history_dim, history_features, object_gaze_features
 
 HEADS = ("gaussian", "vmf")
+#: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
+#: serves those without).
+OBJECT_GAZE_FILE = "grasp_object_gaze.pt"
+EYES = 2                       # index of the eyes in the selected history points
 
 
 @dataclass
@@ -74,6 +78,10 @@ class ObjectConfig:
     points: int = 5
     hidden: int = 128
     dropout: float = 0.1
+    #: Read the eye gaze (``frames.object_gaze_features``); windows without gaze are served too.
+    gaze: bool = False
+    #: Share of training windows whose gaze is hidden (so one model serves both cases).
+    gaze_dropout: float = 0.2
 
 
 class ObjectScorer(nn.Module):
@@ -82,15 +90,24 @@ class ObjectScorer(nn.Module):
     def __init__(self, config: ObjectConfig):
         super().__init__()
         self.config = config
+        extra = gaze_dim(config.steps) if config.gaze else 0
         self.net = nn.Sequential(
-            nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1, config.hidden), nn.ReLU(),
+            nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1 + extra, config.hidden), nn.ReLU(),
             nn.Dropout(config.dropout), nn.Linear(config.hidden, config.hidden), nn.ReLU(),
             nn.Linear(config.hidden, 1))
 
-    def forward(self, hist_world: torch.Tensor, objects: torch.Tensor, otype_onehot: torch.Tensor) -> torch.Tensor:
-        """hist_world (B, T, P, 3), objects (B, O, 3), otype (B, O, n) -> logits (B, O)."""
+    def forward(self, hist_world: torch.Tensor, objects: torch.Tensor, otype_onehot: torch.Tensor,
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None) -> torch.Tensor:
+        """hist_world (B, T, P, 3), objects (B, O, 3), otype (B, O, n), and with ``config.gaze``
+        the gaze (B, T, 3) and its presence (B,) (None: no gaze) -> logits (B, O)."""
         b, o = objects.shape[:2]
         hist = hist_world[:, None].expand(b, o, *hist_world.shape[1:]).reshape(b * o, *hist_world.shape[1:])
         pos = objects.reshape(b * o, 3)
-        x = torch.cat([history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]], 1)
-        return self.net(x).view(b, o)
+        parts = [history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
+        if self.config.gaze:
+            if gaze is None:
+                gaze, gaze_on = torch.zeros(b, hist_world.shape[1], 3), torch.zeros(b)
+            feats = object_gaze_features(hist_world[:, :, EYES], gaze, gaze_on, objects, self.training,
+                                         self.config.gaze_dropout)
+            parts.append(feats.reshape(b * o, -1))
+        return self.net(torch.cat(parts, 1)).view(b, o)

@@ -26,6 +26,8 @@ from .grasp_model import GraspConfig, ObjectConfig
 from .place import (VARIANTS, ae_loss, build_place_model, mdn_loss, place_tensors, surface_loss_fn,
                     variant_config)
 from .place_model import AutoencoderConfig, SurfaceConfig
+from .grasp_model import OBJECT_GAZE_FILE
+from .place_model import SURFACE_GAZE_FILE
 
 # Epochs chosen on the validation events of the training people. MDN (transfer + penalty +
 # free space): 20, 40, 60, 80 epochs gave validation NLL -1.69, -1.76, -1.81, -1.80. Surface
@@ -105,16 +107,58 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
             model.load_encoder(autoencoder)
         timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
-    cfg = SurfaceConfig(n_types=n_types)
-    torch.manual_seed(seed)
-    surfaces = torch.from_numpy(surface_table(scene))
-    timings["surface"] = _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces),
-                                    train, val, surface_epochs, seed, device,
-                                    out / "place_surface.pt", "place_surface",
-                                    asdict(cfg), resume, log)["seconds"]
+    timings["surface"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log, False)
+    if _has_gaze(arrays):
+        timings["surface_gaze"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log,
+                                           True)
     (out / "place_training.json").write_text(json.dumps(
         {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs, "seed": seed},
         indent=1))
+    return timings
+
+
+def _has_gaze(arrays: Arrays) -> bool:
+    return "gaze_on" in arrays.data and bool(np.asarray(arrays["gaze_on"]).any())
+
+
+def _surface(scene, arrays, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
+    """The surface head without gaze (``place_surface.pt``) or reading it (``place_surface_gaze.pt``)."""
+    cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze)
+    torch.manual_seed(seed)
+    surfaces = torch.from_numpy(surface_table(scene))
+    name = SURFACE_GAZE_FILE if gaze else "place_surface.pt"
+    return _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces), train, val, epochs,
+                      seed, device, out / name, "place_surface", asdict(cfg), resume, log)["seconds"]
+
+
+def _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
+    """The object head without gaze (``grasp_object.pt``) or reading it (``grasp_object_gaze.pt``)."""
+    cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze)
+    torch.manual_seed(seed)
+    name = OBJECT_GAZE_FILE if gaze else "grasp_object.pt"
+    return _train_one(build_grasp_model("grasp_object", asdict(cfg)), object_loss, train, val, epochs, seed, device,
+                      out / name, "grasp_object", asdict(cfg), resume, log, batch_size=128)["seconds"]
+
+
+def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 0, device: str = "cpu",
+                resume: bool = False, log=print, epochs: int | None = None) -> dict:
+    """Only the surface and/or object heads that read the eye gaze (the dataset must have it)."""
+    scene = dataset_scene(data)
+    out.mkdir(parents=True, exist_ok=True)
+    timings = {}
+    for kind, name, build_tensors, train_fn, default_epochs in (
+            ("place", "surface", place_tensors, _surface, SURFACE_EPOCHS),
+            ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS)):
+        if name not in which:
+            continue
+        arrays = load_arrays(data, scene, kind)
+        if not _has_gaze(arrays):
+            raise ValueError(f"{data} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body): nothing to train the "
+                             "gaze heads on")
+        tr_a, va_a = split_events(arrays, people_of(arrays)[0], seed=seed)
+        log(f"{name} head with gaze: {len(tr_a)} training / {len(va_a)} validation samples")
+        timings[name] = train_fn(scene, arrays, build_tensors(tr_a, scene), build_tensors(va_a, scene),
+                                 epochs or default_epochs, seed, device, out, resume, log, True)
     return timings
 
 
@@ -135,11 +179,9 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
         timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, train, val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
-    cfg = ObjectConfig(n_types=n_types)
-    torch.manual_seed(seed)
-    timings["object"] = _train_one(build_grasp_model("grasp_object", asdict(cfg)), object_loss, train, val, epochs,
-                                   seed, device, out / "grasp_object.pt", "grasp_object", asdict(cfg), resume, log,
-                                   batch_size=128)["seconds"]
+    timings["object"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, False)
+    if _has_gaze(arrays):
+        timings["object_gaze"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, True)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 

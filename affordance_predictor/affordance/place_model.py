@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .frames import history_dim, history_features, surface_descriptor, to_surface_frame
+from .frames import gaze_dim, history_dim, history_features, surface_descriptor, surface_gaze_features, to_surface_frame
 
 PLANE_KINDS = ("none", "conv", "transfer")
 
@@ -24,6 +24,9 @@ PLANE_KINDS = ("none", "conv", "transfer")
 #: see ``place.VARIANTS``), and its checkpoint file.
 DEFAULT_VARIANT = "mlp_penalty_free"
 DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
+#: The surface head that reads the eye gaze (used for windows with gaze; ``place_surface.pt``
+#: serves those without).
+SURFACE_GAZE_FILE = "place_surface_gaze.pt"
 
 
 @dataclass
@@ -195,6 +198,10 @@ class SurfaceConfig:
     points: int = 6
     hidden: int = 128
     dropout: float = 0.1
+    #: Read the eye gaze (``frames.surface_gaze_features``); windows without gaze are served too.
+    gaze: bool = False
+    #: Share of training windows whose gaze is hidden (so one model serves both cases).
+    gaze_dropout: float = 0.2
 
 
 HEAD, EYES, WRIST, CARRIED = 1, 2, 4, 5       # indices in the selected history points
@@ -223,15 +230,24 @@ class SurfaceScorer(nn.Module):
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES,
+        extra = gaze_dim(config.steps) if config.gaze else 0
+        self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
                          config.hidden, config.hidden, 1], config.dropout)
 
-    def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor) -> torch.Tensor:
-        """hist_world (B, T, P, 3), otype (B, n), surfaces (S, 7) -> logits (B, S)."""
+    def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None) -> torch.Tensor:
+        """hist_world (B, T, P, 3), otype (B, n), surfaces (S, 7), and with ``config.gaze`` the
+        gaze (B, T, 3) and its presence (B,) (None: no gaze) -> logits (B, S)."""
         b, s = hist_world.shape[0], surfaces.shape[0]
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
         surf = surfaces[None].expand(b, s, 7).reshape(b * s, 7)
         local = to_surface_frame(hist, surf)
-        x = torch.cat([history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
-                       surface_cues(local, surf)], 1)
-        return self.net(x).view(b, s)
+        parts = [history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
+                 surface_cues(local, surf)]
+        if self.config.gaze:
+            if gaze is None:
+                gaze, gaze_on = torch.zeros(b, hist_world.shape[1], 3), torch.zeros(b)
+            feats = surface_gaze_features(hist_world[:, :, EYES], gaze, gaze_on, surfaces, self.training,
+                                          self.config.gaze_dropout)
+            parts.append(feats.reshape(b * s, -1))
+        return self.net(torch.cat(parts, 1)).view(b, s)

@@ -17,6 +17,7 @@ import numpy as np
 from ..atomic import written
 
 SKELETON_TOPIC = "/mocap/skeleton"
+GAZE_TOPIC = "/mocap/gaze"
 
 
 class BagError(ValueError):
@@ -42,7 +43,9 @@ def record_bag(session, scene, out: str | Path, start_s: float = 0.0, duration_s
     Stamps are the recording times (t0 + frame / 120 s); /mocap/skeleton carries the moving and
     the fixed scale joints, one /mocap/objects/<name>_<id>/pose per object of the scene, at
     ``objects_hz`` (default 30 Hz: the poses of resting objects barely change, and at the full
-    120 Hz they would take most of the bag's size).
+    120 Hz they would take most of the bag's size), and, when the session has eye gaze,
+    /mocap/gaze (``geometry_msgs/Vector3Stamped``, the unit direction in world) with every
+    skeleton sample.
     """
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer as McapWriter
@@ -64,6 +67,13 @@ def record_bag(session, scene, out: str | Path, start_s: float = 0.0, duration_s
     Pose = ts.types["geometry_msgs/msg/Pose"]
     Point = ts.types["geometry_msgs/msg/Point"]
     Quaternion = ts.types["geometry_msgs/msg/Quaternion"]
+    Vector3Stamped = ts.types["geometry_msgs/msg/Vector3Stamped"]
+    Vector3 = ts.types["geometry_msgs/msg/Vector3"]
+    gaze = getattr(session, "gaze", None)
+    if isinstance(gaze, dict):
+        gaze_dir, gaze_ok = gaze["direction"], gaze["valid"]
+    elif gaze is not None:
+        gaze_dir, gaze_ok = gaze.direction, np.ones(len(gaze.direction), bool)
     names = list(session.joint_names) + sorted(session.scale)
     scale = np.array([session.scale[k] for k in sorted(session.scale)])
     empty = np.zeros(0)
@@ -75,6 +85,8 @@ def record_bag(session, scene, out: str | Path, start_s: float = 0.0, duration_s
             objs = {o.body_name: writer.add_connection(f"/mocap/objects/{o.topic_name}/pose",
                                                        PoseStamped.__msgtype__, typestore=ts)
                     for o in scene.objects if o.body_name in session.objects}
+            gaze_conn = (writer.add_connection(GAZE_TOPIC, Vector3Stamped.__msgtype__, typestore=ts)
+                         if gaze is not None else None)
             for f in tqdm(range(a, b), desc="record", unit="frame", disable=not progress):
                 t = t0 + f / fps
                 stamp_ns = int(round(t * 1e9))
@@ -82,6 +94,11 @@ def record_bag(session, scene, out: str | Path, start_s: float = 0.0, duration_s
                 msg = JointState(header=Header(stamp=_stamp(ts, t), frame_id=""), name=names,
                                  position=np.concatenate([session.q[f], scale]), velocity=empty, effort=empty)
                 writer.write(skel, stamp_ns, ts.serialize_cdr(msg, JointState.__msgtype__))
+                if gaze_conn is not None and gaze_ok[f]:
+                    d = gaze_dir[f]
+                    writer.write(gaze_conn, stamp_ns, ts.serialize_cdr(
+                        Vector3Stamped(header=header, vector=Vector3(x=d[0], y=d[1], z=d[2])),
+                        Vector3Stamped.__msgtype__))
                 for name, conn in (objs.items() if (f - a) % every == 0 else ()):
                     p = session.objects[name][f]
                     pose = PoseStamped(header=header, pose=Pose(position=Point(x=p[0], y=p[1], z=p[2]),

@@ -75,7 +75,7 @@ GAZE_FACTS = ("eyes on the next object ~0.6 s, at times ~1 s, before manipulatio
               "(Bowman et al. 2009)")
 
 
-def gaze_leads(session, events, tolerance_deg: float = 5.0) -> list[dict]:
+def gaze_leads(session, events, tolerance_deg: float = 10.0) -> list[dict]:
     """For each grasp and placement: how long before it the gaze first landed on its landmark
     (the object where it is grasped, where it is put down), after the previous event, within
     ``tolerance_deg``; and how long after the previous event that was."""
@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     print("  carry duration:", _percentiles([v for s in stats for v in s["carry_s"]], "s"))
     leads = [g for s in stats for g in s["gaze"]]
     if leads:
-        print("\neye gaze (first within 5 degrees of the landmark, after the previous grasp or placement):")
+        print("\neye gaze (first within 10 degrees of the landmark, after the previous grasp or placement):")
         for kind in ("grasp", "place"):
             mine = [g for g in leads if g["kind"] == kind]
             landed = [g["lead_s"] for g in mine if g["lead_s"] is not None]

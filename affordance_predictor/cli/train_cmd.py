@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-TARGETS = ("place", "grasp", "motion", "contact", "stance")
+TARGETS = ("place", "grasp", "motion", "contact", "stance", "heads")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", choices=TARGETS,
                    help="which models to train (motion: the VRED model, then the time-to-contact and the "
-                        "stance models; contact, stance: only that one)")
+                        "stance models; contact, stance: only that one; heads: only the surface and object "
+                        "heads, which read the eye gaze when the dataset has it)")
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
     p.add_argument("--variants", nargs="+", default=None,
@@ -41,6 +42,11 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
                               args.resume, surface_epochs=args.epochs)
+    elif args.what == "heads":
+        from ..affordance.pipeline import train_heads
+
+        timings = train_heads(args.data, args.out, args.variants or ("surface", "object"), seed, args.device,
+                              args.resume, epochs=args.epochs)
     elif args.what == "grasp":
         from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
 

@@ -49,6 +49,17 @@ def window_times(newest: float, steps: int = HISTORY, dt: float = STEP_S) -> np.
     return newest - dt * np.arange(steps - 1, -1, -1)
 
 
+def gaze_inputs(gaze: np.ndarray | None, gaze_on: np.ndarray | None, batch: int) -> dict[str, torch.Tensor]:
+    """Gaze windows (B, 20, 3) of unit world directions and their presence (B,) -> the models'
+    ``gaze`` (B, 10, 3), at the steps ``select_history`` keeps, and ``gaze_on`` (B,); without
+    gaze, zeros (the models then ignore it)."""
+    if gaze is None:
+        return {"gaze": torch.zeros(batch, HISTORY // STRIDE, 3), "gaze_on": torch.zeros(batch)}
+    g = torch.as_tensor(np.asarray(gaze, np.float32))[:, STRIDE - 1::STRIDE].contiguous()
+    on = torch.ones(batch) if gaze_on is None else torch.as_tensor(np.asarray(gaze_on, np.float32))
+    return {"gaze": g, "gaze_on": on}
+
+
 def one_hot_types(type_index, n_types: int) -> torch.Tensor:
     return F.one_hot(torch.as_tensor(np.asarray(type_index), dtype=torch.int64), n_types).float()
 
@@ -102,7 +113,8 @@ def place_inputs(rows: Mapping[str, np.ndarray], scene: Scene) -> dict[str, torc
     """Stacked ``place_row`` arrays (B, ...) -> the tensors of ``PlaceMDN`` and ``SurfaceScorer``."""
     surfaces = torch.from_numpy(surface_table(scene))
     idx = torch.as_tensor(np.asarray(rows["surface"]), dtype=torch.int64)
-    return {"hist": place_hist_input(rows["hist"]),
+    return {**gaze_inputs(rows.get("gaze"), rows.get("gaze_on"), len(idx)),
+            "hist": place_hist_input(rows["hist"]),
             "otype": one_hot_types(rows["otype"], len(scene.object_types)),
             "surface": surfaces[idx], "surface_idx": idx,
             "plane": torch.as_tensor(np.asarray(rows["plane"], np.float32)),
@@ -115,10 +127,13 @@ def stack_rows(rows: list[dict]) -> dict[str, np.ndarray]:
 
 
 # ---------------------------------------------------------------------- graspability
-def grasp_inputs(links: np.ndarray, objects: np.ndarray, otype: np.ndarray, n_types: int) -> dict[str, torch.Tensor]:
-    """Windows (B, 20, L, 3), object positions (B, O, 3) and type indices (B, O) -> the
-    tensors of ``GraspNet`` / ``ObjectScorer``: hist (B, 10, 5, 3), objects, otypes (B, O, n)."""
-    return {"hist": select_history(torch.as_tensor(np.asarray(links, np.float32)), carried=False),
+def grasp_inputs(links: np.ndarray, objects: np.ndarray, otype: np.ndarray, n_types: int,
+                 gaze: np.ndarray | None = None, gaze_on: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+    """Windows (B, 20, L, 3), object positions (B, O, 3), type indices (B, O) and optionally
+    gaze windows (B, 20, 3) -> the tensors of ``GraspNet`` / ``ObjectScorer``: hist (B, 10, 5, 3),
+    objects, otypes (B, O, n), gaze (B, 10, 3), gaze_on (B,)."""
+    return {**gaze_inputs(gaze, gaze_on, len(np.asarray(links))),
+            "hist": select_history(torch.as_tensor(np.asarray(links, np.float32)), carried=False),
             "objects": torch.as_tensor(np.asarray(objects, np.float32)),
             "otypes": one_hot_types(otype, n_types)}
 

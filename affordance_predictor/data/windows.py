@@ -50,6 +50,19 @@ class SessionView:
                 out.append(fk(torch.from_numpy(session.q[a:a + 20000])).numpy())
         return cls(session, scene, body, np.concatenate(out) if out else np.zeros((0, len(HISTORY_LINKS), 3)))
 
+    def gaze_window(self, frames: np.ndarray) -> tuple[np.ndarray, float]:
+        """(20, 3) world gaze directions at ``frames`` and 1.0, or zeros and 0.0 when the
+        session has no gaze (or it is not valid at every frame of the window)."""
+        gaze = getattr(self.session, "gaze", None)
+        if gaze is None:
+            return np.zeros((len(frames), 3), np.float32), 0.0
+        # A loaded session holds a dict (``RecordedSession.gaze``), a generated one ``sim.gaze.Gaze``.
+        direction, valid = ((gaze["direction"], gaze["valid"]) if isinstance(gaze, dict)
+                            else (gaze.direction, None))
+        if valid is not None and not valid[frames].all():
+            return np.zeros((len(frames), 3), np.float32), 0.0
+        return direction[frames].astype(np.float32), 1.0
+
     def poses_at(self, frame: int) -> dict[str, np.ndarray]:
         return {name: track[frame] for name, track in self.session.objects.items()}
 
@@ -85,6 +98,7 @@ def place_samples(view: SessionView, times_s=PLACE_TIMES_S) -> list[dict]:
                 "target_uv": uv.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),                      # (20, L, 3)
                 "carried": session.objects[event.obj][frames, :3].astype(np.float32),   # (20, 3)
+                **dict(zip(("gaze", "gaze_on"), view.gaze_window(frames))),
             })
     return samples
 
@@ -120,6 +134,7 @@ def grasp_samples(view: SessionView, times_s=(GRASP_TIME_S,)) -> list[dict]:
                 "wrist_at_grasp": wrist.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),
                 "objects_now": {k: v[:3].astype(np.float32) for k, v in objects.items()},
+                **dict(zip(("gaze", "gaze_on"), view.gaze_window(frames))),
             })
     return samples
 

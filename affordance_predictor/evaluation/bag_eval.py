@@ -26,7 +26,7 @@ from ..data.history import HORIZON, STEP_S  # noqa: E402
 from ..motion.goal import DEFAULTS, GoalConfig  # noqa: E402
 from ..online.cycle import GRASP, PLACE, TORCH_THREADS, GoalBoard, GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
 from ..online.inputs import InputError, nearest_indices as _nearest  # noqa: E402
-from ..online.window import SKELETON_TOPIC, MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
+from ..online.window import GAZE_TOPIC, SKELETON_TOPIC, MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
 from ..scene import fits  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
@@ -127,8 +127,11 @@ class OnlineSuite:
     """The suite's three cycles fed from a bag, exactly as the nodes run them: the place and
     grasp cycles post their goals on a board, and the predictor uses those of older samples."""
 
-    def __init__(self, scene, models: Path, config: GoalConfig = DEFAULTS, body: HumanBody | None = None):
+    def __init__(self, scene, models: Path, config: GoalConfig = DEFAULTS, body: HumanBody | None = None,
+                 use_gaze: bool = True):
         self.scene = scene
+        #: Feed the bag's /mocap/gaze (when it has one) as the nodes take it.
+        self.use_gaze = use_gaze
         self.body = body or HumanBody.from_urdf()
         self.buffers = MocapBuffers(self.body, [o.body_name for o in scene.objects])
         self.place, self.grasp = PlaceCycle(scene, models), GraspCycle(scene, models)
@@ -148,6 +151,10 @@ class OnlineSuite:
         try:
             if topic == SKELETON_TOPIC:
                 return self.buffers.add_skeleton(msg.name, msg.position, st.sec, st.nanosec) is not None
+            if topic == GAZE_TOPIC and self.use_gaze:
+                v = msg.vector
+                self.buffers.add_gaze((v.x, v.y, v.z), stamp_seconds(st.sec, st.nanosec))
+                return False
             name = self._topics.get(topic)
             if name is not None:
                 p, o = msg.pose.position, msg.pose.orientation
@@ -170,7 +177,7 @@ class OnlineSuite:
 
 
 def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, config: GoalConfig = DEFAULTS,
-                 log=print) -> dict:
+                 log=print, use_gaze: bool = True) -> dict:
     """Scores three ways: every ``stride``-th cycle; the cycles 1.5 s before each contact (the
     Table III protocol); and the right wrist at the moment of contact, for every scored cycle
     whose next contact lies within the horizon."""
@@ -180,7 +187,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     body = HumanBody.from_urdf()
     bag = load_bag(path, body, scene)
     body.set_scale({k: v for k, v in bag["scale"].items() if k in body.scale})
-    suite = OnlineSuite(scene, models, config)
+    suite = OnlineSuite(scene, models, config, use_gaze=use_gaze)
     # The rows the nodes do not publish: the network alone, and the oracle's goal.
     reference = PredictorCycle(body, models, config)
     t, q = bag["t"], bag["q"]

@@ -25,6 +25,8 @@ def main(argv=None) -> int:
     p.add_argument("--scene", type=Path, default=None, help="scene file (default: the shipped room)")
     p.add_argument("--out", type=Path, default=Path("out/bag_eval"), help="tables, plots and output bags")
     p.add_argument("--stride", type=int, default=2, help="score every STRIDE-th 50 ms tick (all ticks run)")
+    p.add_argument("--no-gaze", action="store_true",
+                   help="offline: leave the bag's /mocap/gaze out (as for a stream without eye gaze)")
     p.add_argument("--live", action="store_true",
                    help="also replay each bag in lock-step through the running suite and score its answers")
     p.add_argument("--use-running", action="store_true",
@@ -51,7 +53,7 @@ def main(argv=None) -> int:
     try:
         for bag in args.bags:
             offline = evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride,
-                                   config=config)
+                                   config=config, use_gaze=not args.no_gaze)
             if args.live:
                 from ..ros.lockstep import run_live
 

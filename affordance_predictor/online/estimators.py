@@ -14,9 +14,10 @@ import numpy as np
 import torch
 
 from ..affordance.densities import mdn_log_prob
-from ..affordance.place_model import DEFAULT_MODEL_FILE
+from ..affordance.grasp_model import OBJECT_GAZE_FILE
+from ..affordance.place_model import DEFAULT_MODEL_FILE, SURFACE_GAZE_FILE
 from ..body import HumanBody
-from ..data.history import (HISTORY_LINKS, WRIST, grasp_inputs, place_hist_input, place_history, place_inputs,
+from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history, place_inputs,
                             place_surface_row, stack_rows)
 from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres
@@ -71,6 +72,9 @@ class PlaceEstimator:
         self.scene = scene
         self.mdn = load_model(require(models, model_name), "place_mdn")
         self.scorer = load_model(require(models, "place_surface.pt"), "place_surface")
+        #: The surface head for windows with eye gaze, where the models folder has one.
+        self.gaze_scorer = (load_model(models / SURFACE_GAZE_FILE, "place_surface")
+                            if (Path(models) / SURFACE_GAZE_FILE).is_file() else None)
         self.point = point
         self._rows_cache: tuple | None = None
 
@@ -94,10 +98,16 @@ class PlaceEstimator:
         self._rows_cache = None
 
     @torch.no_grad()
-    def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str
-                 ) -> PlaceEstimate:
+    def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str,
+                 gaze: np.ndarray | None = None) -> PlaceEstimate:
+        """The estimate; ``gaze`` (20, 3), the window's eye gaze, when there is a gaze stream."""
         x = self.inputs(links, carried_track, poses, obj)                          # one row per surface
-        probs = torch.softmax(self.scorer(x["hist"][:1], x["otype"][:1], x["surface"]), -1)[0]  # (S,)
+        if gaze is not None and self.gaze_scorer is not None:
+            g = gaze_inputs(gaze[None], None, 1)
+            logits_s = self.gaze_scorer(x["hist"][:1], x["otype"][:1], x["surface"], g["gaze"], g["gaze_on"])
+        else:
+            logits_s = self.scorer(x["hist"][:1], x["otype"][:1], x["surface"])
+        probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
         logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
         comps = []
@@ -137,6 +147,9 @@ class GraspEstimator:
         self.scene = scene
         self.net = load_model(require(models, f"grasp_{head}.pt"), "grasp_net")
         self.scorer = load_model(require(models, "grasp_object.pt"), "grasp_object")
+        #: The object head for windows with eye gaze, where the models folder has one.
+        self.gaze_scorer = (load_model(models / OBJECT_GAZE_FILE, "grasp_object")
+                            if (Path(models) / OBJECT_GAZE_FILE).is_file() else None)
         self.types = scene.object_types
         self.head = head
 
@@ -152,9 +165,16 @@ class GraspEstimator:
         return names, grasp_inputs(np.asarray(links)[None], objs, otype, len(self.types))
 
     @torch.no_grad()
-    def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray]) -> GraspEstimate:
+    def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray], gaze: np.ndarray | None = None
+                 ) -> GraspEstimate:
+        """The estimate; ``gaze`` (20, 3), the window's eye gaze, when there is a gaze stream."""
         names, x = self.inputs(links, poses)
-        weights = torch.softmax(self.scorer(x["hist"], x["objects"], x["otypes"]), -1)[0]
+        if gaze is not None and self.gaze_scorer is not None:
+            g = gaze_inputs(gaze[None], None, 1)
+            logits = self.gaze_scorer(x["hist"], x["objects"], x["otypes"], g["gaze"], g["gaze_on"])
+        else:
+            logits = self.scorer(x["hist"], x["objects"], x["otypes"])
+        weights = torch.softmax(logits, -1)[0]
         objs, otype = x["objects"][0], x["otypes"][0]                                   # (O, 3), (O, n)
         out = self.net(x["hist"].expand(len(names), -1, -1, -1), objs, otype)
         points = objs + type(self.net).point(out)

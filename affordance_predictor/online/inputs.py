@@ -119,6 +119,20 @@ def validate_pose(position, quaternion, stamp: float, last_stamp: float) -> np.n
     return np.array(values[:3] + [v / norm for v in values[3:]])
 
 
+def validate_gaze(direction, stamp: float, last_stamp: float) -> np.ndarray:
+    """-> (3,) unit gaze direction, or InputError (a direction must be finite and of length 1
+    within 5 %, stamped after the previous one)."""
+    values = [float(v) for v in direction]
+    if not all(math.isfinite(v) for v in values):
+        raise InputError("non-finite gaze direction")
+    norm = math.sqrt(sum(v * v for v in values))
+    if abs(norm - 1.0) > 0.05:
+        raise InputError(f"gaze direction has length {norm:.3f}; /mocap/gaze carries a unit vector")
+    if not math.isfinite(stamp) or stamp <= last_stamp:
+        raise InputError(f"stamp {stamp:.6f} s is not after the previous one ({last_stamp:.6f} s)")
+    return np.array([v / norm for v in values])
+
+
 class TimedBuffer:
     """The newest (stamp, value) pairs of one stream, bounded in time and count, with lookup
     of the samples nearest to given times."""

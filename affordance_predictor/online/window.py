@@ -19,9 +19,10 @@ import numpy as np
 
 from ..body import HumanBody
 from ..data.history import HISTORY_LINKS, RATE_HZ, window_times
-from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose
+from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_gaze, validate_pose
 
 SKELETON_TOPIC = "/mocap/skeleton"
+GAZE_TOPIC = "/mocap/gaze"
 #: A sample more than a period before the newest (a looped bag, a reset clock) or more than
 #: ``JUMP_AHEAD_S`` after it is off the timeline. It is refused, unless the samples off the
 #: timeline go on, in order, with no sample on the timeline between them, for ``CONFIRM_S``:
@@ -108,6 +109,8 @@ class Window:
     poses: dict[str, np.ndarray]        # newest pose (7,) of each object seen
     scale: dict[str, float] = field(default_factory=dict)
     _track: Callable[[str, np.ndarray], np.ndarray | None] | None = None
+    #: (20, 3) unit eye-gaze directions at the window's times, None without a gaze stream.
+    gaze: np.ndarray | None = None
 
     def track(self, name: str) -> np.ndarray | None:
         """(20, 7) poses of object ``name`` at the window's times, or None if not covered."""
@@ -124,6 +127,9 @@ class MocapBuffers:
         self.skeleton = TimedBuffer(seconds=3.0)
         self.objects: dict[str, TimedBuffer] = {n: TimedBuffer(seconds=3.0) for n in object_names}
         self.object_last: dict[str, float] = {}
+        #: The optional eye-gaze stream (``add_gaze``).
+        self.gaze = TimedBuffer(seconds=3.0)
+        self.gaze_last = -np.inf
         self.scale: dict[str, float] = {}
         self.kinematics = Kinematics(body)
         self.ticks = TickRule(rate_hz)
@@ -160,6 +166,8 @@ class MocapBuffers:
         self.skeleton = TimedBuffer(seconds=self.skeleton.keep_s)
         self.objects = {n: TimedBuffer(seconds=b.keep_s) for n, b in self.objects.items()}
         self.object_last.clear()
+        self.gaze = TimedBuffer(seconds=self.gaze.keep_s)
+        self.gaze_last = -np.inf
         self.ticks = TickRule(self._rate_hz)
         self.trigger = None
         self.kinematics.clear()
@@ -194,6 +202,12 @@ class MocapBuffers:
         self.object_last[name] = stamp
         self.objects[name].add(stamp, pose)
 
+    def add_gaze(self, direction, stamp: float) -> None:
+        """Validate and buffer one eye-gaze direction (unit vector, world)."""
+        value = validate_gaze(direction, stamp, self.gaze_last)
+        self.gaze_last = stamp
+        self.gaze.add(stamp, value)
+
     def window(self, trigger: tuple[int, float] | None = None) -> Window | None:
         """The window ending at the last sample that started a cycle (or at ``trigger``, an
         earlier one: (tick, stamp)), from what had arrived up to that sample (so a sample
@@ -214,8 +228,10 @@ class MocapBuffers:
             pose = buf.newest_until(newest)
             if pose is not None:
                 poses[name] = pose
+        gaze = self.gaze.at(times, until=newest)
         return Window(newest, tick, q, self.kinematics.links(q, key=newest), times, poses, dict(self.scale),
-                      lambda name, t: self._object_track(name, t, newest))
+                      lambda name, t: self._object_track(name, t, newest),
+                      None if gaze is None else np.asarray(gaze, dtype=float))
 
     def _object_track(self, name: str, times: np.ndarray, until: float) -> np.ndarray | None:
         buf = self.objects.get(name)

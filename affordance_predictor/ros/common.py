@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
@@ -388,7 +388,8 @@ class AffordanceNode(MocapNode):
             s_to_stamp(window.stamp, header.stamp)
             self.publish_estimate(out.estimate, header)
         self.end_cycle()
-        self.report_cycle(out.level, out.message, {}, window.stamp,
+        self.report_cycle(out.level, out.message, {"eye gaze": "in the window" if window.gaze is not None else
+                                                   "none (no /mocap/gaze, or it stopped)"}, window.stamp,
                           {"latency of cycles with an estimate ms": self.counters.last_latency_ms}
                           if out.estimate is not None else None)
 
@@ -414,6 +415,8 @@ class MocapInputs:
         names = len(body.joint_names) + len(body.scale_joint_names)
         self.max_skeleton_bytes = 256 + names * (8 + 4 + 4 + MAX_JOINT_NAME_BYTES)
         node.create_subscription(JointState, "mocap/skeleton", self._on_raw_skeleton, qos, raw=True)
+        # Optional: the eye gaze (unit direction in frame_id, stamped like the skeleton).
+        node.create_subscription(Vector3Stamped, "mocap/gaze", self._on_gaze, qos)
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
             node.create_subscription(PoseStamped, topic[1:],
@@ -458,6 +461,20 @@ class MocapInputs:
             self.node.get_logger().warn(f"rejected /mocap/skeleton message: {exc}", throttle_duration_sec=2.0)
             return
         self.last_arrival = time.monotonic()
+
+    def _on_gaze(self, msg: Vector3Stamped) -> None:
+        frame = msg.header.frame_id
+        if frame and frame != self.frame_id:
+            self.counters.reject("/mocap/gaze")
+            self.node.get_logger().warn(f"rejected /mocap/gaze message: frame {frame[:40]!r} is not {self.frame_id!r} "
+                                        "(the frame_id parameter)", throttle_duration_sec=2.0)
+            return
+        v = msg.vector
+        try:
+            self.buffers.add_gaze((v.x, v.y, v.z), stamp_to_s(msg.header.stamp))
+        except InputError as exc:
+            self.counters.reject("/mocap/gaze")
+            self.node.get_logger().warn(f"rejected /mocap/gaze message: {exc}", throttle_duration_sec=2.0)
 
     def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
         p, o = msg.pose.position, msg.pose.orientation

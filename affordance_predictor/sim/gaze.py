@@ -8,6 +8,8 @@
 * While walking, fixations alternate between the path about two steps ahead and the goal
   (Patla & Vickers 2003); in the last 0.6–1.0 s before the contact the eyes stay on the target
   (Land, Mennie & Rusted 1999; Land & Hayhoe 2001).
+* A landmark hidden behind the board above it (a low shelf level seen from standing height) is
+  looked at where it can be seen: the front edge of its level, in front of it.
 * Saccades take about 40 ms; fixations jitter by a fraction of a degree, and the tracker adds
   noise of about half a degree.
 
@@ -87,6 +89,33 @@ def _perturb(d: np.ndarray, noise: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
+def _visible(scene: Scene, surface, eyes: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Fixation points (N, 3) on ``surface``, moved to the front edge of the surface (in front
+    of them, towards the eyes) where a surface above hides them from the eyes (N, 3)."""
+    blocked = np.zeros(len(points), bool)
+    for other in scene.surfaces:
+        if other is surface or other.height <= surface.height:
+            continue
+        span = points[:, 2] - eyes[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = (other.height - eyes[:, 2]) / span
+        cross = eyes + np.clip(np.nan_to_num(f), 0, 1)[:, None] * (points - eyes)
+        uv = other.to_surface(cross[:, :2])
+        half = np.asarray(other.size) / 2
+        blocked |= (f > 0) & (f < 1) & (np.abs(uv) <= half).all(1)
+    if not blocked.any():
+        return points
+    out = points.copy()
+    half = np.asarray(surface.size) / 2
+    uv_p = surface.to_surface(points[blocked, :2])
+    uv_e = surface.to_surface(eyes[blocked, :2])
+    outside = np.abs(uv_e) > half
+    uv = np.where(outside, np.sign(uv_e) * (half - 0.01), uv_p)
+    out[blocked, :2] = surface.to_world(uv)[:, :2]
+    out[blocked, 2] = surface.height
+    return out
+
+
 def _within_eye_range(d: np.ndarray, head: np.ndarray, limit: float = EYE_RANGE_RAD) -> np.ndarray:
     """Directions (T, 3) turned back to at most ``limit`` from the head's forward axis, towards
     where they point."""
@@ -151,6 +180,10 @@ def simulate_gaze(scene: Scene, body: HumanBody, q: np.ndarray, actions: list[di
         start = stop
     if start < n:
         target[start:] = target[start - 1] if start > 0 else target[start:]
+    for i, action in enumerate(acts):
+        frames = np.nonzero(landmark == i)[0]
+        if len(frames):
+            target[frames] = _visible(scene, scene.surface(action["surface"]), eyes[frames], target[frames])
     direction = target - eyes
     direction /= np.clip(np.linalg.norm(direction, axis=-1, keepdims=True), 1e-6, None)
     direction = _within_eye_range(direction, head)
@@ -177,7 +210,7 @@ def eye_in_head_deg(gaze: Gaze) -> np.ndarray:
     return np.degrees(np.arccos(cos))
 
 
-def gaze_lead_s(gaze: Gaze, actions: list[dict], origin_of_landmark, tolerance_deg: float = 5.0) -> list[dict]:
+def gaze_lead_s(gaze: Gaze, actions: list[dict], origin_of_landmark, tolerance_deg: float = 10.0) -> list[dict]:
     """For each contact: how long before it the gaze first landed on its landmark (within
     ``tolerance_deg``, after the previous contact), and how long after the previous contact
     the gaze left for it. ``origin_of_landmark(action)`` gives the landmark point."""

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 59991666432
-    message_count: 25200
+    message_count: 32400
     path: p4_table_and_shelves.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000060000000000
-  message_count: 25200
+  message_count: 32400
   relative_file_paths:
   - p4_table_and_shelves.mcap
   ros_distro: rosbags
@@ -107,4 +107,12 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
         RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
+  - message_count: 7200
+    topic_metadata:
+      name: /mocap/gaze
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/Vector3Stamped
+      type_description_hash: 
+        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
   version: 9
