@@ -67,14 +67,18 @@ def test_shipped_bags(bag):
     size = sum(f.stat().st_size for f in bag.iterdir())
     assert size <= 10e6, f"{bag.name} is {size / 1e6:.1f} MB"
     tracks: dict[str, list] = {}
-    n_skel = 0
+    n_skel, gaze = 0, []
     for topic, _, msg in read_bag_messages(bag):
         if topic == "/mocap/skeleton":
             n_skel += 1
+        elif topic == "/mocap/gaze":
+            gaze.append((msg.vector.x, msg.vector.y, msg.vector.z))
         else:
             p = msg.pose.position
             tracks.setdefault(topic, []).append((p.x, p.y, p.z))
     assert n_skel >= 50 * 120
+    # The eye gaze comes with every skeleton sample, as unit vectors.
+    assert len(gaze) == n_skel and np.allclose(np.linalg.norm(np.array(gaze), axis=1), 1.0)
     moved = [t for t, xyz in tracks.items() if np.ptp(np.array(xyz), axis=0).max() > 0.3]
     assert len(moved) >= 3, "the bag should hold several grasps and placements"
 
