@@ -34,7 +34,7 @@ def history_dim(steps: int, points: int) -> int:
 
 # ---------------------------------------------------------------------- eye gaze
 #: A gaze ray counts as landing on a surface this far outside its edges (m).
-GAZE_HIT_MARGIN_M = 0.05
+GAZE_HIT_MARGIN_M = 0.01
 
 
 def gaze_dim(steps: int) -> int:

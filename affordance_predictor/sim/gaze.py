@@ -110,7 +110,7 @@ def _visible(scene: Scene, surface, eyes: np.ndarray, points: np.ndarray) -> np.
     uv_p = surface.to_surface(points[blocked, :2])
     uv_e = surface.to_surface(eyes[blocked, :2])
     outside = np.abs(uv_e) > half
-    uv = np.where(outside, np.sign(uv_e) * (half - 0.01), uv_p)
+    uv = np.where(outside, np.sign(uv_e) * (half - 0.02), uv_p)
     out[blocked, :2] = surface.to_world(uv)[:, :2]
     out[blocked, 2] = surface.height
     return out
