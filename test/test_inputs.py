@@ -61,8 +61,9 @@ def test_place_inputs_are_the_training_tensors(recorded):
         keys = ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others")
         _assert_same({k: v[i:i + 1] for k, v in train.items()}, row, keys)
         # The gaze the training tensors hold is the window's, as the estimator is handed it.
-        g = gaze_inputs(view.gaze_window(frames)[0][None], None, 1)
-        _assert_same({k: v[i:i + 1] for k, v in train.items()}, g, ("gaze", "gaze_on"))
+        gaze, eyes, _ = view.gaze_window(s["frame"])
+        g = gaze_inputs(gaze[None], eyes[None], None, 1)
+        _assert_same({k: v[i:i + 1] for k, v in train.items()}, g, ("gaze", "gaze_eyes", "gaze_on"))
         # The next tick with the other objects where they were: the kept surface tensors.
         again = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                  view.poses_at(s["frame"]), s["object"])
@@ -85,8 +86,10 @@ def test_grasp_inputs_are_the_training_tensors(recorded):
         assert names == [o.body_name for o in scene.objects]
         _assert_same({"hist": train["hist"][i:i + 1], "objects": train["objects"][i:i + 1],
                       "otypes": train["otypes"][i:i + 1]}, online, ("hist", "objects", "otypes"))
-        g = gaze_inputs(view.gaze_window(frames)[0][None], None, 1)
-        _assert_same({"gaze": train["gaze"][i:i + 1], "gaze_on": train["gaze_on"][i:i + 1]}, g, ("gaze", "gaze_on"))
+        gaze, eyes, _ = view.gaze_window(s["frame"])
+        g = gaze_inputs(gaze[None], eyes[None], None, 1)
+        _assert_same({k: train[k][i:i + 1] for k in ("gaze", "gaze_eyes", "gaze_on")}, g,
+                     ("gaze", "gaze_eyes", "gaze_on"))
 
 
 def test_contact_and_stance_inputs_are_the_training_tensors(recorded):
@@ -118,7 +121,7 @@ def test_the_nodes_window_from_a_bag_is_the_recorded_window(recorded, tmp_path):
     record_bag(session, scene, tmp_path / "bag", start_s=0.0, duration_s=6.0, progress=False)
     suite = OnlineSuite(scene, weights_dir())
     t0 = None
-    checked = 0
+    checked = gazed = 0
     for topic, _, msg in lockstep_order(read_bag_messages(tmp_path / "bag")):
         if t0 is None:
             t0 = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -133,8 +136,13 @@ def test_the_nodes_window_from_a_bag_is_the_recorded_window(recorded, tmp_path):
             continue                   # (the nodes start 0.05 s earlier, the tolerance of their lookup)
         np.testing.assert_array_equal(window.q, session.q[frames])
         np.testing.assert_allclose(window.links, view.links[frames], atol=1e-6, rtol=0)
-        # /mocap/gaze comes with every skeleton sample: the window's gaze is the recorded one.
-        np.testing.assert_allclose(window.gaze, session.gaze.direction[frames], atol=1e-12, rtol=0)
+        # /mocap/gaze comes with every skeleton sample: the window's gaze (2 s) is the recorded
+        # one, from its eyes (as far as the bag goes back).
+        gaze, eyes, on = view.gaze_window(frame)
+        if on:
+            np.testing.assert_allclose(window.gaze, gaze, atol=1e-6, rtol=0)
+            np.testing.assert_allclose(window.gaze_eyes, eyes, atol=1e-6, rtol=0)
+            gazed += 1
         # The bag holds the objects at 30 Hz (every 4th frame): the newest pose is that of the
         # last such frame, a track's samples the nearest ones that had arrived.
         for name, pose in window.poses.items():
@@ -145,4 +153,4 @@ def test_the_nodes_window_from_a_bag_is_the_recorded_window(recorded, tmp_path):
             assert any(np.array_equal(track[j, :3], session.objects[name][g, :3])
                        for g in range(max(fr - 3, 0), fr + 3) if g % 4 == 0), (name, fr)
         checked += 1
-    assert checked >= 80
+    assert checked >= 80 and gazed >= 40

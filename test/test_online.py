@@ -146,12 +146,13 @@ def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones()
     eyes = links[-1, 3]
     level = scene.surfaces[1]
     direction = level.to_world(np.zeros(2)) - eyes
-    gaze = np.repeat((direction / np.linalg.norm(direction))[None], len(links), 0)
-    looked = place.estimate(links, track, poses, obj, gaze)
+    gaze = np.repeat((direction / np.linalg.norm(direction))[None], 40, 0)     # 2 s of gaze
+    eyes_track = np.repeat(eyes[None], 40, 0)
+    looked = place.estimate(links, track, poses, obj, gaze, eyes_track)
     assert not np.allclose(plain.surface_probs, looked.surface_probs)
     assert np.array_equal(plain.surface_probs, place.estimate(links, track, poses, obj, None).surface_probs)
     assert abs(looked.surface_probs.sum() - 1) < 1e-5
-    g_plain, g_looked = grasp.estimate(links, poses), grasp.estimate(links, poses, gaze)
+    g_plain, g_looked = grasp.estimate(links, poses), grasp.estimate(links, poses, gaze, eyes_track)
     assert not np.allclose(g_plain.weights, g_looked.weights) and abs(g_looked.weights.sum() - 1) < 1e-5
 
 
@@ -165,15 +166,25 @@ def test_the_gaze_stream_is_validated_and_windowed():
     for k in range(150):                                      # 1.25 s of skeleton at 120 Hz
         t = t0 + k / 120.0
         buffers.add_skeleton(body.joint_names, q, int(t), int(round((t % 1) * 1e9)))
-    assert buffers.window() is not None and buffers.window().gaze is None       # no gaze stream: none
-    for k in range(150):
-        buffers.add_gaze((0.0, 0.6, -0.8), t0 + k / 120.0)
+        buffers.add_gaze((0.0, 0.6, -0.8), t)
+    # The gaze models read 2 s of gaze: not yet.
+    assert buffers.window() is not None and buffers.window().gaze is None
+    for k in range(150, 300):                                 # 2.5 s in all
+        t = t0 + k / 120.0
+        buffers.add_skeleton(body.joint_names, q, int(t), int(round((t % 1) * 1e9)))
+        buffers.add_gaze((0.0, 0.6, -0.8), t)
     win = buffers.window()
-    assert win.gaze.shape == (20, 3) and np.allclose(win.gaze, [0.0, 0.6, -0.8])
+    assert win.gaze.shape == (40, 3) and np.allclose(win.gaze, [0.0, 0.6, -0.8])
+    assert np.allclose(win.gaze_eyes, body.positions(q[None], ["eyes"])[0, 0])
     for bad, match in (((0.0, 0.0, 2.0), "length"), ((float("nan"), 0.0, 1.0), "non-finite")):
         with pytest.raises(InputError, match=match):
             buffers.add_gaze(bad, t0 + 2.0)
     with pytest.raises(InputError, match="not after"):
         buffers.add_gaze((1.0, 0.0, 0.0), t0)
+    # Without new gaze the window has none (the stream stopped).
+    for k in range(300, 320):
+        t = t0 + k / 120.0
+        buffers.add_skeleton(body.joint_names, q, int(t), int(round((t % 1) * 1e9)))
+    assert buffers.window().gaze is None
     buffers.reset()
     assert len(buffers.gaze.stamps) == 0

@@ -20,7 +20,7 @@ from ..data.history import HISTORY_LINKS, MAX_OTHERS, others_table, place_row, s
 from ..data.windows import PLACE_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
 
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
 
 
@@ -50,7 +50,7 @@ class Arrays:
 def _place_arrays(view: SessionView) -> dict[str, list]:
     scene = view.scene
     out: dict[str, list] = {k: [] for k in ("hist", "otype", "surface", "target", "plane", "others", "radius",
-                                            "tte", "person", "event", "object", "gaze", "gaze_on")}
+                                            "tte", "person", "event", "object", "gaze", "gaze_eyes", "gaze_on")}
     names = [o.body_name for o in scene.objects]
     for s in place_samples(view):
         # The model's inputs, built as the online cycle builds them (``data.history.place_row``).
@@ -62,8 +62,8 @@ def _place_arrays(view: SessionView) -> dict[str, list]:
         out["person"].append(s["person"])
         out["event"].append(s["event_frame"])
         out["object"].append(names.index(s["object"]))
-        out["gaze"].append(s["gaze"])
-        out["gaze_on"].append(s["gaze_on"])
+        for k in ("gaze", "gaze_eyes", "gaze_on"):
+            out[k].append(s[k])
     return out
 
 
@@ -73,7 +73,8 @@ def _grasp_arrays(view: SessionView) -> dict[str, list]:
     names = [o.body_name for o in scene.objects]
     obj_types = np.array([types.index(o.type) for o in scene.objects])
     out: dict[str, list] = {k: [] for k in ("hist", "target_object", "objects", "object_surface", "wrist",
-                                            "object_pos", "otype", "tte", "person", "event", "gaze", "gaze_on")}
+                                            "object_pos", "otype", "tte", "person", "event", "gaze", "gaze_eyes",
+                                            "gaze_on")}
     for s in grasp_samples(view, GRASP_TIMES_S):
         objs = np.stack([s["objects_now"][n] for n in names])                         # (O, 3)
         surf = np.array([(lambda sf: -1 if sf is None else sf.index)(scene.surface_of(p, z_tol=0.05))
@@ -88,8 +89,8 @@ def _grasp_arrays(view: SessionView) -> dict[str, list]:
         out["tte"].append(s["tte_s"])
         out["person"].append(s["person"])
         out["event"].append(s["event_frame"])
-        out["gaze"].append(s["gaze"])
-        out["gaze_on"].append(s["gaze_on"])
+        for k in ("gaze", "gaze_eyes", "gaze_on"):
+            out[k].append(s[k])
     return out
 
 

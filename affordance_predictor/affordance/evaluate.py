@@ -121,8 +121,8 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
             with_gaze = None
             if (models / SURFACE_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
                 gazer = load_model(models / SURFACE_GAZE_FILE)
-                with_gaze = torch.softmax(gazer(test["hist"], test["otype"], surfaces, test["gaze"], test["gaze_on"]),
-                                          -1)
+                with_gaze = torch.softmax(gazer(test["hist"], test["otype"], surfaces, test["gaze"], test["gaze_on"],
+                                                test["gaze_eyes"]), -1)
         prob = torch.softmax(logits, -1)
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
@@ -263,7 +263,7 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
             if (models / OBJECT_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
                 gazer = load_model(models / OBJECT_GAZE_FILE)
                 with_gaze = torch.softmax(gazer(test["hist"], test["objects"], test["otypes"], test["gaze"],
-                                                test["gaze_on"]), -1)
+                                                test["gaze_on"], test["gaze_eyes"]), -1)
         correct = prob.argmax(-1) == test["target_object"]
         t, acc = _by_tte(correct, test["tte"])
         _, confidence = _by_tte(prob.max(-1).values, test["tte"])

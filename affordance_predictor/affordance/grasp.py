@@ -18,7 +18,7 @@ WRIST = 4                      # index of the right wrist in the selected histor
 def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
     # The model inputs, built as online (``data.history.grasp_inputs``).
     x = grasp_inputs(arrays["hist"], arrays["objects"], arrays["otype"], len(scene.object_types),
-                     arrays.data.get("gaze"), arrays.data.get("gaze_on"))
+                     arrays.data.get("gaze"), arrays.data.get("gaze_eyes"), arrays.data.get("gaze_on"))
     target = torch.from_numpy(arrays["target_object"])
     rows = torch.arange(len(target))
     objects, otypes = x["objects"], x["otypes"]                                     # (B, O, 3), (B, O, n)
@@ -32,7 +32,7 @@ def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
         "target_object": target,
         "object_surface": torch.from_numpy(arrays["object_surface"])[rows, target],
         "tte": torch.from_numpy(arrays["tte"]),
-        "gaze": x["gaze"], "gaze_on": x["gaze_on"],
+        "gaze": x["gaze"], "gaze_eyes": x["gaze_eyes"], "gaze_on": x["gaze_on"],
     }
 
 
@@ -49,7 +49,8 @@ def grasp_loss(model: GraspNet, batch: dict):
 
 
 def object_loss(model: ObjectScorer, batch: dict):
-    logits = model(batch["hist"], batch["objects"], batch["otypes"], batch.get("gaze"), batch.get("gaze_on"))
+    logits = model(batch["hist"], batch["objects"], batch["otypes"], batch.get("gaze"), batch.get("gaze_on"),
+                   batch.get("gaze_eyes"))
     loss = F.cross_entropy(logits, batch["target_object"])
     return loss, {"ce": float(loss.detach())}
 

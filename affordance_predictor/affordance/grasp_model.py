@@ -20,7 +20,6 @@ HEADS = ("gaussian", "vmf")
 #: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
 #: serves those without).
 OBJECT_GAZE_FILE = "grasp_object_gaze.pt"
-EYES = 2                       # index of the eyes in the selected history points
 
 
 @dataclass
@@ -82,6 +81,9 @@ class ObjectConfig:
     gaze: bool = False
     #: Share of training windows whose gaze is hidden (so one model serves both cases).
     gaze_dropout: float = 0.2
+    #: Steps of gaze history it reads, the newest of the 20 it is given (1 s: the 2 s the
+    #: surface head reads gave 90.1 % instead of 92.1 % on the held-out people, 1 s before).
+    gaze_steps: int = 10
 
 
 class ObjectScorer(nn.Module):
@@ -90,24 +92,28 @@ class ObjectScorer(nn.Module):
     def __init__(self, config: ObjectConfig):
         super().__init__()
         self.config = config
-        extra = gaze_dim(config.steps) if config.gaze else 0
+        extra = gaze_dim(config.gaze_steps) if config.gaze else 0
         self.net = nn.Sequential(
             nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1 + extra, config.hidden), nn.ReLU(),
             nn.Dropout(config.dropout), nn.Linear(config.hidden, config.hidden), nn.ReLU(),
             nn.Linear(config.hidden, 1))
 
     def forward(self, hist_world: torch.Tensor, objects: torch.Tensor, otype_onehot: torch.Tensor,
-                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None) -> torch.Tensor:
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
+                gaze_eyes: torch.Tensor | None = None) -> torch.Tensor:
         """hist_world (B, T, P, 3), objects (B, O, 3), otype (B, O, n), and with ``config.gaze``
-        the gaze (B, T, 3) and its presence (B,) (None: no gaze) -> logits (B, O)."""
+        the gaze (B, G, 3), its presence (B,) and the eyes at the same times (B, G, 3) (None: no
+        gaze) -> logits (B, O)."""
         b, o = objects.shape[:2]
         hist = hist_world[:, None].expand(b, o, *hist_world.shape[1:]).reshape(b * o, *hist_world.shape[1:])
         pos = objects.reshape(b * o, 3)
         parts = [history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
         if self.config.gaze:
             if gaze is None:
-                gaze, gaze_on = torch.zeros(b, hist_world.shape[1], 3), torch.zeros(b)
-            feats = object_gaze_features(hist_world[:, :, EYES], gaze, gaze_on, objects, self.training,
+                gaze = gaze_eyes = torch.zeros(b, self.config.gaze_steps, 3)
+                gaze_on = torch.zeros(b)
+            k = self.config.gaze_steps
+            feats = object_gaze_features(gaze_eyes[:, -k:], gaze[:, -k:], gaze_on, objects, self.training,
                                          self.config.gaze_dropout)
             parts.append(feats.reshape(b * o, -1))
         return self.net(torch.cat(parts, 1)).view(b, o)

@@ -90,7 +90,8 @@ def ae_loss(model: MapAutoencoder, batch: dict):
 
 def surface_loss_fn(surfaces: torch.Tensor):
     def loss_fn(model: SurfaceScorer, batch: dict):
-        logits = model(batch["hist"], batch["otype"], surfaces, batch.get("gaze"), batch.get("gaze_on"))
+        logits = model(batch["hist"], batch["otype"], surfaces, batch.get("gaze"), batch.get("gaze_on"),
+                       batch.get("gaze_eyes"))
         loss = F.cross_entropy(logits, batch["surface_idx"])
         return loss, {"ce": float(loss.detach())}
     return loss_fn

@@ -202,6 +202,8 @@ class SurfaceConfig:
     gaze: bool = False
     #: Share of training windows whose gaze is hidden (so one model serves both cases).
     gaze_dropout: float = 0.2
+    #: Steps of gaze history it reads (``data.history.GAZE_HISTORY`` // ``STRIDE``).
+    gaze_steps: int = 20
 
 
 HEAD, EYES, WRIST, CARRIED = 1, 2, 4, 5       # indices in the selected history points
@@ -230,14 +232,16 @@ class SurfaceScorer(nn.Module):
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        extra = gaze_dim(config.steps) if config.gaze else 0
+        extra = gaze_dim(config.gaze_steps) if config.gaze else 0
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
                          config.hidden, config.hidden, 1], config.dropout)
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
-                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None) -> torch.Tensor:
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
+                gaze_eyes: torch.Tensor | None = None) -> torch.Tensor:
         """hist_world (B, T, P, 3), otype (B, n), surfaces (S, 7), and with ``config.gaze`` the
-        gaze (B, T, 3) and its presence (B,) (None: no gaze) -> logits (B, S)."""
+        gaze (B, G, 3), its presence (B,) and the eyes at the same times (B, G, 3) (None: no
+        gaze) -> logits (B, S)."""
         b, s = hist_world.shape[0], surfaces.shape[0]
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
         surf = surfaces[None].expand(b, s, 7).reshape(b * s, 7)
@@ -246,8 +250,10 @@ class SurfaceScorer(nn.Module):
                  surface_cues(local, surf)]
         if self.config.gaze:
             if gaze is None:
-                gaze, gaze_on = torch.zeros(b, hist_world.shape[1], 3), torch.zeros(b)
-            feats = surface_gaze_features(hist_world[:, :, EYES], gaze, gaze_on, surfaces, self.training,
+                gaze = gaze_eyes = torch.zeros(b, self.config.gaze_steps, 3)
+                gaze_on = torch.zeros(b)
+            k = self.config.gaze_steps
+            feats = surface_gaze_features(gaze_eyes[:, -k:], gaze[:, -k:], gaze_on, surfaces, self.training,
                                           self.config.gaze_dropout)
             parts.append(feats.reshape(b * s, -1))
         return self.net(torch.cat(parts, 1)).view(b, s)

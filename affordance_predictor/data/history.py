@@ -36,6 +36,9 @@ CARRIED = len(HISTORY_LINKS)
 POINTS = (0, 2, 3, 5, WRIST)
 STRIDE = 2
 MAX_OTHERS = 12               # objects on one surface the placeability model sees
+#: Steps of eye-gaze history (2 s at 20 Hz): the gaze lands on a landmark well before the
+#: contact and may be on the path at the moment, so the gaze models look further back.
+GAZE_HISTORY = 40
 
 
 def select_history(hist: torch.Tensor, carried: bool) -> torch.Tensor:
@@ -49,15 +52,20 @@ def window_times(newest: float, steps: int = HISTORY, dt: float = STEP_S) -> np.
     return newest - dt * np.arange(steps - 1, -1, -1)
 
 
-def gaze_inputs(gaze: np.ndarray | None, gaze_on: np.ndarray | None, batch: int) -> dict[str, torch.Tensor]:
-    """Gaze windows (B, 20, 3) of unit world directions and their presence (B,) -> the models'
-    ``gaze`` (B, 10, 3), at the steps ``select_history`` keeps, and ``gaze_on`` (B,); without
-    gaze, zeros (the models then ignore it)."""
+def gaze_inputs(gaze: np.ndarray | None, eyes: np.ndarray | None, gaze_on: np.ndarray | None, batch: int
+                ) -> dict[str, torch.Tensor]:
+    """Gaze windows (B, 40, 3) of unit world directions, the eyes at the same times (B, 40, 3)
+    and their presence (B,) -> the models' ``gaze`` and ``gaze_eyes`` (B, 20, 3), every
+    ``STRIDE``-th step ending at the newest, and ``gaze_on`` (B,); without gaze, zeros (the
+    models then ignore it)."""
+    steps = GAZE_HISTORY // STRIDE
     if gaze is None:
-        return {"gaze": torch.zeros(batch, HISTORY // STRIDE, 3), "gaze_on": torch.zeros(batch)}
+        return {"gaze": torch.zeros(batch, steps, 3), "gaze_eyes": torch.zeros(batch, steps, 3),
+                "gaze_on": torch.zeros(batch)}
     g = torch.as_tensor(np.asarray(gaze, np.float32))[:, STRIDE - 1::STRIDE].contiguous()
+    e = torch.as_tensor(np.asarray(eyes, np.float32))[:, STRIDE - 1::STRIDE].contiguous()
     on = torch.ones(batch) if gaze_on is None else torch.as_tensor(np.asarray(gaze_on, np.float32))
-    return {"gaze": g, "gaze_on": on}
+    return {"gaze": g, "gaze_eyes": e, "gaze_on": on}
 
 
 def one_hot_types(type_index, n_types: int) -> torch.Tensor:
@@ -113,7 +121,7 @@ def place_inputs(rows: Mapping[str, np.ndarray], scene: Scene) -> dict[str, torc
     """Stacked ``place_row`` arrays (B, ...) -> the tensors of ``PlaceMDN`` and ``SurfaceScorer``."""
     surfaces = torch.from_numpy(surface_table(scene))
     idx = torch.as_tensor(np.asarray(rows["surface"]), dtype=torch.int64)
-    return {**gaze_inputs(rows.get("gaze"), rows.get("gaze_on"), len(idx)),
+    return {**gaze_inputs(rows.get("gaze"), rows.get("gaze_eyes"), rows.get("gaze_on"), len(idx)),
             "hist": place_hist_input(rows["hist"]),
             "otype": one_hot_types(rows["otype"], len(scene.object_types)),
             "surface": surfaces[idx], "surface_idx": idx,
@@ -128,11 +136,12 @@ def stack_rows(rows: list[dict]) -> dict[str, np.ndarray]:
 
 # ---------------------------------------------------------------------- graspability
 def grasp_inputs(links: np.ndarray, objects: np.ndarray, otype: np.ndarray, n_types: int,
-                 gaze: np.ndarray | None = None, gaze_on: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None,
+                 gaze_on: np.ndarray | None = None) -> dict[str, torch.Tensor]:
     """Windows (B, 20, L, 3), object positions (B, O, 3), type indices (B, O) and optionally
-    gaze windows (B, 20, 3) -> the tensors of ``GraspNet`` / ``ObjectScorer``: hist (B, 10, 5, 3),
-    objects, otypes (B, O, n), gaze (B, 10, 3), gaze_on (B,)."""
-    return {**gaze_inputs(gaze, gaze_on, len(np.asarray(links))),
+    gaze windows (``gaze_inputs``) -> the tensors of ``GraspNet`` / ``ObjectScorer``: hist
+    (B, 10, 5, 3), objects, otypes (B, O, n), gaze, gaze_eyes, gaze_on."""
+    return {**gaze_inputs(gaze, gaze_eyes, gaze_on, len(np.asarray(links))),
             "hist": select_history(torch.as_tensor(np.asarray(links, np.float32)), carried=False),
             "objects": torch.as_tensor(np.asarray(objects, np.float32)),
             "otypes": one_hot_types(otype, n_types)}

@@ -15,7 +15,7 @@ import torch
 from ..body import HumanBody, TorchFK
 from ..scene import Scene
 from .events import Event, events_from_segments
-from .history import HISTORY, HISTORY_LINKS, MOCAP_HZ, STEP, WRIST
+from .history import GAZE_HISTORY, HISTORY, HISTORY_LINKS, MOCAP_HZ, STEP, WRIST
 from .mogaze import DatasetError, RecordedSession
 
 PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.125), 3))   # 4 s ... 0.5 s before placing
@@ -50,18 +50,22 @@ class SessionView:
                 out.append(fk(torch.from_numpy(session.q[a:a + 20000])).numpy())
         return cls(session, scene, body, np.concatenate(out) if out else np.zeros((0, len(HISTORY_LINKS), 3)))
 
-    def gaze_window(self, frames: np.ndarray) -> tuple[np.ndarray, float]:
-        """(20, 3) world gaze directions at ``frames`` and 1.0, or zeros and 0.0 when the
-        session has no gaze (or it is not valid at every frame of the window)."""
+    def gaze_window(self, end_frame: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """The eye gaze of the ``GAZE_HISTORY`` steps ending at ``end_frame``: world directions
+        (40, 3), the eyes at the same frames (40, 3) and 1.0; zeros and 0.0 when the session has
+        no gaze, or it is not valid at every step, or the session is not that long yet."""
+        frames = end_frame - STEP * np.arange(GAZE_HISTORY - 1, -1, -1)
+        none = np.zeros((GAZE_HISTORY, 3), np.float32)
         gaze = getattr(self.session, "gaze", None)
-        if gaze is None:
-            return np.zeros((len(frames), 3), np.float32), 0.0
+        if gaze is None or frames[0] < 0:
+            return none, none, 0.0
         # A loaded session holds a dict (``RecordedSession.gaze``), a generated one ``sim.gaze.Gaze``.
         direction, valid = ((gaze["direction"], gaze["valid"]) if isinstance(gaze, dict)
                             else (gaze.direction, None))
         if valid is not None and not valid[frames].all():
-            return np.zeros((len(frames), 3), np.float32), 0.0
-        return direction[frames].astype(np.float32), 1.0
+            return none, none, 0.0
+        eyes = self.links[frames, HISTORY_LINKS.index("eyes")]
+        return direction[frames].astype(np.float32), eyes.astype(np.float32), 1.0
 
     def poses_at(self, frame: int) -> dict[str, np.ndarray]:
         return {name: track[frame] for name, track in self.session.objects.items()}
@@ -98,7 +102,7 @@ def place_samples(view: SessionView, times_s=PLACE_TIMES_S) -> list[dict]:
                 "target_uv": uv.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),                      # (20, L, 3)
                 "carried": session.objects[event.obj][frames, :3].astype(np.float32),   # (20, 3)
-                **dict(zip(("gaze", "gaze_on"), view.gaze_window(frames))),
+                **dict(zip(("gaze", "gaze_eyes", "gaze_on"), view.gaze_window(end))),
             })
     return samples
 
@@ -134,7 +138,7 @@ def grasp_samples(view: SessionView, times_s=(GRASP_TIME_S,)) -> list[dict]:
                 "wrist_at_grasp": wrist.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),
                 "objects_now": {k: v[:3].astype(np.float32) for k, v in objects.items()},
-                **dict(zip(("gaze", "gaze_on"), view.gaze_window(frames))),
+                **dict(zip(("gaze", "gaze_eyes", "gaze_on"), view.gaze_window(end))),
             })
     return samples
 

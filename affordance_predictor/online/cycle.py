@@ -78,7 +78,7 @@ class PlaceCycle:
         track = window.track(obj)
         if track is None:
             return AffordanceOutput(1, f"no pose history for {obj}", obj)
-        est = self.estimator.estimate(window.links, track, window.poses, obj, window.gaze)
+        est = self.estimator.estimate(window.links, track, window.poses, obj, window.gaze, window.gaze_eyes)
         surface = self.scene.surfaces[est.surface]
         return AffordanceOutput(0, f"carrying {obj}: most likely {surface.name} "
                                    f"(p={est.surface_probs[est.surface]:.2f})", obj, est,
@@ -100,7 +100,7 @@ class GraspCycle:
         held = carried_object(self.scene, window.poses, window.links[-1, WRIST])
         if held is not None:
             return AffordanceOutput(0, "hand busy: no grasp to predict", held)
-        est = self.estimator.estimate(window.links, window.poses, window.gaze)
+        est = self.estimator.estimate(window.links, window.poses, window.gaze, window.gaze_eyes)
         best = int(est.weights.argmax())
         return AffordanceOutput(0, f"next grasp most likely {est.objects[best]} (p={est.weights[best]:.2f})", None,
                                 est, Goal(GRASP, est.goal, window.stamp))

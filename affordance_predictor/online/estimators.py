@@ -99,12 +99,14 @@ class PlaceEstimator:
 
     @torch.no_grad()
     def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str,
-                 gaze: np.ndarray | None = None) -> PlaceEstimate:
-        """The estimate; ``gaze`` (20, 3), the window's eye gaze, when there is a gaze stream."""
+                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> PlaceEstimate:
+        """The estimate; ``gaze`` and ``gaze_eyes`` (40, 3), the window's eye gaze, when there is
+        a gaze stream."""
         x = self.inputs(links, carried_track, poses, obj)                          # one row per surface
         if gaze is not None and self.gaze_scorer is not None:
-            g = gaze_inputs(gaze[None], None, 1)
-            logits_s = self.gaze_scorer(x["hist"][:1], x["otype"][:1], x["surface"], g["gaze"], g["gaze_on"])
+            g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
+            logits_s = self.gaze_scorer(x["hist"][:1], x["otype"][:1], x["surface"], g["gaze"], g["gaze_on"],
+                                        g["gaze_eyes"])
         else:
             logits_s = self.scorer(x["hist"][:1], x["otype"][:1], x["surface"])
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
@@ -165,13 +167,14 @@ class GraspEstimator:
         return names, grasp_inputs(np.asarray(links)[None], objs, otype, len(self.types))
 
     @torch.no_grad()
-    def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray], gaze: np.ndarray | None = None
-                 ) -> GraspEstimate:
-        """The estimate; ``gaze`` (20, 3), the window's eye gaze, when there is a gaze stream."""
+    def estimate(self, links: np.ndarray, poses: dict[str, np.ndarray], gaze: np.ndarray | None = None,
+                 gaze_eyes: np.ndarray | None = None) -> GraspEstimate:
+        """The estimate; ``gaze`` and ``gaze_eyes`` (40, 3), the window's eye gaze, when there is
+        a gaze stream."""
         names, x = self.inputs(links, poses)
         if gaze is not None and self.gaze_scorer is not None:
-            g = gaze_inputs(gaze[None], None, 1)
-            logits = self.gaze_scorer(x["hist"], x["objects"], x["otypes"], g["gaze"], g["gaze_on"])
+            g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
+            logits = self.gaze_scorer(x["hist"], x["objects"], x["otypes"], g["gaze"], g["gaze_on"], g["gaze_eyes"])
         else:
             logits = self.scorer(x["hist"], x["objects"], x["otypes"])
         weights = torch.softmax(logits, -1)[0]

@@ -18,7 +18,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from ..body import HumanBody
-from ..data.history import HISTORY_LINKS, RATE_HZ, window_times
+from ..data.history import GAZE_HISTORY, HISTORY_LINKS, RATE_HZ, window_times
 from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_gaze, validate_pose
 
 SKELETON_TOPIC = "/mocap/skeleton"
@@ -72,6 +72,7 @@ class Kinematics:
     def __init__(self, body: HumanBody):
         self.body = body
         self._cache: tuple[float, np.ndarray] | None = None
+        self._eyes: tuple[float, np.ndarray] | None = None
         # Nodes of one process share this object from several threads; Pinocchio's data is not
         # thread-safe.
         self._lock = threading.Lock()
@@ -79,12 +80,22 @@ class Kinematics:
     def set_scale(self, scale: dict[str, float]) -> None:
         with self._lock:
             if apply_scale(self.body, scale):
-                self._cache = None
+                self._cache = self._eyes = None
 
     def clear(self) -> None:
         """Forget the last computation (a new timeline)."""
         with self._lock:
-            self._cache = None
+            self._cache = self._eyes = None
+
+    def eyes(self, q: np.ndarray, key: float | None = None) -> np.ndarray:
+        """(T, 66) -> (T, 3) positions of the eyes (the gaze's origin); cached by ``key`` too."""
+        with self._lock:
+            if key is not None and self._eyes is not None and self._eyes[0] == key:
+                return self._eyes[1]
+            out = self.body.positions(q, ["eyes"])[:, 0]
+            if key is not None:
+                self._eyes = (key, out)
+            return out
 
     def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
         """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
@@ -109,8 +120,10 @@ class Window:
     poses: dict[str, np.ndarray]        # newest pose (7,) of each object seen
     scale: dict[str, float] = field(default_factory=dict)
     _track: Callable[[str, np.ndarray], np.ndarray | None] | None = None
-    #: (20, 3) unit eye-gaze directions at the window's times, None without a gaze stream.
+    #: (40, 3) unit eye-gaze directions over the last 2 s (``GAZE_HISTORY`` steps at 20 Hz), and
+    #: the eyes at the same times; None without a gaze stream (or not 2 s of it yet).
     gaze: np.ndarray | None = None
+    gaze_eyes: np.ndarray | None = None
 
     def track(self, name: str) -> np.ndarray | None:
         """(20, 7) poses of object ``name`` at the window's times, or None if not covered."""
@@ -228,10 +241,13 @@ class MocapBuffers:
             pose = buf.newest_until(newest)
             if pose is not None:
                 poses[name] = pose
-        gaze = self.gaze.at(times, until=newest)
+        gaze_times = window_times(newest, GAZE_HISTORY)
+        gaze = self.gaze.at(gaze_times, until=newest)
+        gaze_q = self.skeleton.at(gaze_times, until=newest) if gaze is not None else None
+        eyes = None if gaze_q is None else self.kinematics.eyes(gaze_q, key=newest)
         return Window(newest, tick, q, self.kinematics.links(q, key=newest), times, poses, dict(self.scale),
                       lambda name, t: self._object_track(name, t, newest),
-                      None if gaze is None else np.asarray(gaze, dtype=float))
+                      None if eyes is None else np.asarray(gaze, dtype=float), eyes)
 
     def _object_track(self, name: str, times: np.ndarray, until: float) -> np.ndarray | None:
         buf = self.objects.get(name)
