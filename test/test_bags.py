@@ -159,7 +159,8 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
         time.sleep(1.0)
         exe = os.path.join(os.path.dirname(sys.executable), "replay")
         proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--ros-args", "-r",
-                               "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True, timeout=120)
+                               "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
+                              timeout=120)
         assert proc.returncode == 0, proc.stderr
         time.sleep(0.5)
         executor.shutdown()

@@ -47,7 +47,8 @@ def test_every_link_is_prefixed_and_every_segment_has_a_visual():
     # A bone (cylinder) for every segment with a child: the upper arm runs to the elbow.
     upper_arm = [v for v in links["person1_rShoulder"].findall("visual") if v.find("geometry")[0].tag == "cylinder"]
     offset = np.array([body.scale[f"rElbowTrans{a}"] for a in "XYZ"])
-    assert len(upper_arm) == 1 and abs(float(upper_arm[0].find("geometry")[0].get("length")) - np.linalg.norm(offset)) < 1e-6
+    length = float(upper_arm[0].find("geometry")[0].get("length"))
+    assert len(upper_arm) == 1 and abs(length - np.linalg.norm(offset)) < 1e-6
     # Joints keep the names the skeleton and the prediction carry; end frames are fixed.
     joints = {j.get("name"): j.get("type") for j in root.iter("joint")}
     assert set(body.joint_names) <= set(joints) and joints["person1_rHand_fixed"] == "fixed"

@@ -57,7 +57,8 @@ class Probe(Node):
                            ("/predicted_motion/links", PointCloud2), ("/affordance/place/markers", MarkerArray)):
             self.create_subscription(typ, topic, lambda m, t=topic: self._store(t, m), RELIABLE_QOS)
         # Latched, as a viewer subscribes to a robot description.
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(String, "/human_description", lambda m: self._store("/human_description", m), latched)
 
     def _store(self, topic, msg):

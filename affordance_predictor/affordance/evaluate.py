@@ -154,8 +154,9 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
             f"piece of furniture: {acc_piece[i1]:.3f}; expected calibration error {ece:.3f}")
         if with_gaze is not None:
             i05 = int(np.argmin(np.abs(t - 0.5)))
+            ece_g = calibration_error(with_gaze, test["surface_idx"])
             log(f"with gaze: surface accuracy {acc_g[i1]:.3f} at 1.0 s, {acc_g[i05]:.3f} at 0.5 s; piece of furniture "
-                f"{piece_g[i1]:.3f} at 1.0 s; expected calibration error {calibration_error(with_gaze, test['surface_idx']):.3f}")
+                f"{piece_g[i1]:.3f} at 1.0 s; expected calibration error {ece_g:.3f}")
         fig, ax = plt.subplots(figsize=(5.5, 3.5), constrained_layout=True)
         ax.plot(t, acc, marker="o", ms=3, label="surface (level)")
         ax.plot(t, acc_piece, marker="o", ms=3, label="piece of furniture")

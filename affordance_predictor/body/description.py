@@ -82,7 +82,8 @@ def _structure(body: HumanBody) -> tuple[list[_Joint], list[_Fixed]]:
     for j in range(1, model.njoints):
         # The joint's own link: the body frame right after its joint frame.
         link = next(f.name for f in frames if f.type == pin.FrameType.BODY and f.parentJoint == j
-                    and frames[f.parentFrame].type == pin.FrameType.JOINT and frames[f.parentFrame].name == model.names[j])
+                    and frames[f.parentFrame].type == pin.FrameType.JOINT
+                    and frames[f.parentFrame].name == model.names[j])
         kind, axis = _axis(model.joints[j])
         iq = model.joints[j].idx_q
         joints.append(_Joint(model.names[j], int(model.parents[j]), kind, axis, model.jointPlacements[j], link,

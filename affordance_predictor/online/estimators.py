@@ -17,8 +17,8 @@ from ..affordance.densities import mdn_log_prob
 from ..affordance.grasp_model import OBJECT_GAZE_FILE
 from ..affordance.place_model import DEFAULT_MODEL_FILE, SURFACE_GAZE_FILE
 from ..body import HumanBody
-from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history, place_inputs,
-                            place_surface_row, stack_rows)
+from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history,
+                            place_inputs, place_surface_row, stack_rows)
 from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres
 

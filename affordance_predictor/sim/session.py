@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from typing import TYPE_CHECKING
+
 from ..body import HumanBody, TorchFK
 from ..scene import Scene, fits
 from ..scene.layout import pose_at
@@ -25,6 +27,9 @@ from .profiles import minimum_jerk, skewed_minimum_jerk
 from .reach import ReachSolver
 from .rotations import wrap_angle, yaw_quaternion
 from .tasks import initial_layout, next_move, stand_spot
+
+if TYPE_CHECKING:
+    from .gaze import Gaze
 
 # Where the wrist ends relative to an object at a grasp: (extra horizontal distance beyond the
 # footprint radius, height above the object's base), metres.
