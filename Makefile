@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf data weights evaluate
+.PHONY: demo test venv bench clean urdf data data-extra weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,10 +35,15 @@ data: $(STAMP)
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit.
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance
-weights: data
+# Eight more generated people (seed 1) for the gaze heads only: none of them is a test person.
+data-extra: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 8
+
+weights: data data-extra
 	$(BIN)/affordance-predictor train grasp --data data/default --out models
 	$(BIN)/affordance-predictor train place --data data/default --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
+	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
 

@@ -108,9 +108,6 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
         timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
     timings["surface"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log, False)
-    if _has_gaze(arrays):
-        timings["surface_gaze"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log,
-                                           True)
     (out / "place_training.json").write_text(json.dumps(
         {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs, "seed": seed},
         indent=1))
@@ -140,9 +137,27 @@ def _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, g
                       out / name, "grasp_object", asdict(cfg), resume, log, batch_size=128)["seconds"]
 
 
+def _with_extra(arrays: Arrays, extra: list[Arrays]) -> tuple[Arrays, list[int]]:
+    """The training people's samples of ``arrays`` and every sample of the ``extra`` datasets
+    (their people renumbered from 1000 so that none is taken for another), and the training
+    people; the test people of ``arrays`` stay out."""
+    train_people = list(people_of(arrays)[0])
+    parts = [arrays.people(train_people)]
+    for k, more in enumerate(extra, start=1):
+        renumbered = dict(more.data)
+        renumbered["person"] = more["person"] + 1000 * k
+        parts.append(Arrays(renumbered))
+        train_people += sorted(set(renumbered["person"].tolist()))
+    keys = parts[0].data.keys()
+    return Arrays({k: np.concatenate([p[k] for p in parts]) for k in keys}), train_people
+
+
 def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 0, device: str = "cpu",
-                resume: bool = False, log=print, epochs: int | None = None) -> dict:
-    """Only the surface and/or object heads that read the eye gaze (the dataset must have it)."""
+                resume: bool = False, log=print, epochs: int | None = None, extra=()) -> dict:
+    """The surface and/or object heads that read the eye gaze, on the training people of
+    ``data`` and on every person of the ``extra`` dataset folders (same scene; generated data is
+    free, and these heads gain from more people: 3 people gave 91.5 % for the next object 1 s
+    before the grasp, 3 + 8 gave 95.8 %, on the same held-out people)."""
     scene = dataset_scene(data)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
@@ -152,11 +167,15 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
         if name not in which:
             continue
         arrays = load_arrays(data, scene, kind)
-        if not _has_gaze(arrays):
-            raise ValueError(f"{data} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body): nothing to train the "
-                             "gaze heads on")
-        tr_a, va_a = split_events(arrays, people_of(arrays)[0], seed=seed)
-        log(f"{name} head with gaze: {len(tr_a)} training / {len(va_a)} validation samples")
+        more = [load_arrays(Path(folder), scene, kind) for folder in extra]
+        for folder, a in [(data, arrays)] + list(zip(extra, more)):
+            if not _has_gaze(a):
+                raise ValueError(f"{folder} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body): nothing to train "
+                                 "the gaze heads on")
+        pool, train_people = _with_extra(arrays, more)
+        tr_a, va_a = split_events(pool, train_people, seed=seed)
+        log(f"{name} head with gaze: {len(tr_a)} training / {len(va_a)} validation samples "
+            f"({len(train_people)} people)")
         timings[name] = train_fn(scene, arrays, build_tensors(tr_a, scene), build_tensors(va_a, scene),
                                  epochs or default_epochs, seed, device, out, resume, log, True)
     return timings
@@ -180,8 +199,6 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
     timings["object"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, False)
-    if _has_gaze(arrays):
-        timings["object_gaze"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, True)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 

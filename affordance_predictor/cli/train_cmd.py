@@ -25,6 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
+    p.add_argument("--extra-data", type=Path, nargs="+", default=(),
+                   help="heads: more dataset folders (same scene) whose people all train the gaze heads")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         from ..affordance.pipeline import train_heads
 
         timings = train_heads(args.data, args.out, args.variants or ("surface", "object"), seed, args.device,
-                              args.resume, epochs=args.epochs)
+                              args.resume, epochs=args.epochs, extra=args.extra_data)
     elif args.what == "grasp":
         from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
 
