@@ -37,13 +37,17 @@ from affordance_predictor.sim.person import sample_people  # noqa: E402
 from affordance_predictor.sim.session import simulate_session  # noqa: E402
 
 T0 = 1000.0
+VIEW_TOPICS = ("/predicted_motion/markers", "/predicted_motion/links", "/affordance/place/markers",
+               "/affordance/place/heatmap")
 sys.setswitchinterval(0.0002)   # the probe's publisher and its executor thread share the lock
 
 
 class Probe(Node):
     """Publishes mocap like a driver and records everything the suite publishes."""
 
-    def __init__(self, scene, context):
+    def __init__(self, scene, context, views: bool = True):
+        """``views``: also take the viewer topics (markers, links), which cost the predictor and
+        this process a few ms a cycle; off where only the predictions are counted."""
         super().__init__("probe", context=context)
         self.skel = self.create_publisher(JointState, "/mocap/skeleton", SENSOR_QOS)
         self.poses = {o.body_name: self.create_publisher(PoseStamped, f"/mocap/objects/{o.topic_name}/pose",
@@ -55,7 +59,8 @@ class Probe(Node):
                            ("/affordance/place/heatmap", OccupancyGrid), ("/affordance/grasp/density", PointCloud2),
                            ("/affordance/grasp/goal", PointStamped), ("/diagnostics", DiagnosticArray),
                            ("/predicted_motion/links", PointCloud2), ("/affordance/place/markers", MarkerArray)):
-            self.create_subscription(typ, topic, lambda m, t=topic: self._store(t, m), RELIABLE_QOS)
+            if views or topic not in VIEW_TOPICS:
+                self.create_subscription(typ, topic, lambda m, t=topic: self._store(t, m), RELIABLE_QOS)
         # Latched, as a viewer subscribes to a robot description.
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -445,7 +450,7 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        probe = Probe(scene, context)
+        probe = Probe(scene, context, views=False)
         executor = MultiThreadedExecutor(num_threads=2, context=context)
         executor.add_node(probe)
         threading.Thread(target=executor.spin, daemon=True).start()

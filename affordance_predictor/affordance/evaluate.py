@@ -119,10 +119,12 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         with torch.no_grad():
             logits = scorer(test["hist"], test["otype"], surfaces)
             with_gaze = None
-            if (models / SURFACE_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
+            if (models / SURFACE_GAZE_FILE).is_file() and bool(test["gaze_on"].any()):
                 gazer = load_model(models / SURFACE_GAZE_FILE)
                 with_gaze = torch.softmax(gazer(test["hist"], test["otype"], surfaces, test["gaze"], test["gaze_on"],
                                                 test["gaze_eyes"]), -1)
+                # As the nodes: a window without (2 s of) gaze is scored by the head without it.
+                with_gaze = torch.where(test["gaze_on"][:, None] > 0, with_gaze, torch.softmax(logits, -1))
         prob = torch.softmax(logits, -1)
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
@@ -261,10 +263,12 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
         with torch.no_grad():
             prob = torch.softmax(scorer(test["hist"], test["objects"], test["otypes"]), -1)
             with_gaze = None
-            if (models / OBJECT_GAZE_FILE).is_file() and bool(test["gaze_on"].all()):
+            if (models / OBJECT_GAZE_FILE).is_file() and bool(test["gaze_on"].any()):
                 gazer = load_model(models / OBJECT_GAZE_FILE)
                 with_gaze = torch.softmax(gazer(test["hist"], test["objects"], test["otypes"], test["gaze"],
                                                 test["gaze_on"], test["gaze_eyes"]), -1)
+                # As the nodes: a window without (2 s of) gaze is scored by the head without it.
+                with_gaze = torch.where(test["gaze_on"][:, None] > 0, with_gaze, prob)
         correct = prob.argmax(-1) == test["target_object"]
         t, acc = _by_tte(correct, test["tte"])
         _, confidence = _by_tte(prob.max(-1).values, test["tte"])
