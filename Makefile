@@ -33,11 +33,12 @@ data: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/default --seed 0
 
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
-# target makes a different VRED (seed 3); every other shipped model comes out bit for bit.
+# target makes a different VRED (seed 3); every other shipped model comes out bit for bit (the two
+# gaze heads are seeded too, but were not re-made here to check that).
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance
-# Eight more generated people (seed 1) for the gaze heads only: none of them is a test person.
+# Twenty more generated people (seed 1) for the gaze heads only: none of them is a test person.
 data-extra: $(STAMP)
-	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 8
+	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
 weights: data data-extra
 	$(BIN)/affordance-predictor train grasp --data data/default --out models

@@ -157,7 +157,7 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
     """The surface and/or object heads that read the eye gaze, on the training people of
     ``data`` and on every person of the ``extra`` dataset folders (same scene; generated data is
     free, and these heads gain from more people: 3 people gave 91.5 % for the next object 1 s
-    before the grasp, 3 + 8 gave 95.8 %, on the same held-out people)."""
+    before the grasp, 3 + 8 gave 95.8 %, 3 + 20 gave 96.9 %, on the same held-out people)."""
     scene = dataset_scene(data)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
