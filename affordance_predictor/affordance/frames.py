@@ -42,6 +42,16 @@ def gaze_dim(steps: int) -> int:
     return 2 * steps + 1
 
 
+def newest_gaze(gaze: torch.Tensor | None, eyes: torch.Tensor | None, gaze_on: torch.Tensor | None, batch: int,
+                steps: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The newest ``steps`` of a gaze window (B, G, 3), of the eyes at the same times, and the
+    presence (B,); without gaze (``gaze`` None) zeros, which the features read as absent."""
+    if gaze is None:
+        zeros = torch.zeros(batch, steps, 3)
+        return zeros, zeros, torch.zeros(batch)
+    return gaze[:, -steps:], eyes[:, -steps:], gaze_on
+
+
 def _gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.Tensor:
     """Presence (B,), with whole gaze windows dropped at random while training, so that one set
     of weights serves streams with and without gaze."""

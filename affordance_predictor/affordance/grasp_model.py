@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .frames import gaze_dim, history_dim, history_features, object_gaze_features
+from .frames import gaze_dim, history_dim, history_features, newest_gaze, object_gaze_features
 
 HEADS = ("gaussian", "vmf")
 #: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
@@ -109,11 +109,7 @@ class ObjectScorer(nn.Module):
         pos = objects.reshape(b * o, 3)
         parts = [history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
         if self.config.gaze:
-            if gaze is None:
-                gaze = gaze_eyes = torch.zeros(b, self.config.gaze_steps, 3)
-                gaze_on = torch.zeros(b)
-            k = self.config.gaze_steps
-            feats = object_gaze_features(gaze_eyes[:, -k:], gaze[:, -k:], gaze_on, objects, self.training,
-                                         self.config.gaze_dropout)
+            gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
+            feats = object_gaze_features(gaze_eyes, gaze, gaze_on, objects, self.training, self.config.gaze_dropout)
             parts.append(feats.reshape(b * o, -1))
         return self.net(torch.cat(parts, 1)).view(b, o)

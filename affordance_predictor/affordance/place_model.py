@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .frames import gaze_dim, history_dim, history_features, surface_descriptor, surface_gaze_features, to_surface_frame
+from .frames import (gaze_dim, history_dim, history_features, newest_gaze, surface_descriptor, surface_gaze_features,
+                     to_surface_frame)
 
 PLANE_KINDS = ("none", "conv", "transfer")
 
@@ -249,11 +250,7 @@ class SurfaceScorer(nn.Module):
         parts = [history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
                  surface_cues(local, surf)]
         if self.config.gaze:
-            if gaze is None:
-                gaze = gaze_eyes = torch.zeros(b, self.config.gaze_steps, 3)
-                gaze_on = torch.zeros(b)
-            k = self.config.gaze_steps
-            feats = surface_gaze_features(gaze_eyes[:, -k:], gaze[:, -k:], gaze_on, surfaces, self.training,
-                                          self.config.gaze_dropout)
+            gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
+            feats = surface_gaze_features(gaze_eyes, gaze, gaze_on, surfaces, self.training, self.config.gaze_dropout)
             parts.append(feats.reshape(b * s, -1))
         return self.net(torch.cat(parts, 1)).view(b, s)

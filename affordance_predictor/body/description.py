@@ -98,29 +98,42 @@ def _structure(body: HumanBody) -> tuple[list[_Joint], list[_Fixed]]:
     return joints, fixed
 
 
-def _segment_ends(joints: list[_Joint]) -> set[int]:
-    """Joints whose link is a segment's: no child joint sits at the same point (the rotation
-    chain of a ball joint ends there)."""
+def _segments(joints: list[_Joint]) -> tuple[set[int], dict[int, int]]:
+    """The joints whose link is a segment's (no child joint sits at the same point: the rotation
+    chain of a ball joint ends there), and for every joint the segment-end joint whose link
+    carries its point (down its co-located chain)."""
     same_point = {jt.parent for jt in joints if np.linalg.norm(jt.origin.translation) < _EPS}
-    return {i + 1 for i in range(len(joints)) if i + 1 not in same_point}
-
-
-def _segment_of(joints: list[_Joint], j: int) -> int:
-    """The segment-end joint whose link carries joint ``j``'s point (up the co-located chain)."""
-    ends = _segment_ends(joints)
-    children = {}
+    ends = {i for i in range(1, len(joints) + 1) if i not in same_point}
+    children: dict[int, list[int]] = {}
     for i, jt in enumerate(joints, start=1):
         children.setdefault(jt.parent, []).append(i)
-    k = j
-    while k not in ends:
-        k = next(c for c in children[k] if np.linalg.norm(joints[c - 1].origin.translation) < _EPS)
-    return k
+    segment_of = {}
+    for j in range(1, len(joints) + 1):
+        k = j
+        while k not in ends:
+            k = next(c for c in children[k] if np.linalg.norm(joints[c - 1].origin.translation) < _EPS)
+        segment_of[j] = k
+    return ends, segment_of
+
+
+def _bones(joints: list[_Joint], fixed: list[_Fixed], segment_of: dict[int, int]) -> list[tuple[int, str, np.ndarray]]:
+    """Every bone as (segment-end joint it leaves, the link it ends at, its offset in that
+    segment's frame): to each child segment and to each end frame."""
+    out = []
+    for j, jt in enumerate(joints, start=1):
+        if np.linalg.norm(jt.origin.translation) > _EPS and jt.parent > 0:
+            out.append((segment_of[jt.parent], joints[segment_of[j] - 1].link, np.asarray(jt.origin.translation)))
+    for f in fixed:
+        if np.linalg.norm(f.origin.translation) > _EPS:
+            out.append((segment_of[f.joint], f.link, np.asarray(f.origin.translation)))
+    return out
 
 
 def view_links(body: HumanBody) -> list[tuple[str, float]]:
     """(link, radius) of every segment and end frame, in model order."""
     joints, fixed = _structure(body)
-    out = [(joints[j - 1].link, radius_of(joints[j - 1].link)) for j in sorted(_segment_ends(joints))
+    ends, _ = _segments(joints)
+    out = [(joints[j - 1].link, radius_of(joints[j - 1].link)) for j in sorted(ends)
            if joints[j - 1].kind == "revolute"]
     out += [(f.link, radius_of(f.link)) for f in fixed if np.linalg.norm(f.origin.translation) > _EPS]
     return out
@@ -129,18 +142,13 @@ def view_links(body: HumanBody) -> list[tuple[str, float]]:
 def bones(body: HumanBody) -> list[tuple[int, int]]:
     """Index pairs into ``view_links`` (parent segment, child segment or end frame)."""
     joints, fixed = _structure(body)
-    names = [n for n, _ in view_links(body)]
-    index = {n: i for i, n in enumerate(names)}
+    index = {n: i for i, (n, _) in enumerate(view_links(body))}
+    _, segment_of = _segments(joints)
     pairs = []
-    for j, jt in enumerate(joints, start=1):
-        if np.linalg.norm(jt.origin.translation) > _EPS and jt.parent > 0:
-            a, b = joints[_segment_of(joints, jt.parent) - 1].link, joints[_segment_of(joints, j) - 1].link
-            if a in index and b in index:
-                pairs.append((index[a], index[b]))
-    for f in fixed:
-        a = joints[_segment_of(joints, f.joint) - 1].link
-        if f.link in index and a in index:
-            pairs.append((index[a], index[f.link]))
+    for seg, link, _ in _bones(joints, fixed, segment_of):
+        a = joints[seg - 1].link
+        if a in index and link in index:
+            pairs.append((index[a], index[link]))
     return pairs
 
 
@@ -161,14 +169,10 @@ def _towards(v: np.ndarray) -> str:
 def description_urdf(body: HumanBody, prefix: str = DEFAULT_PREFIX, name: str = "human") -> str:
     """The URDF of ``body`` at its current segment lengths (see the module docstring)."""
     joints, fixed = _structure(body)
-    ends = _segment_ends(joints)
+    ends, segment_of = _segments(joints)
     bones_of: dict[int, list[np.ndarray]] = {}
-    for j, jt in enumerate(joints, start=1):
-        if np.linalg.norm(jt.origin.translation) > _EPS and jt.parent > 0:
-            bones_of.setdefault(_segment_of(joints, jt.parent), []).append(np.asarray(jt.origin.translation))
-    for f in fixed:
-        if np.linalg.norm(f.origin.translation) > _EPS:
-            bones_of.setdefault(_segment_of(joints, f.joint), []).append(np.asarray(f.origin.translation))
+    for seg, _, offset in _bones(joints, fixed, segment_of):
+        bones_of.setdefault(seg, []).append(offset)
     root = f"{prefix}root"
     parts = [f'<?xml version="1.0"?>\n<robot name={quoteattr(name)}>\n',
              "  <!-- The tracked person with the measured segment lengths as fixed joint origins. Moving joints keep\n"

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data.gaze import first_fixation
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("dataset", type=Path, help="folder with pN_K_*.hdf5 files")
@@ -88,11 +90,7 @@ def gaze_leads(session, events, tolerance_deg: float = 10.0) -> list[dict]:
             prev = max(prev, e.frame)
             continue
         point = track[min(e.frame + (1 if e.kind == "place" else 0), session.frames - 1), :3]
-        to = point - gaze["origin"][prev:e.frame + 1]
-        to /= np.clip(np.linalg.norm(to, axis=1, keepdims=True), 1e-9, None)
-        cos = (to * gaze["direction"][prev:e.frame + 1]).sum(1)
-        on = np.flatnonzero((cos > np.cos(np.radians(tolerance_deg))) & gaze["valid"][prev:e.frame + 1])
-        first = prev + int(on[0]) if len(on) else None
+        first = first_fixation(gaze["origin"], gaze["direction"], point, prev, e.frame, tolerance_deg, gaze["valid"])
         out.append({"kind": e.kind, "lead_s": None if first is None else (e.frame - first) / session.fps,
                     "after_previous_s": None if first is None or prev == 0 else (first - prev) / session.fps})
         prev = e.frame

@@ -46,3 +46,17 @@ def world_direction(goggles: np.ndarray, vector: np.ndarray, calibration: np.nda
     return d / np.clip(np.linalg.norm(d, axis=-1, keepdims=True), 1e-9, None)
 
 
+
+
+def first_fixation(origin: np.ndarray, direction: np.ndarray, point: np.ndarray, start: int, stop: int,
+                   tolerance_deg: float, valid: np.ndarray | None = None) -> int | None:
+    """The first frame in ``[start, stop]`` at which the gaze (``origin``, unit ``direction``,
+    both (T, 3)) points within ``tolerance_deg`` of ``point``, counting only ``valid`` frames
+    when given; None if it never does."""
+    to = point - origin[start:stop + 1]
+    to = to / np.clip(np.linalg.norm(to, axis=-1, keepdims=True), 1e-9, None)
+    on = (to * direction[start:stop + 1]).sum(-1) > np.cos(np.radians(tolerance_deg))
+    if valid is not None:
+        on &= valid[start:stop + 1]
+    hits = np.flatnonzero(on)
+    return start + int(hits[0]) if len(hits) else None

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body import HumanBody
-from ..data.gaze import GOGGLES, quaternion_to_rotation, rotation_to_quaternion, world_direction  # noqa: F401
+from ..data.gaze import (GOGGLES, first_fixation, quaternion_to_rotation, rotation_to_quaternion,  # noqa: F401
+                         world_direction)
 from ..scene import Scene
 from .paths import FPS
 
@@ -221,15 +222,10 @@ def gaze_lead_s(gaze: Gaze, actions: list[dict], origin_of_landmark, tolerance_d
         prev = int(acts[i - 1]["contact"]) if i else 0
         if contact <= prev or contact >= len(gaze.direction):
             continue
-        point = origin_of_landmark(action)
-        to = point - gaze.origin[prev:contact + 1]
-        to /= np.linalg.norm(to, axis=-1, keepdims=True)
-        ang = np.degrees(np.arccos(np.clip((to * gaze.direction[prev:contact + 1]).sum(-1), -1, 1)))
-        on = np.nonzero(ang < tolerance_deg)[0]
-        if len(on) == 0:
+        first = first_fixation(gaze.origin, gaze.direction, origin_of_landmark(action), prev, contact, tolerance_deg)
+        if first is None:
             out.append({"type": action["type"], "lead_s": None, "shift_after_previous_s": None})
             continue
-        first = prev + int(on[0])
         out.append({"type": action["type"], "lead_s": (contact - first) / FPS,
                     "shift_after_previous_s": (first - prev) / FPS if i else None})
     return out
