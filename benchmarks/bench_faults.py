@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from bench_suite import publisher_command
+from bench_suite import local_env, publisher_command, start_node
 
 
 def hostile_messages(rng, joint_names, now: float):
@@ -81,8 +81,7 @@ def main() -> None:
     parser.add_argument("--suite", action="store_true", help="the one-process suite (no node is killed)")
     args = parser.parse_args()
     sys.setswitchinterval(0.0002)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(100 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    os.environ.update(env)
+    env = local_env(100, 50)
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
@@ -93,12 +92,10 @@ def main() -> None:
     from affordance_predictor.ros.common import RELIABLE_QOS, SENSOR_QOS
     from affordance_predictor.scene import load_scene
 
-    bindir = os.path.dirname(sys.executable)
     exes = ["affordance_suite"] if args.suite else ["place_node", "grasp_node", "predictor_node"]
 
     def start(e):
-        return subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
-                                stderr=open(f"/tmp/bench_faults_{e}.log", "a"))
+        return start_node(e, env, f"/tmp/bench_faults_{e}.log", mode="a")
 
     procs = {e: start(e) for e in exes}
     rclpy.init()

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from bench_suite import publisher_command, rss_mb
+from bench_suite import local_env, publisher_command, rss_mb, start_node
 
 
 def main() -> None:
@@ -30,18 +30,15 @@ def main() -> None:
     parser.add_argument("--separate", action="store_true", help="the three nodes as three processes")
     args = parser.parse_args()
     sys.setswitchinterval(0.0002)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(160 + os.getpid() % 40), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    os.environ.update(env)
+    env = local_env(160, 40)
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
 
     from affordance_predictor.ros.common import RELIABLE_QOS
 
-    bindir = os.path.dirname(sys.executable)
     exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
-    procs = [subprocess.Popen([os.path.join(bindir, e)], env=env, stdout=subprocess.DEVNULL,
-                              stderr=open(f"/tmp/bench_soak_{e}.log", "w")) for e in exes]
+    procs = [start_node(e, env, f"/tmp/bench_soak_{e}.log") for e in exes]
     rclpy.init()
     node = rclpy.create_node("soak_listener")
     received, diags = [], {}

@@ -56,6 +56,21 @@ def publisher_command(seconds: float, objects_every: int = 1, seed: int = 1, ses
     return [sys.executable, "-c", PUBLISHER, str(seconds), str(objects_every), str(seed), str(session_s)]
 
 
+def local_env(domain_base: int, domains: int) -> dict:
+    """The environment with a DDS domain of this run's own (``domain_base`` + pid % ``domains``),
+    kept on this host; set for this process too, before it first uses DDS."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_base + os.getpid() % domains),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    os.environ.update(env)
+    return env
+
+
+def start_node(exe: str, env: dict, log: str, ros_args=(), mode: str = "w") -> subprocess.Popen:
+    """One installed node executable (``place_node``, ``affordance_suite``, ...), its stderr to ``log``."""
+    return subprocess.Popen([os.path.join(os.path.dirname(sys.executable), exe), *ros_args], env=env,
+                            stdout=subprocess.DEVNULL, stderr=open(log, mode))
+
+
 def rss_mb(pid: int) -> float:
     """Resident memory of a process and of its child processes, if it has any."""
     total = 0.0
@@ -80,8 +95,7 @@ def main() -> None:
                         help="a node parameter for the suite (repeatable), e.g. solve_budget_ms:=0.0")
     args = parser.parse_args()
     sys.setswitchinterval(0.0002)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    os.environ.update(env)
+    env = local_env(150, 50)
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory
@@ -89,11 +103,9 @@ def main() -> None:
     from affordance_predictor.online.health import parse_series
     from affordance_predictor.ros.common import RELIABLE_QOS
 
-    bindir = os.path.dirname(sys.executable)
     exes = ["place_node", "grasp_node", "predictor_node"] if args.separate else ["affordance_suite"]
     ros_args = ["--ros-args"] + [a for p in args.param for a in ("-p", p)] if args.param else []
-    procs = [subprocess.Popen([os.path.join(bindir, e)] + ros_args, env=env, stdout=subprocess.DEVNULL,
-                              stderr=open(f"/tmp/bench_suite_{e}.log", "w")) for e in exes]
+    procs = [start_node(e, env, f"/tmp/bench_suite_{e}.log", ros_args) for e in exes]
     rclpy.init()
     node = rclpy.create_node("bench_listener")
     received, diags = [], {}

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import signal
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
@@ -30,3 +34,34 @@ def scene():
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+@contextmanager
+def ros_domain(domain_id: str):
+    """An rclpy context on a DDS domain of its own (rclpy reads ``ROS_DOMAIN_ID`` when the
+    context starts); afterwards the context is shut down and the variable restored."""
+    import rclpy
+
+    saved = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = domain_id
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+        if saved is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = saved
+
+
+def stop(proc, timeout: float = 20.0) -> int:
+    """SIGINT a node or player process and wait for it; killed if it is still running then (a
+    wait that times out still raises). Its exit code."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -17,6 +17,7 @@ from affordance_predictor.bags import BagError, read_bag_messages, record_bag
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
 from affordance_predictor.sim.session import simulate_session
+from conftest import ros_domain
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "bags").glob("p*_*"))
@@ -142,11 +143,7 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
     _, _, out = recorded
     times = sorted({t for _, t, _ in read_bag_messages(out)})
     env = dict(os.environ, ROS_DOMAIN_ID=str(95 + os.getpid() % 60), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    saved = os.environ.get("ROS_DOMAIN_ID")
-    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
+    with ros_domain(env["ROS_DOMAIN_ID"]) as context:
         node = rclpy.create_node("clock_listener", context=context)
         clocks, skeletons = [], []
         node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
@@ -164,12 +161,6 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
         assert proc.returncode == 0, proc.stderr
         time.sleep(0.5)
         executor.shutdown()
-    finally:
-        rclpy.try_shutdown(context=context)
-        if saved is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = saved
     assert len(clocks) >= 0.9 * len(times) and len(clocks) <= len(times), (len(clocks), len(times))
     assert all(b > a for a, b in zip(clocks, clocks[1:])), "one /clock per bag time, in order"
     assert set(clocks) <= set(times)

@@ -4,7 +4,6 @@ malformed input (property-based), and start/stop as separate processes."""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -31,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from affordance_predictor.ros.common import RELIABLE_QOS, SENSOR_QOS, s_to_stamp  # noqa: E402
+from conftest import ros_domain, stop  # noqa: E402
 from affordance_predictor.ros.messages import cloud_to_arrays  # noqa: E402
 from affordance_predictor.scene import load_scene  # noqa: E402
 from affordance_predictor.sim.person import sample_people  # noqa: E402
@@ -108,12 +108,7 @@ def graph():
     while probe.count("/diagnostics") < 3 and time.time() < deadline:   # the suite is up
         time.sleep(0.2)
     yield {"scene": scene, "session": session, "suite": suite, "probe": probe}
-    suite.send_signal(signal.SIGINT)
-    try:
-        suite.wait(timeout=20)
-    finally:
-        if suite.poll() is None:
-            suite.kill()
+    stop(suite)
     executor.shutdown()
     probe.destroy_node()
     rclpy.try_shutdown(context=context)
@@ -326,8 +321,7 @@ def test_node_process_starts_and_stops_on_sigint(name):
     try:
         time.sleep(6.0)
         assert proc.poll() is None, proc.stdout.read()
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        assert stop(proc, timeout=15) == 0
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -421,8 +415,7 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     try:
         time.sleep(10.5)                                  # three passes of 3 s
     finally:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=20)
+        stop(proc)
     time.sleep(0.5)
     assert graph["suite"].poll() is None
     with probe.lock:
@@ -446,38 +439,27 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
     node_proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     scene = load_scene()
     session = simulate_session(scene, sample_people(1, 12)[0], 0.1, seed=12)
-    os.environ["ROS_DOMAIN_ID"], saved = env["ROS_DOMAIN_ID"], os.environ.get("ROS_DOMAIN_ID")
-    context = rclpy.Context()
-    rclpy.init(context=context)
     try:
-        probe = Probe(scene, context, views=False)
-        executor = MultiThreadedExecutor(num_threads=2, context=context)
-        executor.add_node(probe)
-        threading.Thread(target=executor.spin, daemon=True).start()
-        deadline = time.time() + 60
-        while probe.count("/diagnostics") < 1 and time.time() < deadline:     # the node is up
-            time.sleep(0.2)
-        stream({"session": session, "probe": probe}, 0, 3.0)
-        time.sleep(0.5)
-        assert probe.count("/predicted_motion") > 20
-        with probe.lock:
-            last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status if st_.name == "predictor_node"][-1]
-        assert last.level == bytes([1]) and "no goal source" in last.message, last
-        assert "/affordance/place/goal" in last.message and "/affordance/grasp/goal" in last.message
-        executor.shutdown()
-        probe.destroy_node()
+        with ros_domain(env["ROS_DOMAIN_ID"]) as context:
+            probe = Probe(scene, context, views=False)
+            executor = MultiThreadedExecutor(num_threads=2, context=context)
+            executor.add_node(probe)
+            threading.Thread(target=executor.spin, daemon=True).start()
+            deadline = time.time() + 60
+            while probe.count("/diagnostics") < 1 and time.time() < deadline:     # the node is up
+                time.sleep(0.2)
+            stream({"session": session, "probe": probe}, 0, 3.0)
+            time.sleep(0.5)
+            assert probe.count("/predicted_motion") > 20
+            with probe.lock:
+                last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status
+                        if st_.name == "predictor_node"][-1]
+            assert last.level == bytes([1]) and "no goal source" in last.message, last
+            assert "/affordance/place/goal" in last.message and "/affordance/grasp/goal" in last.message
+            executor.shutdown()
+            probe.destroy_node()
     finally:
-        rclpy.try_shutdown(context=context)
-        if saved is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = saved
-        node_proc.send_signal(signal.SIGINT)
-        try:
-            assert node_proc.wait(timeout=20) == 0
-        finally:
-            if node_proc.poll() is None:
-                node_proc.kill()
+        assert stop(node_proc) == 0
 
 
 def test_a_namespace_applies_to_every_topic_but_diagnostics():
@@ -488,27 +470,17 @@ def test_a_namespace_applies_to_every_topic_but_diagnostics():
     exe = os.path.join(os.path.dirname(sys.executable), "affordance_suite")
     proc = subprocess.Popen([exe, "--ros-args", "-r", "__ns:=/person1"], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
-    saved = os.environ["ROS_DOMAIN_ID"]
-    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    context = rclpy.Context()
-    rclpy.init(context=context)
     try:
-        node = rclpy.create_node("graph_reader", context=context)
-        names: set[str] = set()
-        deadline = time.time() + 60
-        while "/person1/predicted_motion/links" not in names and time.time() < deadline:
-            time.sleep(0.5)
-            names = {n for n, _ in node.get_topic_names_and_types()}
-        node.destroy_node()
+        with ros_domain(env["ROS_DOMAIN_ID"]) as context:
+            node = rclpy.create_node("graph_reader", context=context)
+            names: set[str] = set()
+            deadline = time.time() + 60
+            while "/person1/predicted_motion/links" not in names and time.time() < deadline:
+                time.sleep(0.5)
+                names = {n for n, _ in node.get_topic_names_and_types()}
+            node.destroy_node()
     finally:
-        rclpy.try_shutdown(context=context)
-        os.environ["ROS_DOMAIN_ID"] = saved
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
+        stop(proc)
     assert {"/person1/predicted_motion", "/person1/predicted_motion/links", "/person1/human_description",
             "/person1/affordance/place/goal", "/person1/affordance/grasp/density", "/person1/mocap/skeleton",
             "/diagnostics"} <= names, sorted(names)
