@@ -4,6 +4,8 @@ run), and the window the nodes' buffers build from a bag is the recorded one."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -51,15 +53,26 @@ def test_place_inputs_are_the_training_tensors(recorded):
     samples = place_samples(view)
     train = place_tensors(_arrays(_place_arrays(view)), scene)
     estimator = PlaceEstimator(scene, weights_dir())
+    # The shipped model reads no plane maps, so the cycle does not make them (zeros); a model
+    # that reads them gets the training maps.
+    with_maps = PlaceEstimator(scene, weights_dir(), "place_mlp_penalty_free.pt")
+    with_maps.mdn.config = dataclasses.replace(with_maps.mdn.config, plane="conv")
+    assert estimator.mdn.config.plane == "none"
     assert len(samples) >= 10
     for i in range(0, len(samples), max(1, len(samples) // 6)):
         s = samples[i]
         frames = view.window_frames(s["frame"])
+        estimator._rows_cache = with_maps._rows_cache = None      # fresh rows: exactly the training ones
         online = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                   view.poses_at(s["frame"]), s["object"])
         row = {k: v[s["surface"]:s["surface"] + 1] for k, v in online.items()}     # the true surface's row
-        keys = ("hist", "otype", "surface", "surface_idx", "plane", "radius", "others")
-        _assert_same({k: v[i:i + 1] for k, v in train.items()}, row, keys)
+        keys = ("hist", "otype", "surface", "surface_idx", "radius", "others")
+        expected = {k: v[i:i + 1] for k, v in train.items()}
+        _assert_same(expected, row, keys)
+        assert not online["plane"].any()
+        maps = with_maps.inputs(view.links[frames], session.objects[s["object"]][frames],
+                                view.poses_at(s["frame"]), s["object"])
+        _assert_same(expected, {k: v[s["surface"]:s["surface"] + 1] for k, v in maps.items()}, ("plane",))
         # The gaze the training tensors hold is the window's, as the estimator is handed it.
         gaze, eyes, _ = view.gaze_window(s["frame"])
         g = gaze_inputs(gaze[None], eyes[None], None, 1)
@@ -68,6 +81,47 @@ def test_place_inputs_are_the_training_tensors(recorded):
         again = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                  view.poses_at(s["frame"]), s["object"])
         _assert_same(online, again, keys)
+
+
+def test_place_rows_are_remade_when_an_object_moves_not_when_it_jitters(recorded):
+    scene, session, view = recorded
+    s = place_samples(view)[0]
+    frames = view.window_frames(s["frame"])
+    estimator = PlaceEstimator(scene, weights_dir())
+    poses = view.poses_at(s["frame"])
+    args = (view.links[frames], session.objects[s["object"]][frames])
+    first = estimator.inputs(*args, poses, s["object"])
+    on_surface = [n for n in poses if n != s["object"] and scene.surface_of(poses[n], z_tol=0.03) is not None]
+    assert on_surface
+    name = on_surface[0]
+    # Tracking noise (2 mm, 0.5 degrees about z): the rows stay, the history is new.
+    jitter = dict(poses)
+    turn = np.array([0.0, 0.0, np.sin(np.deg2rad(0.25)), np.cos(np.deg2rad(0.25))])
+    jitter[name] = np.concatenate([poses[name][:3] + [0.002, 0.0, 0.0], _quat_mul(turn, poses[name][3:])])
+    kept = estimator.inputs(*args, jitter, s["object"])
+    assert kept["others"] is first["others"]
+    # A real move (3 cm): made again, and the other object is where it is now.
+    moved = dict(poses)
+    moved[name] = poses[name].copy()
+    moved[name][0] += 0.03
+    remade = estimator.inputs(*args, moved, s["object"])
+    assert remade["others"] is not first["others"]
+    assert not torch.equal(remade["others"], first["others"])
+    fresh = PlaceEstimator(scene, weights_dir()).inputs(*args, moved, s["object"])
+    _assert_same(fresh, remade, ("others", "plane", "radius", "surface"))
+    # A turn of 5 degrees makes them again too.
+    turned = dict(poses)
+    five = np.array([0.0, 0.0, np.sin(np.deg2rad(2.5)), np.cos(np.deg2rad(2.5))])
+    turned[name] = np.concatenate([poses[name][:3], _quat_mul(five, poses[name][3:])])
+    assert estimator.inputs(*args, turned, s["object"])["others"] is not remade["others"]
+
+
+def _quat_mul(a, b):
+    """Hamilton product of quaternions (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
 
 
 def test_grasp_inputs_are_the_training_tensors(recorded):

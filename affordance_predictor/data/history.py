@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..scene import Scene, objects_on, plane_features
+from ..scene import GRID, Scene, objects_on, plane_features
 
 MOCAP_HZ = 120                # frames per second of the recordings and bags
 RATE_HZ = 20.0                # the cycle rate of the nodes and the models' step
@@ -93,14 +93,18 @@ def place_history(links: np.ndarray, carried: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(links, np.float32), np.asarray(carried, np.float32)[:, None, :3]], 1)
 
 
-def place_surface_row(scene: Scene, poses: Mapping[str, np.ndarray], obj: str, surface_index: int) -> dict:
+def place_surface_row(scene: Scene, poses: Mapping[str, np.ndarray], obj: str, surface_index: int,
+                      plane: bool = True) -> dict:
     """What the placeability model knows of surface ``surface_index`` for the carried object
     ``obj``: its plane features, the other objects on it, the object's type and size. It
-    changes only when another object moves, so the online cycle keeps it between ticks."""
+    changes only when another object moves, so the online cycle keeps it between ticks.
+    ``plane=False`` leaves the plane maps zero, for a model that reads none (they are most of
+    the cost)."""
     surface = scene.surfaces[surface_index]
     spec = scene.object(obj)
     return {"otype": scene.object_types.index(spec.type), "surface": surface_index,
-            "plane": plane_features(scene, surface, poses, exclude=obj),
+            "plane": (plane_features(scene, surface, poses, exclude=obj) if plane
+                      else np.zeros((4, GRID, GRID), np.float32)),
             "others": others_table(scene, surface, poses, exclude=obj),
             "radius": np.float32(spec.footprint.bounding_radius)}
 

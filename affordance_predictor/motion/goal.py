@@ -54,6 +54,8 @@ MU_DOWN = 0.7                # the most it shrinks after a good step (Nielsen's 
 MU_UP = 4.0                  # the second damping of each update is MU_UP^2 x the first; after a
                              # rejected update the first becomes MU_UP x that second one
 MU_MAX = 1e8                 # the damping at which it gives up a linearisation
+RHO_TRUST = 0.25             # a chord model whose last update gained (1 +- this) x what it predicted
+                             # is trusted for the stop test, as a fresh linearisation is
 
 
 def _setting(default, description: str, *, low: float | None = None, above: float | None = None,
@@ -341,7 +343,7 @@ class GoalOptimizer:
         # The damping's scale: alpha1, the weight it adds to (1 when alpha1 = 0, no regulariser).
         scale = self.alpha1 if self.alpha1 > 0 else 1.0
         evals, done, accepted, mu = 1, 0, False, MU_START * scale
-        g, chords, fresh = None, 0, False
+        g, chords, fresh, trusted, stale = None, 0, False, False, False
         while True:
             if deadline is not None and time.perf_counter() > deadline:
                 cut = True
@@ -370,12 +372,18 @@ class GoalOptimizer:
                 predicted.append(best_obj - (self.alpha1 * float((trial * trial * w_full).sum())
                                              + self.alpha2 * float(((target - best_w - g @ (trial - flat)) ** 2).sum())))
                 trials.append(trial.reshape(self.horizon, d))
-            if fresh:
-                # The model at an exact linearisation says how much is left to gain: stop once
-                # that is under ``rtol`` of the objective.
-                fresh = False
+            if fresh or trusted:
+                # The model at an exact linearisation, or a chord model whose last update did what
+                # it predicted, says how much is left to gain: stop once that is under ``rtol``
+                # of the objective.
+                fresh = trusted = False
                 if predicted[0] <= rtol * best_obj:
                     break
+            if stale:
+                # The chord steps of this linearisation are used up and there is more to gain:
+                # linearise again at the best controls.
+                stale, g = False, None
+                continue
             results = self._evaluate(start, torch.stack(trials), target, index)
             evals += 1
             pick = min(range(2), key=lambda i: results[i][0])
@@ -399,10 +407,14 @@ class GoalOptimizer:
             delta, best_obj, best_future, best_w, best_jac, best_tape = trials[pick], obj, fut, w, jac, tape
             accepted = True
             chords += 1
+            trusted = abs(rho - 1.0) <= RHO_TRUST
             if chords >= chord_steps:
                 if done >= iterations:
                     break
-                g = None
+                if trusted:
+                    stale = True            # ask the chord model first (no adjoint pass)
+                else:
+                    g = None
         if not accepted and delta0 is not None and not cut:
             # The warm start could not be improved on: its linearisation no longer fits (the
             # goal or the motion changed). Start again from delta = 0 and keep the better.

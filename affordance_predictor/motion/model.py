@@ -32,10 +32,9 @@ class VREDConfig:
 
 
 def _unroll_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: Optional[torch.Tensor],
-                  steps: int, w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
+                  steps: int, w_ih: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
                   b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor) -> torch.Tensor:
     """GRU-cell decoder on raw positions/velocities (normalisation folded into w_*, b_*)."""
-    w_ih = torch.cat([w_pos, w_vel], 1)
     out: List[torch.Tensor] = []
     for t in range(steps):
         h = torch.gru_cell(torch.cat([pos, vel], -1), h, w_ih, w_hh, b_ih, b_hh)
@@ -48,13 +47,12 @@ def _unroll_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: 
 
 
 def _unroll_taped_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, delta: torch.Tensor, steps: int,
-                        w_pos: torch.Tensor, w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
+                        w_ih: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor,
                         b_hh: torch.Tensor, w_out: torch.Tensor, b_out: torch.Tensor
                         ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """``_unroll`` (h (B, H), pos/vel (B, d), delta (B, T, d)) that also keeps what the adjoint
     of each trajectory needs: states (B, steps, d), the cell inputs (B, steps, 2d) and the
     hidden states entering each step (B, steps, H)."""
-    w_ih = torch.cat([w_pos, w_vel], 1)
     xs: List[torch.Tensor] = []
     hs: List[torch.Tensor] = []
     out: List[torch.Tensor] = []
@@ -69,8 +67,8 @@ def _unroll_taped_eager(h: torch.Tensor, pos: torch.Tensor, vel: torch.Tensor, d
     return torch.stack(out, 1), torch.stack(xs, 1), torch.stack(hs, 1)
 
 
-def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, horizon: int, w_pos: torch.Tensor,
-                   w_vel: torch.Tensor, b_ih: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor,
+def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, horizon: int, w_ih: torch.Tensor,
+                   b_ih: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor,
                    w_out: torch.Tensor, b_out: torch.Tensor) -> torch.Tensor:
     """The gradients of seeds_i . x_steps (seeds (m, d)) with respect to every control of the
     taped unroll (``_unroll_taped``): G (m, horizon, d), zero after its ``steps`` steps.
@@ -82,7 +80,6 @@ def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, hori
     hidden = hp.shape[1]
     steps = hp.shape[0]
     d = w_out.shape[0]
-    w_ih = torch.cat([w_pos, w_vel], 1)
     gi = torch.addmm(b_ih, xs, w_ih.t())
     gh = torch.addmm(b_hh, hp, w_hh.t())
     r = torch.sigmoid(gi[:, :hidden] + gh[:, :hidden])
@@ -94,8 +91,8 @@ def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, hori
     c_n = (1.0 - z) * (1.0 - n * n)
     c_r = c_n * ghn * r * (1.0 - r)
     c_z = (hp - n) * z * (1.0 - z)
-    c_gi = torch.cat([c_r, c_z, c_n], 1)                   # per step: d gi / d h' (diagonal)
-    c_gh = torch.cat([c_r, c_z, c_n * r], 1)               # per step: d gh / d h'
+    c_gi = torch.stack([c_r, c_z, c_n], 1)                 # per step and gate: d gi / d h' (diagonal)
+    c_gh = torch.stack([c_r, c_z, c_n * r], 1)             # per step and gate: d gh / d h'
     m = seeds.shape[0]
     grads: List[torch.Tensor] = []
     a_pos = seeds.clone()                                  # adjoint of pos_{t+1}
@@ -105,9 +102,9 @@ def _adjoint_eager(xs: torch.Tensor, hp: torch.Tensor, seeds: torch.Tensor, hori
         a_v = a_vel + a_pos                                # pos_{t+1} = pos_t + vel_{t+1}
         grads.append(a_v)                                  # vel_{t+1} = out(h_{t+1}) + delta_t
         a_hn = torch.addmm(a_h, a_v, w_out)                # through the output layer
-        a3 = a_hn.repeat(1, 3)
-        a_x = (a3 * c_gi[t]) @ w_ih
-        a_h = torch.addmm(a_hn * z[t], a3 * c_gh[t], w_hh)
+        a3 = a_hn.unsqueeze(1)                             # (m, 1, H): the same adjoint for the 3 gates
+        a_x = torch.mm((a3 * c_gi[t]).reshape(m, 3 * hidden), w_ih)
+        a_h = torch.addmm(a_hn * z[t], (a3 * c_gh[t]).reshape(m, 3 * hidden), w_hh)
         a_pos = a_pos + a_x[:, :d]                         # x_t = [pos_t, vel_t]
         a_vel = a_x[:, d:]
     grads.reverse()
@@ -163,13 +160,28 @@ class VRED(nn.Module):
     def _folded(self):
         """Decoder weights acting on raw positions and velocities: W [(p - m)/s, v/sv] + b =
         W_p p + W_v v + (b - W_p m) with W_p = W[:, :d]/s, W_v = W[:, d:]/sv; the output
-        layer is scaled by sv. Built from the parameters at each call, so gradients reach them."""
+        layer is scaled by sv. Returns [W_p W_v], the input bias, the recurrent weights and bias,
+        and the output weights and bias. Built from the parameters at each call, so gradients
+        reach them."""
         d = self.config.state
         w, b = self.decoder.weight_ih, self.decoder.bias_ih
         w_pos, w_vel = w[:, :d] / self.pos_std, w[:, d:] / self.vel_std
         b_ih = b - w_pos @ self.pos_mean
-        return (w_pos, w_vel, b_ih, self.decoder.weight_hh, self.decoder.bias_hh,
+        return (torch.cat([w_pos, w_vel], 1), b_ih, self.decoder.weight_hh, self.decoder.bias_hh,
                 self.out.weight * self.vel_std[:, None], self.out.bias * self.vel_std)
+
+    def _folded_frozen(self):
+        """``_folded`` without gradients, kept until a parameter or buffer changes (the solver's
+        passes run several times a cycle on the same weights)."""
+        key = tuple(t._version for t in (*self.decoder.parameters(), *self.out.parameters(), self.pos_mean,
+                                         self.pos_std, self.vel_std))
+        key = (key, tuple(t.data_ptr() for t in (*self.decoder.parameters(), *self.out.parameters())))
+        cached = getattr(self, "_frozen", None)
+        if cached is None or cached[0] != key:
+            with torch.no_grad():
+                cached = (key, tuple(t.detach().contiguous() for t in self._folded()))
+            self._frozen = cached
+        return cached[1]
 
     def decode(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor,
                delta: torch.Tensor | None = None, steps: int | None = None) -> torch.Tensor:
@@ -177,7 +189,8 @@ class VRED(nn.Module):
         steps = steps or self.config.horizon
         if delta is not None and delta.shape[1] < steps:
             raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
-        return _unroll(h, last, last_vel, delta, steps, *self._folded())
+        learning = torch.is_grad_enabled() and any(p.requires_grad for p in self.parameters())
+        return _unroll(h, last, last_vel, delta, steps, *(self._folded() if learning else self._folded_frozen()))
 
     @torch.no_grad()
     def decode_taped(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,
@@ -188,13 +201,13 @@ class VRED(nn.Module):
             raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
         b = delta.shape[0]
         states, xs, hs = _unroll_taped(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps,
-                                       *self._folded())
+                                       *self._folded_frozen())
         return states, [(xs[i], hs[i]) for i in range(b)]
 
     @torch.no_grad()
     def adjoint(self, tape: tuple[torch.Tensor, torch.Tensor], seeds: torch.Tensor) -> torch.Tensor:
         """d(seeds_i . x_steps)/d delta of one taped trajectory, for each row of seeds (m, 66): (m, T, 66)."""
-        return _adjoint(tape[0], tape[1], seeds, self.config.horizon, *self._folded())
+        return _adjoint(tape[0], tape[1], seeds, self.config.horizon, *self._folded_frozen())
 
     def decode_jacobian(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,
                         steps: int, seeds: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -23,6 +23,26 @@ from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres
 
 CARRY_RADIUS_M = 0.35
+#: A standing object that moved less than this, and turned less than ``TURNED_RAD``, since the
+#: placeability rows were made leaves them as they are (the generated object tracks jitter by
+#: 0.8 mm, sigma).
+MOVED_M = 0.005
+TURNED_RAD = np.deg2rad(2.0)
+
+
+def _moved(made: tuple[str, dict[str, np.ndarray]], obj: str, others: dict[str, np.ndarray]) -> bool:
+    """Whether the rows made for ``made`` (carried object, the others' poses) are out of date."""
+    made_obj, made_others = made
+    if made_obj != obj or made_others.keys() != others.keys():
+        return True
+    for name, pose in others.items():
+        old = made_others[name]
+        if np.linalg.norm(pose[:3] - old[:3]) > MOVED_M:
+            return True
+        # Angle between two unit quaternions: 2 acos |<q1, q2>|.
+        if 2.0 * np.arccos(min(1.0, abs(float(np.dot(pose[3:7], old[3:7]))))) > TURNED_RAD:
+            return True
+    return False
 
 
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
@@ -82,12 +102,17 @@ class PlaceEstimator:
                ) -> dict[str, torch.Tensor]:
         """The model inputs for every surface (one row each): ``data.history.place_inputs``.
         What it knows of the surfaces (``place_surface_row``) changes only when another object
-        moves (by 1 mm, or turns), so those tensors are kept and only the history is new."""
+        moves, so those tensors are kept and only the history is new. They are made again when
+        the carried object changes, an object appears or goes, or one moves by more than
+        ``MOVED_M`` or turns by more than ``TURNED_RAD`` from where it was when they were made
+        (tracking noise of a standing object must not remake them every tick). Plane maps are
+        made only for a model that reads them."""
         hist = np.repeat(place_history(links, carried_track)[None], len(self.scene.surfaces), 0)
-        key = (obj, tuple(sorted((n, *np.round(p, 3)) for n, p in poses.items() if n != obj)))
-        if self._rows_cache is None or self._rows_cache[0] != key:
-            rows = [place_surface_row(self.scene, poses, obj, i) for i in range(len(self.scene.surfaces))]
-            self._rows_cache = (key, place_inputs({"hist": hist, **stack_rows(rows)}, self.scene))
+        others = {n: np.asarray(p, np.float64) for n, p in poses.items() if n != obj}
+        if self._rows_cache is None or _moved(self._rows_cache[0], obj, others):
+            rows = [place_surface_row(self.scene, poses, obj, i, plane=self.mdn.config.plane != "none")
+                    for i in range(len(self.scene.surfaces))]
+            self._rows_cache = ((obj, others), place_inputs({"hist": hist, **stack_rows(rows)}, self.scene))
             return dict(self._rows_cache[1])
         return {**self._rows_cache[1], "hist": place_hist_input(hist)}
 
