@@ -264,3 +264,16 @@ def test_calibration_error():
     assert calibration_error(prob, truth) == pytest.approx(0.4, abs=1e-6)
     # Confidence 1.0 falls in the top bin.
     assert calibration_error(torch.tensor([[1.0, 0.0]]), torch.tensor([1])) == pytest.approx(1.0)
+
+
+def test_evaluation_people_held_out_or_all():
+    from affordance_predictor.affordance.dataset import Arrays
+    from affordance_predictor.affordance.evaluate import _test_people
+
+    arrays = Arrays({"person": np.array([1, 1, 2, 3, 4, 4, 5])})
+    train, test = _test_people(arrays, "held-out")
+    assert list(train) == [1, 2, 3] and list(test) == [4, 5]
+    train, test = _test_people(arrays, "all")
+    assert list(train) == [1, 2, 3] and test == [1, 2, 3, 4, 5]
+    with pytest.raises(ValueError, match="held-out"):
+        _test_people(arrays, "everyone")

@@ -61,11 +61,30 @@ def _require_checkpoints(models: Path, names: list[str], what: str) -> None:
                                 "to evaluate the shipped weights")
 
 
-def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
+PEOPLE_CHOICES = ("held-out", "all")
+
+
+def _test_people(arrays, people: str) -> tuple[list, list]:
+    """The training and test people: ``held-out`` tests the people no model trained on (all
+    but the dataset's first three); ``all`` tests every person, for a dataset generated from
+    a seed no model saw."""
+    if people not in PEOPLE_CHOICES:
+        raise ValueError(f"people must be one of {PEOPLE_CHOICES}, not {people!r}")
+    train_people, test_people = people_of(arrays)
+    if people == "all":
+        test_people = sorted(set(arrays["person"].tolist()))
+    return list(train_people), test_people
+
+
+def _who(people: str) -> str:
+    return "every person of the dataset" if people == "all" else "the held-out people"
+
+
+def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str = "held-out") -> dict:
     _require_checkpoints(models, [f"place_{n}.pt" for n in VARIANTS] + ["place_surface.pt"], "place")
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
-    train_people, test_people = people_of(arrays)
+    train_people, test_people = _test_people(arrays, people)
     sets = {"train": place_tensors(arrays.people(train_people), scene),
             "test": place_tensors(arrays.people(test_people), scene)}
     out.mkdir(parents=True, exist_ok=True)
@@ -94,7 +113,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
                      "valid test": float(ok.float().mean())})
     cols = ["model", "NLL train", "NLL test", "MSE train", "MSE test", "MSE test (mixture mean)", "valid test"]
     md = write_table(rows, cols, out / "table1_placeability",
-                     "Table I: placeability on the held-out people (MSE in m^2 of the most likely kernel's mean)")
+                     f"Table I: placeability on {_who(people)} (MSE in m^2 of the most likely kernel's mean)")
     log(md)
     # Valid-placement rate over time before placement.
     fig, ax = plt.subplots(figsize=(6.5, 4), constrained_layout=True)
@@ -148,7 +167,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print) -> dict:
         surface_rows = [dict(zip(cols, map(float, row))) for row in zip(*columns)]
         ece = calibration_error(prob, test["surface_idx"])
         write_table(surface_rows, cols, out / "surface_accuracy",
-                    "Which surface: accuracy and confidence of the surface head on the held-out people, without "
+                    f"Which surface: accuracy and confidence of the surface head on {_who(people)}, without "
                     f"eye gaze (and of {SURFACE_GAZE_FILE} with it, where the data has gaze; expected calibration "
                     f"error without gaze over all times: {ece:.3f})")
         i1 = int(np.argmin(np.abs(t - 1.0)))
@@ -229,11 +248,12 @@ def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) 
     plt.close(fig)
 
 
-def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log=print) -> dict:
+def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log=print,
+                   people: str = "held-out") -> dict:
     _require_checkpoints(models, ["grasp_gaussian.pt", "grasp_vmf.pt", "grasp_object.pt"], "grasp")
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
-    train_people, test_people = people_of(arrays)
+    train_people, test_people = _test_people(arrays, people)
     sets = {"train": grasp_tensors(arrays.people(train_people), scene),
             "test": grasp_tensors(arrays.people(test_people), scene)}
     at = {k: v["tte"] == time_s for k, v in sets.items()}
@@ -281,7 +301,7 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
             columns.append(acc_g)
         object_rows = [dict(zip(cols, map(float, row))) for row in zip(*columns)]
         write_table(object_rows, cols, out / "object_accuracy",
-                    "Which object: accuracy and confidence of the object head on the held-out people, without eye "
+                    f"Which object: accuracy and confidence of the object head on {_who(people)}, without eye "
                     f"gaze (and of {OBJECT_GAZE_FILE} with it, where the data has gaze; expected calibration error "
                     f"without gaze over all times: {ece:.3f})")
         at_time = float(acc[np.argmin(np.abs(t - time_s))])

@@ -12,6 +12,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", type=Path, default=None, help="checkpoint folder (default: the shipped weights)")
     p.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for tables and plots")
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
+    p.add_argument("--people", choices=("held-out", "all"), default="held-out",
+                   help="place, grasp: test the held-out people (all but the first three), or every person "
+                        "(a dataset from a seed no model saw)")
     p.add_argument("--max-events", type=int, default=None,
                    help="motion: only the first N events of each held-out person (a quick check)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -30,11 +33,11 @@ def run(args: argparse.Namespace) -> int:
     if args.what == "place":
         from ..affordance.evaluate import evaluate_place
 
-        evaluate_place(args.data, models, out)
+        evaluate_place(args.data, models, out, people=args.people)
     elif args.what == "grasp":
         from ..affordance.evaluate import evaluate_grasp
 
-        evaluate_grasp(args.data, models, out)
+        evaluate_grasp(args.data, models, out, people=args.people)
     else:
         from ..motion.evaluate import evaluate_motion
         from ..motion.goal import GoalConfig
