@@ -25,8 +25,12 @@ Two solvers on the same objective:
   update from the wrist motion it produced. Each update tries two dampings in one batched
   forward pass (a batch of two costs about 1.1 of one); an update is kept only when it lowers
   the true objective, and the damping follows the ratio of actual to predicted decrease
-  (Nielsen's rule). The solve stops when a fresh linearisation predicts little left to gain.
-  Warm-starts from the previous cycle's delta, or from delta = 0 when that is better.
+  (Nielsen's rule). The solve stops when a fresh linearisation predicts little left to gain,
+  or when the chord model does and its last update gained what it predicted (within
+  ``RHO_TRUST``): most solves then end without the adjoint pass that only confirmed it (on
+  ``bench_goal``'s 200 cycles, 1.6 adjoint passes per solve instead of 2.6, median objective
+  2.0e-5 for both). Warm-starts from the previous cycle's delta, or from delta = 0 when that
+  is better.
 
   The damping matters: the network answers large bends nonlinearly, and the previous cycle's
   controls often fit the next history badly (in the benchmark, their median objective on the
