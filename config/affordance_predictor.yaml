@@ -92,6 +92,10 @@ predictor_node:
     # time budget of one goal solve: the optimiser's updates stop after it and the best controls
     # so far are used (0 = no budget; not applied with use_sim_time or offline) [live]
     solve_budget_ms: 20.0
+    # the solve also stops once what is left to gain is below the cost of missing the wrist goal
+    # by this much, alpha2 * tolerance_m^2 (the goals themselves are off by centimetres; 0 = the
+    # relative test alone) [live]
+    tolerance_m: 0.005
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

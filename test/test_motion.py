@@ -218,3 +218,19 @@ def test_ramp_controls_bend_the_prediction_late(shipped, history, reach):
         late_over_early
     with pytest.raises(ValueError, match="controls"):
         GoalOptimizer(model, body, controls="late")
+
+
+def test_tolerance_stops_once_little_is_left_to_gain(shipped, history, reach):
+    """``tolerance_m`` ends the solve once what is left is below the cost of a wrist miss of that
+    size: fewer passes, the wrist within a few tolerances of the goal, and 0 the relative test alone."""
+    model, body = shipped
+    _, _, goal = reach
+    exact = GoalOptimizer(model, body, tolerance_m=0.0).solve_fast(history, goal)
+    loose = GoalOptimizer(model, body, tolerance_m=0.02)
+    coarse = loose.solve_fast(history, goal)
+    assert coarse.evaluations < exact.evaluations
+    assert exact.objective <= coarse.objective
+    assert float(torch.linalg.norm(coarse.wrist - goal)) < 0.05 < float(torch.linalg.norm(reach[1] - goal))
+    # A start already within the tolerance is kept without a linearisation.
+    again = loose.solve_fast(history, goal, coarse.delta)
+    assert again.iterations == 0 and again.objective <= max(coarse.objective, loose.alpha2 * 0.02 ** 2)

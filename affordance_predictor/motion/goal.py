@@ -94,6 +94,9 @@ class GoalConfig:
     solve_budget_ms: float = _setting(20.0, "time budget of one goal solve: the optimiser's updates stop after it "
                                             "and the best controls so far are used (0 = no budget; not applied "
                                             "with use_sim_time or offline)", low=0.0, high=1000.0)
+    tolerance_m: float = _setting(0.005, "the solve also stops once what is left to gain is below the cost of missing "
+                                       "the wrist goal by this much, alpha2 * tolerance_m^2 (the goals themselves are "
+                                       "off by centimetres; 0 = the relative test alone)", low=0.0, high=0.1)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)
@@ -330,6 +333,7 @@ class GoalOptimizer:
         deadline = None if budget_s is None else t0 + budget_s
         cut = False
         target = self._target(goal, stance)     # (3,) or, with a stance, (5,)
+        atol = self.alpha2 * self.config.tolerance_m ** 2
         index = self._index(step)
         start = self._start(history)
         d = history.shape[-1]
@@ -349,6 +353,8 @@ class GoalOptimizer:
         evals, done, accepted, mu = 1, 0, False, MU_START * scale
         g, chords, fresh, trusted, stale = None, 0, False, False, False
         while True:
+            if best_obj <= atol:
+                break                   # less than the tolerance is left to gain, whatever the model says
             if deadline is not None and time.perf_counter() > deadline:
                 cut = True
                 break
@@ -381,7 +387,7 @@ class GoalOptimizer:
                 # it predicted, says how much is left to gain: stop once that is under ``rtol``
                 # of the objective.
                 fresh = trusted = False
-                if predicted[0] <= rtol * best_obj:
+                if predicted[0] <= max(rtol * best_obj, atol):
                     break
             if stale:
                 # The chord steps of this linearisation are used up and there is more to gain:
