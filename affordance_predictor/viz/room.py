@@ -107,3 +107,24 @@ def render_session_topdown(view, stats: dict, out: str | Path) -> None:
                  f"{len(places)} placements")
     fig.savefig(out, dpi=110)
     plt.close(fig)
+
+
+def render_rooms(scenes: Sequence[Scene], out: str | Path, columns: int = 4) -> None:
+    """Top views of several rooms side by side (procedural layouts), each with its table set."""
+    from ..scene.layout import set_table
+
+    rows = (len(scenes) + columns - 1) // columns
+    fig, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 3.0 * rows), squeeze=False)
+    for ax, scene in zip(axes.flat, scenes):
+        draw_room(ax, scene, set_table(scene))
+        levels = sorted(s.height for s in scene.surfaces if s.kind != "table")
+        ax.set_title(f"{scene.name}\n{scene.room_size[0]:.1f} x {scene.room_size[1]:.1f} m, levels "
+                     + ", ".join(f"{h:.2f}" for h in levels), fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    for ax in list(axes.flat)[len(scenes):]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)

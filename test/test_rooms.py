@@ -1,0 +1,85 @@
+"""Procedural rooms: every drawn room is a sound table-setting room that the generator and the
+models can use, and ``simulate --rooms`` writes one dataset folder per room."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from affordance_predictor.cli.main import main
+from affordance_predictor.data import load_session
+from affordance_predictor.scene import load_scene
+from affordance_predictor.scene.layout import set_table
+from affordance_predictor.scene.model import scene_from_dict
+from affordance_predictor.scene.procedural import (SHELF_TOP_MAX_M, TABLE_HEIGHT_M, random_room, room_problems,
+                                                   scene_mapping)
+from affordance_predictor.sim.tasks import initial_layout
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_drawn_rooms_are_sound(seed):
+    raw = random_room(np.random.default_rng(seed), f"room{seed}")
+    assert room_problems(raw) == []
+    scene = scene_from_dict(scene_mapping(raw), f"room{seed}")
+    tables = [s for s in scene.surfaces if s.kind == "table"]
+    assert len(tables) == 1 and len(tables[0].seats) == 4
+    assert TABLE_HEIGHT_M[0] <= tables[0].height <= TABLE_HEIGHT_M[1]
+    storage = [s for s in scene.surfaces if s.kind != "table"]
+    assert len(storage) >= 3 and all(0.3 <= s.height <= SHELF_TOP_MAX_M for s in storage)
+    # The same object types as the training room, so the models' type inputs mean the same.
+    assert scene.object_types == load_scene().object_types
+    # The table can be set, and the storage holds every object when it is cleared.
+    poses = set_table(scene)
+    assert all(scene.surface_of(poses[o.body_name]) is tables[0] for o in scene.objects)
+    held = initial_layout(scene, np.random.default_rng(seed))
+    assert all(scene.surface_of(p) is not None and scene.surface_of(p).kind != "table" for p in held.values())
+
+
+def test_room_problems_name_what_is_wrong():
+    raw = random_room(np.random.default_rng(0))
+    table, shelf = raw["_pieces"][0], raw["_pieces"][1]
+    assert room_problems(raw) == []
+    shelf["center"] = list(table["center"])                     # a shelf in the middle of the table
+    problems = room_problems(raw)
+    assert any(shelf["name"] in p and "clearance" in p for p in problems), problems
+    table["center"] = [-1.0, -1.0]
+    assert any("table is not inside the room" in p for p in room_problems(raw))
+
+
+def test_rooms_spread():
+    """The drawn rooms vary in what the issue asks: sizes, the table's angle, level heights."""
+    raws = [random_room(np.random.default_rng(s)) for s in range(40)]
+    sizes = np.array([[r["room"]["size_x"], r["room"]["size_y"]] for r in raws])
+    yaws = np.array([r["surfaces"][0]["yaw_deg"] for r in raws])
+    levels = np.array([s["height"] for r in raws for s in r["surfaces"][1:]])
+    assert np.ptp(sizes[:, 0]) > 1.0 and np.ptp(sizes[:, 1]) > 0.8
+    assert np.ptp(yaws) > 120.0 and len({round(y) for y in yaws}) > 30
+    assert levels.min() < 0.45 and levels.max() > 1.2
+    kinds = {s["kind"] for r in raws for s in r["surfaces"]}
+    assert kinds == {"table", "shelf", "sideboard"}
+    assert not math.isclose(np.std([r["objects"][0]["footprint"]["radius"] for r in raws]), 0.0)
+
+
+def test_simulate_rooms_writes_a_dataset_per_room(tmp_path, capsys):
+    out = tmp_path / "rooms"
+    assert main(["simulate", "--out", str(out), "--rooms", "2", "--room-seed", "5", "--participants", "1",
+                 "--minutes", "0.3", "--jobs", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "2 rooms:" in text and "table yaw" in text
+    assert (out / "rooms.png").stat().st_size > 10_000
+    scenes = []
+    for r in range(2):
+        folder = out / f"room_{r:02d}"
+        scene = load_scene(folder / "scene.yaml")
+        scenes.append(scene)
+        session = load_session(folder, 1)
+        assert len(session.q) > 0 and session.segments
+        # The objects start on the room's own storage.
+        first = {name: track[0] for name, track in session.objects.items() if name in {o.body_name for o in scene.objects}}
+        assert first and all(scene.surface_of(p) is not None for p in first.values())
+    assert scenes[0].room_size != scenes[1].room_size
+    capsys.readouterr()
+    assert main(["simulate", "--out", str(out), "--rooms", "1", "--scene", str(out / "room_00" / "scene.yaml")]) == 2
+    assert "leave --scene out" in "".join(capsys.readouterr())
