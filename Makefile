@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf data data-extra weights evaluate
+.PHONY: demo test venv bench clean urdf data data-extra data-rooms weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -40,9 +40,15 @@ SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
-weights: data data-extra
-	$(BIN)/affordance-predictor train grasp --data data/default --out models
-	$(BIN)/affordance-predictor train place --data data/default --out models
+# Eight procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
+# MDNs and the grasp heads also train on them, so that a room they never saw looks familiar.
+# No test room or person is among them.
+data-rooms: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 8 --room-seed 1 --seed 100 --participants 3 --minutes 10
+
+weights: data data-extra data-rooms
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0* --out models
+	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
 	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --out models
 	mkdir -p affordance_predictor/resources/weights

@@ -77,14 +77,41 @@ def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, con
     return result
 
 
+def _concat(parts: list[dict]) -> dict:
+    return {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
+
+
+def other_rooms(folders, kind: str, seed: int, build_tensors, log=print) -> tuple[list[dict], list[dict]]:
+    """Training and validation tensors of every person of each dataset folder in ``folders``,
+    each in its own room (its scene.yaml): split by event as the training people's are."""
+    train, val = [], []
+    for folder in folders:
+        scene = dataset_scene(Path(folder))
+        arrays = load_arrays(Path(folder), scene, kind)
+        people = sorted(set(arrays["person"].tolist()))
+        tr, va = split_events(arrays, people, seed=seed)
+        train.append(build_tensors(tr, scene))
+        val.append(build_tensors(va, scene))
+        log(f"  {folder} ({scene.name}): {len(tr)} training / {len(va)} validation samples")
+    return train, val
+
+
 def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
-                resume: bool = False, log=print, surface_epochs: int | None = None) -> dict:
+                resume: bool = False, log=print, surface_epochs: int | None = None, rooms=()) -> dict:
+    """The placeability models on the training people of ``data``; the MDN variants also on every
+    person of the dataset folders ``rooms`` (other rooms: each sample carries its own surface, so
+    the MDN can learn across layouts; the surface head scores one room's candidates together
+    and stays on ``data``)."""
     surface_epochs = surface_epochs or SURFACE_EPOCHS
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
     train_people, _ = people_of(arrays)
     tr_a, va_a = split_events(arrays, train_people, seed=seed)
     train, val = place_tensors(tr_a, scene), place_tensors(va_a, scene)
+    mdn_train, mdn_val = train, val
+    if rooms:
+        more_train, more_val = other_rooms(rooms, "place", seed, place_tensors, log)
+        mdn_train, mdn_val = _concat([train] + more_train), _concat([val] + more_val)
     n_types = len(scene.object_types)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
@@ -105,7 +132,7 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
         model = build_place_model("place_mdn", asdict(cfg))
         if cfg.plane == "transfer":
             model.load_encoder(autoencoder)
-        timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
+        timings[name] = _train_one(model, mdn_loss, mdn_train, mdn_val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
     timings["surface"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log, False)
     (out / "place_training.json").write_text(json.dumps(
@@ -182,12 +209,19 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
 
 
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
-                device: str = "cpu", resume: bool = False, log=print) -> dict:
+                device: str = "cpu", resume: bool = False, log=print, rooms=()) -> dict:
+    """The graspability models on the training people of ``data``; the grasp heads also on every
+    person of the dataset folders ``rooms`` (other rooms; the object head scores one room's
+    objects together and stays on ``data``)."""
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
     train_people, _ = people_of(arrays)
     tr_a, va_a = split_events(arrays, train_people, seed=seed)
     train, val = grasp_tensors(tr_a, scene), grasp_tensors(va_a, scene)
+    net_train, net_val = train, val
+    if rooms:
+        more_train, more_val = other_rooms(rooms, "grasp", seed, grasp_tensors, log)
+        net_train, net_val = _concat([train] + more_train), _concat([val] + more_val)
     n_types = len(scene.object_types)
     out.mkdir(parents=True, exist_ok=True)
     log(f"graspability: {len(tr_a)} training / {len(va_a)} validation samples (people {train_people})")
@@ -195,7 +229,7 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
     for head in heads:
         cfg = GraspConfig(n_types=n_types, head=head)
         torch.manual_seed(seed)
-        timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, train, val, epochs,
+        timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, net_train, net_val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
     timings["object"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, False)

@@ -26,7 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
     p.add_argument("--extra-data", type=Path, nargs="+", default=(),
-                   help="heads: more dataset folders (same scene) whose people all train the gaze heads")
+                   help="heads: more dataset folders (same scene) whose people all train the gaze heads; "
+                        "place, grasp: dataset folders of other rooms (each with its scene.yaml, e.g. from "
+                        "simulate --rooms) whose people all train the placeability MDNs / the grasp heads too")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
-                              args.resume, surface_epochs=args.epochs)
+                              args.resume, surface_epochs=args.epochs, rooms=args.extra_data)
     elif args.what == "heads":
         from ..affordance.pipeline import train_heads
 
@@ -54,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
         heads = args.variants or ["gaussian", "vmf"]
         timings = train_grasp(args.data, args.out, heads, args.epochs or GRASP_EPOCHS, seed, args.device,
-                              args.resume)
+                              args.resume, rooms=args.extra_data)
     else:
         from ..motion.contact import CONTACT_EPOCHS, train_contact
         from ..motion.stance import STANCE_EPOCHS, train_stance
