@@ -76,6 +76,16 @@ def _test_people(arrays, people: str) -> tuple[list, list]:
     return list(train_people), test_people
 
 
+def _gaze_probs(path: Path, test: dict, prob: torch.Tensor, *inputs) -> torch.Tensor | None:
+    """The probabilities of the gaze head at ``path`` (called on ``inputs`` and the gaze of
+    ``test``) where a window has gaze, and ``prob``, those of the head without it, elsewhere,
+    as the nodes score them; None without that head or without gaze in the data."""
+    if not path.is_file() or not bool(test["gaze_on"].any()):
+        return None
+    with_gaze = torch.softmax(load_model(path)(*inputs, test["gaze"], test["gaze_on"], test["gaze_eyes"]), -1)
+    return torch.where(test["gaze_on"][:, None] > 0, with_gaze, prob)
+
+
 def _who(people: str) -> str:
     return "every person of the dataset" if people == "all" else "the held-out people"
 
@@ -136,15 +146,8 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
         surfaces = torch.from_numpy(surface_table(scene))
         test = sets["test"]
         with torch.no_grad():
-            logits = scorer(test["hist"], test["otype"], surfaces)
-            with_gaze = None
-            if (models / SURFACE_GAZE_FILE).is_file() and bool(test["gaze_on"].any()):
-                gazer = load_model(models / SURFACE_GAZE_FILE)
-                with_gaze = torch.softmax(gazer(test["hist"], test["otype"], surfaces, test["gaze"], test["gaze_on"],
-                                                test["gaze_eyes"]), -1)
-                # As the nodes: a window without (2 s of) gaze is scored by the head without it.
-                with_gaze = torch.where(test["gaze_on"][:, None] > 0, with_gaze, torch.softmax(logits, -1))
-        prob = torch.softmax(logits, -1)
+            prob = torch.softmax(scorer(test["hist"], test["otype"], surfaces), -1)
+            with_gaze = _gaze_probs(models / SURFACE_GAZE_FILE, test, prob, test["hist"], test["otype"], surfaces)
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
         # The levels of one shelf share a footprint: the piece of furniture may be right when the level is not.
@@ -282,13 +285,8 @@ def evaluate_grasp(data: Path, models: Path, out: Path, time_s: float = 1.0, log
         test = sets["test"]
         with torch.no_grad():
             prob = torch.softmax(scorer(test["hist"], test["objects"], test["otypes"]), -1)
-            with_gaze = None
-            if (models / OBJECT_GAZE_FILE).is_file() and bool(test["gaze_on"].any()):
-                gazer = load_model(models / OBJECT_GAZE_FILE)
-                with_gaze = torch.softmax(gazer(test["hist"], test["objects"], test["otypes"], test["gaze"],
-                                                test["gaze_on"], test["gaze_eyes"]), -1)
-                # As the nodes: a window without (2 s of) gaze is scored by the head without it.
-                with_gaze = torch.where(test["gaze_on"][:, None] > 0, with_gaze, prob)
+            with_gaze = _gaze_probs(models / OBJECT_GAZE_FILE, test, prob, test["hist"], test["objects"],
+                                    test["otypes"])
         correct = prob.argmax(-1) == test["target_object"]
         t, acc = _by_tte(correct, test["tte"])
         _, confidence = _by_tte(prob.max(-1).values, test["tte"])

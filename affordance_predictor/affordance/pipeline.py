@@ -134,7 +134,7 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
             model.load_encoder(autoencoder)
         timings[name] = _train_one(model, mdn_loss, mdn_train, mdn_val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
-    timings["surface"] = _surface(scene, arrays, train, val, surface_epochs, seed, device, out, resume, log, False)
+    timings["surface"] = _surface(scene, train, val, surface_epochs, seed, device, out, resume, log, False)
     (out / "place_training.json").write_text(json.dumps(
         {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs, "seed": seed},
         indent=1))
@@ -145,7 +145,7 @@ def _has_gaze(arrays: Arrays) -> bool:
     return "gaze_on" in arrays.data and bool(np.asarray(arrays["gaze_on"]).any())
 
 
-def _surface(scene, arrays, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
+def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
     """The surface head without gaze (``place_surface.pt``) or reading it (``place_surface_gaze.pt``)."""
     cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze)
     torch.manual_seed(seed)
@@ -155,7 +155,7 @@ def _surface(scene, arrays, train, val, epochs, seed, device, out, resume, log, 
                       seed, device, out / name, "place_surface", asdict(cfg), resume, log)["seconds"]
 
 
-def _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
+def _object(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
     """The object head without gaze (``grasp_object.pt``) or reading it (``grasp_object_gaze.pt``)."""
     cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze)
     torch.manual_seed(seed)
@@ -203,7 +203,7 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
         tr_a, va_a = split_events(pool, train_people, seed=seed)
         log(f"{name} head with gaze: {len(tr_a)} training / {len(va_a)} validation samples "
             f"({len(train_people)} people)")
-        timings[name] = train_fn(scene, arrays, build_tensors(tr_a, scene), build_tensors(va_a, scene),
+        timings[name] = train_fn(scene, build_tensors(tr_a, scene), build_tensors(va_a, scene),
                                  epochs or default_epochs, seed, device, out, resume, log, True)
     return timings
 
@@ -232,7 +232,7 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
         timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, net_train, net_val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
-    timings["object"] = _object(scene, arrays, train, val, epochs, seed, device, out, resume, log, False)
+    timings["object"] = _object(scene, train, val, epochs, seed, device, out, resume, log, False)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 

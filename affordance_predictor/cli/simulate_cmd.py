@@ -54,7 +54,6 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..scene.procedural import random_scene
-
     from ..viz.room import render_rooms
 
     rng = np.random.default_rng(args.room_seed)

@@ -46,8 +46,6 @@ def world_direction(goggles: np.ndarray, vector: np.ndarray, calibration: np.nda
     return d / np.clip(np.linalg.norm(d, axis=-1, keepdims=True), 1e-9, None)
 
 
-
-
 def first_fixation(origin: np.ndarray, direction: np.ndarray, point: np.ndarray, start: int, stop: int,
                    tolerance_deg: float, valid: np.ndarray | None = None) -> int | None:
     """The first frame in ``[start, stop]`` at which the gaze (``origin``, unit ``direction``,

@@ -20,13 +20,13 @@ import torch  # noqa: E402
 
 from ..affordance.report import save_figure, write_table  # noqa: E402
 from ..atomic import written  # noqa: E402
-from ..bags.io import BagError, read_bag_messages  # noqa: E402
+from ..bags.io import GAZE_TOPIC, SKELETON_TOPIC, BagError, read_bag_messages  # noqa: E402
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody  # noqa: E402
 from ..data.history import HORIZON, STEP_S  # noqa: E402
 from ..motion.goal import DEFAULTS, GoalConfig  # noqa: E402
 from ..online.cycle import GRASP, PLACE, TORCH_THREADS, GoalBoard, GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
 from ..online.inputs import InputError, nearest_indices as _nearest  # noqa: E402
-from ..online.window import GAZE_TOPIC, SKELETON_TOPIC, MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
+from ..online.window import MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
 from ..scene import fits  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)

@@ -173,9 +173,8 @@ class VRED(nn.Module):
     def _folded_frozen(self):
         """``_folded`` without gradients, kept until a parameter or buffer changes (the solver's
         passes run several times a cycle on the same weights)."""
-        key = tuple(t._version for t in (*self.decoder.parameters(), *self.out.parameters(), self.pos_mean,
-                                         self.pos_std, self.vel_std))
-        key = (key, tuple(t.data_ptr() for t in (*self.decoder.parameters(), *self.out.parameters())))
+        key = tuple((t.data_ptr(), t._version) for t in (*self.decoder.parameters(), *self.out.parameters(),
+                                                          self.pos_mean, self.pos_std, self.vel_std))
         cached = getattr(self, "_frozen", None)
         if cached is None or cached[0] != key:
             with torch.no_grad():

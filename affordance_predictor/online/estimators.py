@@ -45,6 +45,21 @@ def _moved(made: tuple[str, dict[str, np.ndarray]], obj: str, others: dict[str, 
     return False
 
 
+def _optional_model(models: Path, name: str, kind: str):
+    """The checkpoint ``name`` of the models folder, or None where the folder has none."""
+    path = Path(models) / name
+    return load_model(path, kind) if path.is_file() else None
+
+
+def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarray | None, *inputs) -> torch.Tensor:
+    """A candidate head's logits on ``inputs``: from ``with_gaze`` (the head that reads the eye
+    gaze) where the window has gaze (40, 3) and there is such a head, else from ``plain``."""
+    if gaze is None or with_gaze is None:
+        return plain(*inputs)
+    g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
+    return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"])
+
+
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
     """The object held in the right hand: off every surface and close to the wrist."""
     best, best_d = None, CARRY_RADIUS_M
@@ -93,8 +108,7 @@ class PlaceEstimator:
         self.mdn = load_model(require(models, model_name), "place_mdn")
         self.scorer = load_model(require(models, "place_surface.pt"), "place_surface")
         #: The surface head for windows with eye gaze, where the models folder has one.
-        self.gaze_scorer = (load_model(models / SURFACE_GAZE_FILE, "place_surface")
-                            if (Path(models) / SURFACE_GAZE_FILE).is_file() else None)
+        self.gaze_scorer = _optional_model(models, SURFACE_GAZE_FILE, "place_surface")
         self.point = point
         self._rows_cache: tuple | None = None
 
@@ -128,12 +142,8 @@ class PlaceEstimator:
         """The estimate; ``gaze`` and ``gaze_eyes`` (40, 3), the window's eye gaze, when there is
         a gaze stream."""
         x = self.inputs(links, carried_track, poses, obj)                          # one row per surface
-        if gaze is not None and self.gaze_scorer is not None:
-            g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
-            logits_s = self.gaze_scorer(x["hist"][:1], x["otype"][:1], x["surface"], g["gaze"], g["gaze_on"],
-                                        g["gaze_eyes"])
-        else:
-            logits_s = self.scorer(x["hist"][:1], x["otype"][:1], x["surface"])
+        logits_s = _head_logits(self.scorer, self.gaze_scorer, gaze, gaze_eyes, x["hist"][:1], x["otype"][:1],
+                                x["surface"])
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
         logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
@@ -175,8 +185,7 @@ class GraspEstimator:
         self.net = load_model(require(models, f"grasp_{head}.pt"), "grasp_net")
         self.scorer = load_model(require(models, "grasp_object.pt"), "grasp_object")
         #: The object head for windows with eye gaze, where the models folder has one.
-        self.gaze_scorer = (load_model(models / OBJECT_GAZE_FILE, "grasp_object")
-                            if (Path(models) / OBJECT_GAZE_FILE).is_file() else None)
+        self.gaze_scorer = _optional_model(models, OBJECT_GAZE_FILE, "grasp_object")
         self.types = scene.object_types
         self.head = head
 
@@ -197,11 +206,7 @@ class GraspEstimator:
         """The estimate; ``gaze`` and ``gaze_eyes`` (40, 3), the window's eye gaze, when there is
         a gaze stream."""
         names, x = self.inputs(links, poses)
-        if gaze is not None and self.gaze_scorer is not None:
-            g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
-            logits = self.gaze_scorer(x["hist"], x["objects"], x["otypes"], g["gaze"], g["gaze_on"], g["gaze_eyes"])
-        else:
-            logits = self.scorer(x["hist"], x["objects"], x["otypes"])
+        logits = _head_logits(self.scorer, self.gaze_scorer, gaze, gaze_eyes, x["hist"], x["objects"], x["otypes"])
         weights = torch.softmax(logits, -1)[0]
         objs, otype = x["objects"][0], x["otypes"][0]                                   # (O, 3), (O, n)
         out = self.net(x["hist"].expand(len(names), -1, -1, -1), objs, otype)

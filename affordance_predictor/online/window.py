@@ -17,12 +17,11 @@ from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
+from ..bags.io import SKELETON_TOPIC
 from ..body import HumanBody
 from ..data.history import GAZE_HISTORY, HISTORY_LINKS, RATE_HZ, window_times
 from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_gaze, validate_pose
 
-SKELETON_TOPIC = "/mocap/skeleton"
-GAZE_TOPIC = "/mocap/gaze"
 #: A sample more than a period before the newest (a looped bag, a reset clock) or more than
 #: ``JUMP_AHEAD_S`` after it is off the timeline. It is refused, unless the samples off the
 #: timeline go on, in order, with no sample on the timeline between them, for ``CONFIRM_S``:

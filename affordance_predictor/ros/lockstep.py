@@ -21,7 +21,7 @@ import numpy as np
 
 from ..data.history import STEP_S, window_times
 from ..online.inputs import TimedBuffer
-from ..online.window import SKELETON_TOPIC as SKELETON
+from ..bags.io import SKELETON_TOPIC as SKELETON
 from ..online.window import TickRule, lockstep_order, stamp_ns, stamp_seconds
 
 
