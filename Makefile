@@ -41,7 +41,8 @@ data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
 # Eight procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
-# MDNs and the grasp heads also train on them, so that a room they never saw looks familiar.
+# and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
+# also train on them, so that a room they never saw looks familiar.
 # No test room or person is among them.
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 8 --room-seed 1 --seed 100 --participants 3 --minutes 10
@@ -50,7 +51,7 @@ weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
-	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --out models
+	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0* --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
 

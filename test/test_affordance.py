@@ -277,3 +277,26 @@ def test_evaluation_people_held_out_or_all():
     assert list(train) == [1, 2, 3] and test == [1, 2, 3, 4, 5]
     with pytest.raises(ValueError, match="held-out"):
         _test_people(arrays, "everyone")
+
+
+def test_surface_head_scores_each_windows_own_candidates():
+    """Windows of rooms with different numbers of surfaces go in one batch: each window's logits
+    for its real candidates equal those of its room's table alone, padded ones are masked out,
+    and the gaze features do not depend on the padding."""
+    torch.manual_seed(0)
+    scorer = SurfaceScorer(SurfaceConfig(gaze=True)).eval()
+    hist, otype = torch.randn(3, 10, 6, 3), torch.eye(4)[:3]
+    gaze = torch.nn.functional.normalize(torch.randn(3, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
+    eyes, on = torch.randn(3, 20, 3) + torch.tensor([0.0, 0.0, 1.6]), torch.tensor([True, True, False])
+    rooms = [torch.rand(5, 7), torch.rand(3, 7), torch.rand(4, 7)]
+    width = 5
+    padded = torch.stack([torch.cat([r, r[:1].expand(width - len(r), 7)]) for r in rooms])
+    mask = torch.stack([torch.arange(width) < len(r) for r in rooms])
+    with torch.no_grad():
+        both = scorer(hist, otype, padded, gaze, on, eyes, mask=mask)
+        for k, room in enumerate(rooms):
+            alone = scorer(hist[k:k + 1], otype[k:k + 1], room, gaze[k:k + 1], on[k:k + 1], eyes[k:k + 1])
+            assert torch.allclose(both[k, :len(room)], alone[0], atol=1e-5)
+            assert (both[k, len(room):] < -1e3).all()
+    probs = torch.softmax(both, -1)
+    assert torch.allclose(probs.sum(-1), torch.ones(3)) and (probs[~mask] < 1e-30).all()

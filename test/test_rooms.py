@@ -83,3 +83,34 @@ def test_simulate_rooms_writes_a_dataset_per_room(tmp_path, capsys):
     capsys.readouterr()
     assert main(["simulate", "--out", str(out), "--rooms", "1", "--scene", str(out / "room_00" / "scene.yaml")]) == 2
     assert "leave --scene out" in "".join(capsys.readouterr())
+
+
+def test_training_across_rooms_of_other_layouts(tmp_path):
+    """``train place|grasp --extra-data`` and ``train heads --rooms`` take rooms whose number of
+    surfaces differs from the training room's; the surface head then scores any room's candidates."""
+    import torch
+
+    from affordance_predictor.data.history import surface_table
+    from affordance_predictor.models import load_model
+
+    rooms, default = tmp_path / "rooms", tmp_path / "default"
+    assert main(["simulate", "--out", str(rooms), "--rooms", "2", "--room-seed", "3", "--participants", "1",
+                 "--minutes", "0.5", "--jobs", "1"]) == 0
+    assert main(["simulate", "--out", str(default), "--participants", "4", "--minutes", "0.5", "--seed", "2"]) == 0
+    counts = {len(load_scene(rooms / f"room_{r:02d}" / "scene.yaml").surfaces) for r in range(2)} | {7}
+    assert len(counts) > 1, "the rooms should differ in their number of surfaces"
+    extra = [str(rooms / "room_00"), str(rooms / "room_01")]
+    models = tmp_path / "models"
+    for what in ("place", "grasp"):
+        assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
+                     "--variants", *(["mlp_penalty_free"] if what == "place" else ["gaussian"]),
+                     "--extra-data", *extra]) == 0
+    assert main(["train", "heads", "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
+                 "--rooms", *extra]) == 0
+    for name in ("place_surface", "place_surface_gaze", "grasp_object", "grasp_object_gaze"):
+        assert (models / f"{name}.pt").is_file(), name
+    scorer = load_model(models / "place_surface.pt").eval()
+    for r in range(2):
+        table = torch.from_numpy(surface_table(load_scene(rooms / f"room_{r:02d}" / "scene.yaml")))
+        logits = scorer(torch.randn(2, 10, 6, 3), torch.eye(4)[:2], table)
+        assert logits.shape == (2, len(table)) and torch.isfinite(logits).all()

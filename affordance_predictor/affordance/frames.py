@@ -63,20 +63,22 @@ def _gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.T
 def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surfaces: torch.Tensor,
                           training: bool = False, dropout: float = 0.0) -> torch.Tensor:
     """Where the gaze lands, per candidate surface: eyes (B, T, 3) and unit gaze (B, T, 3) in the
-    world, presence (B,), surfaces (S, 7) -> (B, S, 2T + 1): at each step, whether the surface
+    world, presence (B,), surfaces (S, 7) or per window (B, S, 7) -> (B, S, 2T + 1): at each step, whether the surface
     is the first one the gaze ray meets (within its edges plus ``GAZE_HIT_MARGIN_M``), and the
     cosine between the gaze and the direction to the surface's nearest point; then the
     presence flag. Zero without gaze."""
     b, t = eyes.shape[:2]
-    s = surfaces.shape[0]
-    c, sn = torch.cos(surfaces[:, 2]), torch.sin(surfaces[:, 2])                     # (S,)
-    dx = eyes[:, :, None, 0] - surfaces[:, 0]
-    dy = eyes[:, :, None, 1] - surfaces[:, 1]
-    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - surfaces[:, 3]   # (B, T, S)
+    s = surfaces.shape[-2]
+    # One room's surfaces (S, 7), or each window's own (B, S, 7): columns as (1, S) or (B, 1, S).
+    col = (lambda k: surfaces[:, k]) if surfaces.dim() == 2 else (lambda k: surfaces[:, None, :, k])
+    c, sn = torch.cos(col(2)), torch.sin(col(2))
+    dx = eyes[:, :, None, 0] - col(0)
+    dy = eyes[:, :, None, 1] - col(1)
+    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - col(3)   # (B, T, S)
     gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
     gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
     gz = gaze[:, :, None, 2].expand(b, t, s)
-    half_u, half_v = surfaces[:, 4] / 2, surfaces[:, 5] / 2
+    half_u, half_v = col(4) / 2, col(5) / 2
     down = gz < -1e-3
     dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.full_like(ez, float("inf")))
     hu, hv = eu + dist.clamp(max=50.0) * gu, ev + dist.clamp(max=50.0) * gv

@@ -17,14 +17,13 @@ import torch
 
 from ..data.events import split_people
 from ..scene import load_scene
-from ..data.history import surface_table
 from ..models import load_model  # noqa: F401 (the loader, for the evaluations)
 from ..training import TrainConfig, fit, save_checkpoint
 from .dataset import Arrays, load_arrays
 from .grasp import build_grasp_model, grasp_loss, grasp_tensors, object_loss
 from .grasp_model import GraspConfig, ObjectConfig
-from .place import (VARIANTS, ae_loss, build_place_model, mdn_loss, place_tensors, surface_loss_fn,
-                    variant_config)
+from .place import (VARIANTS, ae_loss, build_place_model, candidate_surfaces, mdn_loss, pad_candidates,
+                    place_tensors, surface_loss, variant_config)
 from .place_model import AutoencoderConfig, SurfaceConfig
 from .grasp_model import OBJECT_GAZE_FILE
 from .place_model import SURFACE_GAZE_FILE
@@ -78,7 +77,14 @@ def _train_one(model, loss_fn, train, val, epochs, seed, device, path, kind, con
 
 
 def _concat(parts: list[dict]) -> dict:
+    if "surfaces" in parts[0]:
+        parts = pad_candidates(parts)
     return {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
+
+
+def room_place_tensors(arrays: Arrays, scene) -> dict:
+    """``place_tensors`` with the room's candidate surfaces (for the surface head)."""
+    return candidate_surfaces(place_tensors(arrays, scene), scene)
 
 
 def other_rooms(folders, kind: str, seed: int, build_tensors, log=print) -> tuple[list[dict], list[dict]]:
@@ -98,20 +104,18 @@ def other_rooms(folders, kind: str, seed: int, build_tensors, log=print) -> tupl
 
 def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
                 resume: bool = False, log=print, surface_epochs: int | None = None, rooms=()) -> dict:
-    """The placeability models on the training people of ``data``; the MDN variants also on every
-    person of the dataset folders ``rooms`` (other rooms: each sample carries its own surface, so
-    the MDN can learn across layouts; the surface head scores one room's candidates together
-    and stays on ``data``)."""
+    """The placeability models on the training people of ``data``, and also on every person of
+    the dataset folders ``rooms`` (other rooms): each window carries its own surface for the MDNs
+    and its own room's candidate surfaces for the surface head, so both learn across layouts."""
     surface_epochs = surface_epochs or SURFACE_EPOCHS
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
     train_people, _ = people_of(arrays)
     tr_a, va_a = split_events(arrays, train_people, seed=seed)
-    train, val = place_tensors(tr_a, scene), place_tensors(va_a, scene)
-    mdn_train, mdn_val = train, val
+    own_train, own_val = train, val = room_place_tensors(tr_a, scene), room_place_tensors(va_a, scene)
     if rooms:
-        more_train, more_val = other_rooms(rooms, "place", seed, place_tensors, log)
-        mdn_train, mdn_val = _concat([train] + more_train), _concat([val] + more_val)
+        more_train, more_val = other_rooms(rooms, "place", seed, room_place_tensors, log)
+        train, val = _concat([train] + more_train), _concat([val] + more_val)
     n_types = len(scene.object_types)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
@@ -121,9 +125,10 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
         cfg = AutoencoderConfig(n_types=n_types)
         torch.manual_seed(seed)               # before the build, so the initial weights are seeded too
         autoencoder = build_place_model("place_autoencoder", asdict(cfg))
-        # The maps do not change while one object is carried: one sample per placement event.
-        timings["autoencoder"] = _train_one(autoencoder, ae_loss, _one_per_event(train, tr_a),
-                                            _one_per_event(val, va_a), AE_EPOCHS, seed, device,
+        # The maps do not change while one object is carried: one sample per placement event (of
+        # the training room's people).
+        timings["autoencoder"] = _train_one(autoencoder, ae_loss, _one_per_event(own_train, tr_a),
+                                            _one_per_event(own_val, va_a), AE_EPOCHS, seed, device,
                                             out / "place_autoencoder.pt", "place_autoencoder", asdict(cfg), resume,
                                             log, batch_size=64)["seconds"]
     for name in variants:
@@ -132,7 +137,7 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
         model = build_place_model("place_mdn", asdict(cfg))
         if cfg.plane == "transfer":
             model.load_encoder(autoencoder)
-        timings[name] = _train_one(model, mdn_loss, mdn_train, mdn_val, epochs, seed, device, out / f"place_{name}.pt",
+        timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
     timings["surface"] = _surface(scene, train, val, surface_epochs, seed, device, out, resume, log, False)
     (out / "place_training.json").write_text(json.dumps(
@@ -149,9 +154,8 @@ def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bo
     """The surface head without gaze (``place_surface.pt``) or reading it (``place_surface_gaze.pt``)."""
     cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze)
     torch.manual_seed(seed)
-    surfaces = torch.from_numpy(surface_table(scene))
     name = SURFACE_GAZE_FILE if gaze else "place_surface.pt"
-    return _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss_fn(surfaces), train, val, epochs,
+    return _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss, train, val, epochs,
                       seed, device, out / name, "place_surface", asdict(cfg), resume, log)["seconds"]
 
 
@@ -180,16 +184,17 @@ def _with_extra(arrays: Arrays, extra: list[Arrays]) -> tuple[Arrays, list[int]]
 
 
 def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 0, device: str = "cpu",
-                resume: bool = False, log=print, epochs: int | None = None, extra=()) -> dict:
+                resume: bool = False, log=print, epochs: int | None = None, extra=(), rooms=()) -> dict:
     """The surface and/or object heads that read the eye gaze, on the training people of
-    ``data`` and on every person of the ``extra`` dataset folders (same scene; generated data is
+    ``data``, on every person of the ``extra`` dataset folders (same scene; generated data is
     free, and these heads gain from more people: 3 people gave 91.5 % for the next object 1 s
-    before the grasp, 3 + 8 gave 95.8 %, 3 + 20 gave 96.9 %, on the same held-out people)."""
+    before the grasp, 3 + 8 gave 95.8 %, 3 + 20 gave 96.9 %, on the same held-out people) and on
+    every person of the ``rooms`` folders (other rooms, each with its own candidates)."""
     scene = dataset_scene(data)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
     for kind, name, build_tensors, train_fn, default_epochs in (
-            ("place", "surface", place_tensors, _surface, SURFACE_EPOCHS),
+            ("place", "surface", room_place_tensors, _surface, SURFACE_EPOCHS),
             ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS)):
         if name not in which:
             continue
@@ -201,18 +206,20 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
                                  "the gaze heads on")
         pool, train_people = _with_extra(arrays, more)
         tr_a, va_a = split_events(pool, train_people, seed=seed)
-        log(f"{name} head with gaze: {len(tr_a)} training / {len(va_a)} validation samples "
-            f"({len(train_people)} people)")
-        timings[name] = train_fn(scene, build_tensors(tr_a, scene), build_tensors(va_a, scene),
-                                 epochs or default_epochs, seed, device, out, resume, log, True)
+        train, val = build_tensors(tr_a, scene), build_tensors(va_a, scene)
+        if rooms:
+            more_train, more_val = other_rooms(rooms, kind, seed, build_tensors, log)
+            train, val = _concat([train] + more_train), _concat([val] + more_val)
+        log(f"{name} head with gaze: {len(train['hist'])} training / {len(val['hist'])} validation samples "
+            f"({len(train_people)} people of {data.name}{' and ' + str(len(rooms)) + ' other rooms' if rooms else ''})")
+        timings[name] = train_fn(scene, train, val, epochs or default_epochs, seed, device, out, resume, log, True)
     return timings
 
 
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
                 device: str = "cpu", resume: bool = False, log=print, rooms=()) -> dict:
-    """The graspability models on the training people of ``data``; the grasp heads also on every
-    person of the dataset folders ``rooms`` (other rooms; the object head scores one room's
-    objects together and stays on ``data``)."""
+    """The graspability models on the training people of ``data``, and also on every person of the
+    dataset folders ``rooms`` (other rooms; each window carries its own objects)."""
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
     train_people, _ = people_of(arrays)
@@ -232,7 +239,7 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
         timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, net_train, net_val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
-    timings["object"] = _object(scene, train, val, epochs, seed, device, out, resume, log, False)
+    timings["object"] = _object(scene, net_train, net_val, epochs, seed, device, out, resume, log, False)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 

@@ -7,7 +7,7 @@ from dataclasses import replace
 import torch
 import torch.nn.functional as F
 
-from ..data.history import CARRIED, POINTS, STRIDE, place_inputs, select_history  # noqa: F401
+from ..data.history import CARRIED, POINTS, STRIDE, place_inputs, select_history, surface_table  # noqa: F401
 from ..scene import Scene, cell_centres
 from .dataset import Arrays
 from .densities import bilinear_sample, mdn_log_prob, mdn_mean, mdn_mode_kernel
@@ -88,13 +88,35 @@ def ae_loss(model: MapAutoencoder, batch: dict):
     return loss, {"mse": float(loss.detach())}
 
 
-def surface_loss_fn(surfaces: torch.Tensor):
-    def loss_fn(model: SurfaceScorer, batch: dict):
-        logits = model(batch["hist"], batch["otype"], surfaces, batch.get("gaze"), batch.get("gaze_on"),
-                       batch.get("gaze_eyes"))
-        loss = F.cross_entropy(logits, batch["surface_idx"])
-        return loss, {"ce": float(loss.detach())}
-    return loss_fn
+def candidate_surfaces(tensors: dict, scene: Scene) -> dict:
+    """``tensors`` with each window's candidate surfaces: the table of its room, "surfaces"
+    (B, S, 7), and "surface_mask" (B, S), all true (``pad_candidates`` pads rooms to one width)."""
+    table = torch.from_numpy(surface_table(scene))
+    b = len(tensors["surface_idx"])
+    return {**tensors, "surfaces": table[None].expand(b, -1, -1),
+            "surface_mask": torch.ones(b, len(table), dtype=torch.bool)}
+
+
+def pad_candidates(parts: list[dict]) -> list[dict]:
+    """Windows of rooms with different numbers of surfaces, padded to the widest: a padded
+    candidate repeats the room's first surface and is masked out."""
+    width = max(p["surfaces"].shape[1] for p in parts)
+    out = []
+    for p in parts:
+        b, s = p["surface_mask"].shape
+        if s < width:
+            p = {**p, "surfaces": torch.cat([p["surfaces"], p["surfaces"][:, :1].expand(b, width - s, 7)], 1),
+                 "surface_mask": torch.cat([p["surface_mask"], torch.zeros(b, width - s, dtype=torch.bool)], 1)}
+        out.append(p)
+    return out
+
+
+def surface_loss(model: SurfaceScorer, batch: dict):
+    """Cross-entropy of the true surface among each window's own candidates (``candidate_surfaces``)."""
+    logits = model(batch["hist"], batch["otype"], batch["surfaces"], batch.get("gaze"), batch.get("gaze_on"),
+                   batch.get("gaze_eyes"), mask=batch["surface_mask"])
+    loss = F.cross_entropy(logits, batch["surface_idx"])
+    return loss, {"ce": float(loss.detach())}
 
 
 @torch.no_grad()

@@ -207,6 +207,8 @@ class SurfaceConfig:
     gaze_steps: int = 20
 
 
+#: The logit of a padded candidate: far below any real one, finite so that losses stay finite.
+MASKED_LOGIT = -1e4
 HEAD, EYES, WRIST, CARRIED = 1, 2, 4, 5       # indices in the selected history points
 N_CUES = 9
 
@@ -239,13 +241,15 @@ class SurfaceScorer(nn.Module):
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
-                gaze_eyes: torch.Tensor | None = None) -> torch.Tensor:
-        """hist_world (B, T, P, 3), otype (B, n), surfaces (S, 7), and with ``config.gaze`` the
-        gaze (B, G, 3), its presence (B,) and the eyes at the same times (B, G, 3) (None: no
-        gaze) -> logits (B, S)."""
-        b, s = hist_world.shape[0], surfaces.shape[0]
+                gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """hist_world (B, T, P, 3), otype (B, n), the candidates: one room's surfaces (S, 7) or
+        each window's own (B, S, 7) with ``mask`` (B, S) true where a candidate is real (rooms
+        differ in their number of surfaces; padded ones get a logit of ``MASKED_LOGIT``), and
+        with ``config.gaze`` the gaze (B, G, 3), its presence (B,) and the eyes at the same times
+        (B, G, 3) (None: no gaze) -> logits (B, S)."""
+        b, s = hist_world.shape[0], surfaces.shape[-2]
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
-        surf = surfaces[None].expand(b, s, 7).reshape(b * s, 7)
+        surf = surfaces.expand(b, s, 7).reshape(b * s, 7)
         local = to_surface_frame(hist, surf)
         parts = [history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
                  surface_cues(local, surf)]
@@ -253,4 +257,5 @@ class SurfaceScorer(nn.Module):
             gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
             feats = surface_gaze_features(gaze_eyes, gaze, gaze_on, surfaces, self.training, self.config.gaze_dropout)
             parts.append(feats.reshape(b * s, -1))
-        return self.net(torch.cat(parts, 1)).view(b, s)
+        logits = self.net(torch.cat(parts, 1)).view(b, s)
+        return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)

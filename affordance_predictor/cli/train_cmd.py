@@ -28,7 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--extra-data", type=Path, nargs="+", default=(),
                    help="heads: more dataset folders (same scene) whose people all train the gaze heads; "
                         "place, grasp: dataset folders of other rooms (each with its scene.yaml, e.g. from "
-                        "simulate --rooms) whose people all train the placeability MDNs / the grasp heads too")
+                        "simulate --rooms) whose people all train the placeability / graspability models too")
+    p.add_argument("--rooms", type=Path, nargs="+", default=(),
+                   help="heads: dataset folders of other rooms (each with its scene.yaml and eye gaze) whose "
+                        "people all train the gaze heads too")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         from ..affordance.pipeline import train_heads
 
         timings = train_heads(args.data, args.out, args.variants or ("surface", "object"), seed, args.device,
-                              args.resume, epochs=args.epochs, extra=args.extra_data)
+                              args.resume, epochs=args.epochs, extra=args.extra_data, rooms=args.rooms)
     elif args.what == "grasp":
         from ..affordance.pipeline import GRASP_EPOCHS, train_grasp
 
