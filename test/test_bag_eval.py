@@ -80,3 +80,13 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     # The oracle knows the true wrist, so its wrist is better; it knows nothing of the stance,
     # which "ours" also predicts, so its body need not be.
     assert rows[("oracle goal", "right wrist")] < rows[("ours", "right wrist")]
+    # The place estimate by the time left to the placement: every scored carrying tick lands in
+    # one bin, and in the last half second before the placement it beats the mean over all ticks.
+    bins = r["place_by_time"]
+    samples = next(x["samples"] for x in r["affordances"] if x["metric"].startswith("placeability MSE"))
+    assert bins and sum(b["cycles"] for b in bins) == samples
+    assert all(0.0 <= b["surface right"] <= 1.0 and 0.0 <= b["valid"] <= 1.0 for b in bins)
+    assert bins[0]["time to placement (s)"] == "0-0.5"
+    mean = next(x["value"] for x in r["affordances"] if x["metric"].startswith("placeability MSE"))
+    assert bins[0]["place MSE (m^2)"] < mean
+    assert (tmp_path / f"{name}_place_by_time.csv").is_file()

@@ -86,8 +86,9 @@ def test_simulate_rooms_writes_a_dataset_per_room(tmp_path, capsys):
 
 
 def test_training_across_rooms_of_other_layouts(tmp_path):
-    """``train place|grasp --extra-data`` and ``train heads --rooms`` take rooms whose number of
-    surfaces differs from the training room's; the surface head then scores any room's candidates."""
+    """``train place|grasp|contact|stance --extra-data`` and ``train heads --rooms`` take rooms
+    whose number of surfaces differs from the training room's; the surface head then scores any
+    room's candidates, and the stance model reads each room's own furniture."""
     import torch
 
     from affordance_predictor.data.history import surface_table
@@ -107,10 +108,23 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
                      "--extra-data", *extra]) == 0
     assert main(["train", "heads", "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                  "--rooms", *extra]) == 0
-    for name in ("place_surface", "place_surface_gaze", "grasp_object", "grasp_object_gaze"):
+    for what in ("contact", "stance"):
+        assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
+                     "--extra-data", *extra]) == 0
+    for name in ("place_surface", "place_surface_gaze", "grasp_object", "grasp_object_gaze", "motion_contact",
+                 "motion_stance"):
         assert (models / f"{name}.pt").is_file(), name
     scorer = load_model(models / "place_surface.pt").eval()
     for r in range(2):
         table = torch.from_numpy(surface_table(load_scene(rooms / f"room_{r:02d}" / "scene.yaml")))
         logits = scorer(torch.randn(2, 10, 6, 3), torch.eye(4)[:2], table)
         assert logits.shape == (2, len(table)) and torch.isfinite(logits).all()
+    # The stance samples of each room were paired with that room's footprints.
+    from affordance_predictor.data.history import footprint_features
+    from affordance_predictor.motion.stance import _footprints
+
+    scenes = [load_scene(rooms / f"room_{r:02d}" / "scene.yaml") for r in range(2)]
+    goals = np.array([[*s.center, s.height + 0.05] for s in scenes[1].surfaces[:3]])
+    both = _footprints(scenes, np.array([0, 1, 1]), goals, np.zeros(3))
+    assert np.allclose(both[1:], footprint_features(scenes[1], goals[1:], np.zeros(2))) and (both[1:, -1] == 1).all()
+    assert np.allclose(both[:1], footprint_features(scenes[0], goals[:1], np.zeros(1)))

@@ -13,7 +13,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("out/eval"), help="folder for tables and plots")
     p.add_argument("--threads", type=int, default=2, help="CPU threads for torch")
     p.add_argument("--people", choices=("held-out", "all"), default="held-out",
-                   help="place, grasp: test the held-out people (all but the first three), or every person "
+                   help="test the held-out people (all but the first three), or every person "
                         "(a dataset from a seed no model saw)")
     p.add_argument("--max-events", type=int, default=None,
                    help="motion: only the first N events of each held-out person (a quick check)")
@@ -47,6 +47,6 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"affordance-predictor evaluate: error: {exc}")
             return 2
-        evaluate_motion(args.data, models, out, max_events=args.max_events, config=config)
+        evaluate_motion(args.data, models, out, max_events=args.max_events, config=config, people=args.people)
     print(f"tables and plots in {out}")
     return 0

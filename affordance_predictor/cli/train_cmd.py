@@ -27,8 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
     p.add_argument("--extra-data", type=Path, nargs="+", default=(),
                    help="heads: more dataset folders (same scene) whose people all train the gaze heads; "
-                        "place, grasp: dataset folders of other rooms (each with its scene.yaml, e.g. from "
-                        "simulate --rooms) whose people all train the placeability / graspability models too")
+                        "place, grasp, contact, stance, motion: dataset folders of other rooms (each with its "
+                        "scene.yaml, e.g. from simulate --rooms) whose people all train the placeability / "
+                        "graspability models, or the time-to-contact and stance models (not VRED), too")
     p.add_argument("--rooms", type=Path, nargs="+", default=(),
                    help="heads: dataset folders of other rooms (each with its scene.yaml and eye gaze) whose "
                         "people all train the gaze heads too")
@@ -73,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
         own = args.what != "motion"          # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
             timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
-                                         args.device, args.resume))
+                                         args.device, args.resume, rooms=args.extra_data))
         if args.what in ("motion", "stance"):
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
-                                        args.device, args.resume))
+                                        args.device, args.resume, rooms=args.extra_data))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

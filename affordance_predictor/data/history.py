@@ -180,6 +180,37 @@ def footprint_features(scene: Scene, goal: np.ndarray, yaw: np.ndarray) -> np.nd
     return out
 
 
+def footprint_tables(scenes: list[Scene]) -> np.ndarray:
+    """(R, S, 7) the surfaces of several rooms for ``room_footprint_features``: centre x, y, yaw,
+    height, size u, size v, and 1 (0 pads rooms with fewer surfaces)."""
+    width = max(len(sc.surfaces) for sc in scenes)
+    out = np.zeros((len(scenes), width, 7))
+    for r, sc in enumerate(scenes):
+        for k, s in enumerate(sc.surfaces):
+            out[r, k] = (s.center[0], s.center[1], s.yaw, s.height, s.size[0], s.size[1], 1.0)
+    return out
+
+
+def room_footprint_features(tables: np.ndarray, room: np.ndarray, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``footprint_features`` of each goal in its own room, in one pass: ``tables`` from
+    ``footprint_tables``, ``room`` (N,) its index per goal, goals (N, 3), headings (N,)."""
+    t = tables[np.asarray(room)]                                                     # (N, S, 7)
+    goal = np.asarray(goal, dtype=float)
+    c, sn = np.cos(t[..., 2]), np.sin(t[..., 2])
+    dx, dy = goal[:, None, 0] - t[..., 0], goal[:, None, 1] - t[..., 1]
+    uv = np.stack([c * dx + sn * dy, -sn * dx + c * dy], -1)                         # (N, S, 2)
+    d = np.abs(uv) - t[..., 4:6] / 2.0
+    sdf = np.linalg.norm(np.maximum(d, 0.0), axis=-1) + np.minimum(d.max(-1), 0.0)
+    gap = np.where((sdf <= FOOTPRINT_MARGIN_M) & (t[..., 6] > 0), np.abs(goal[:, None, 2] - t[..., 3]), np.inf)
+    best = gap.argmin(-1)                                        # the first of equal gaps, as the loop
+    rows = np.arange(len(goal))
+    found = np.isfinite(gap[rows, best])
+    rel = t[rows, best, 2] - np.asarray(yaw, dtype=float)
+    out = np.stack([uv[rows, best, 0], uv[rows, best, 1], t[rows, best, 4] / 2, t[rows, best, 5] / 2,
+                    np.cos(rel), np.sin(rel), np.ones(len(goal))], 1)
+    return np.where(found[:, None], out, 0.0).astype(np.float32)
+
+
 def cue_inputs(links: np.ndarray, goal: np.ndarray, yaw: np.ndarray, carrying: np.ndarray,
                scene: Scene | None = None) -> dict[str, torch.Tensor]:
     """Windows (B, 20, L, 3), world goals (B, 3), headings (B,) and carrying flags (B,) -> the

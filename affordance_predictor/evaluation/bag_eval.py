@@ -197,6 +197,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
     place_err, place_valid, grasp_err = [], [], []
+    place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
     outputs, vred_outputs, oracle_outputs, scored_stamps = [], {}, {}, set()
     conditioned = 0
@@ -264,6 +265,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 surface = scene.surfaces[est.surface]
                 place_valid.append(fits(scene, surface, scene.object(place.carried),
                                         surface.to_surface(est.place_point[:2]), window.poses))
+                place_by_time.append((rest[0] - newest, place_err[-1], scene.surface_of(final) is surface,
+                                      place_valid[-1]))
         if grasp.estimate is not None:
             # Grasp error: the predicted wrist point of the object grasped next, against the
             # wrist when that object starts to move.
@@ -302,6 +305,11 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                       out / f"{path.name}_by_time_to_contact",
                       f"{path.name}: 9 key joints (sum) 1.5 s ahead, and the time-to-contact model's error (capped "
                       "at its 3 s), by the true time to the next contact (scored cycles)")
+    place_rows = _place_by_time(place_by_time)
+    md += write_table(place_rows, list(place_rows[0]) if place_rows else ["time to placement (s)"],
+                      out / f"{path.name}_place_by_time",
+                      f"{path.name}: the published place point (surface not given) by the time left to the "
+                      "placement (scored cycles while an object is carried)")
     log(md)
     _plot_by_time_to_contact(ttc_rows, out / f"{path.name}_by_time_to_contact.png", path.name)
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
@@ -319,6 +327,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
+            "place_by_time": place_rows,
             "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
             "oracle_predictions": oracle_outputs, "scored": scored_stamps}
 
@@ -343,6 +352,22 @@ def _by_time_to_contact(samples: list) -> list[dict]:
         row["time to contact MAE (s)"] = (float(np.abs(np.minimum(a[ran, 1], 3.0) - np.minimum(a[ran, 0], 3.0)).mean())
                                           if ran.any() else None)
         rows.append(row)
+    return rows
+
+
+def _place_by_time(samples: list) -> list[dict]:
+    """Rows per bin of the time left to the placement: ticks, place MSE, how often the most
+    likely surface is the one the object comes to rest on, and the valid rate."""
+    if not samples:
+        return []
+    a = np.array(samples, dtype=float)
+    rows = []
+    for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
+        m = (a[:, 0] >= lo) & (a[:, 0] < hi)
+        if m.any():
+            rows.append({"time to placement (s)": f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}",
+                         "cycles": int(m.sum()), "place MSE (m^2)": float(a[m, 1].mean()),
+                         "surface right": float(a[m, 2].mean()), "valid": float(a[m, 3].mean())})
     return rows
 
 

@@ -103,6 +103,11 @@ def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]
     return {person: contact_samples(view) for person, view, _ in training_views(data, people)}
 
 
+def room_people(folder: Path) -> list[int]:
+    """Every person of a dataset folder (another room: all of them train)."""
+    return sorted({p for p, _ in find_sessions(folder)})
+
+
 def split_by_event(per_person: dict[int, dict[str, np.ndarray]], seed: int
                    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Training and validation samples: 1/8 of each person's events (all their samples) validate."""
@@ -158,9 +163,14 @@ def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list
 
 
 def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int = 0, device: str = "cpu",
-                  resume: bool = False, log=print) -> dict:
+                  resume: bool = False, log=print, rooms=()) -> dict:
+    """The time-to-contact model on the training people of ``data`` and on every person of the
+    dataset folders ``rooms`` (other rooms; it reads no scene, only the history seen from the goal)."""
     train_people, _ = session_people(data)
-    train, val = split_by_event(load_contact_samples(data, train_people), seed)
+    samples = load_contact_samples(data, train_people)
+    for k, folder in enumerate(rooms, start=1):
+        samples.update({1000 * k + p: a for p, a in load_contact_samples(Path(folder), room_people(Path(folder))).items()})
+    train, val = split_by_event(samples, seed)
     log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
         f"(people {train_people})")
     cfg = ContactConfig()

@@ -106,9 +106,15 @@ def session_window(view: SessionView, frame: int) -> Window:
 
 
 def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: int | None = None,
-                    config: GoalConfig = DEFAULTS) -> dict:
+                    config: GoalConfig = DEFAULTS, people: str = "held-out") -> dict:
+    """Table III on the held-out people of ``data`` (``people="all"``: on every person, for a
+    dataset no model saw, such as a room from ``simulate --rooms``)."""
+    if people not in ("held-out", "all"):
+        raise ValueError(f"people must be 'held-out' or 'all', not {people!r}")
     scene = dataset_scene(data)
-    _, test_people = session_people(data)
+    everyone, test_people = session_people(data)
+    if people == "all":
+        test_people = sorted(set(everyone) | set(test_people))
     goals = AffordanceGoals(models, scene)
     place_cycle, grasp_cycle = PlaceCycle(scene, models), GraspCycle(scene, models)
     errors = {r: {"body": [], "wrist": []} for r in ROWS}

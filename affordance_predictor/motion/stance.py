@@ -30,11 +30,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..data.history import WRIST, cue_inputs, footprint_features
+from ..data.history import WRIST, cue_inputs, footprint_features, footprint_tables, room_footprint_features
 from ..data.windows import SessionView
 from ..scene.model import Scene
 from ..training import TrainConfig, fit, save_checkpoint
-from .contact import GOAL_JITTER_M, SAMPLE_EVERY, sample_tensors, split_by_event, training_views
+from .contact import GOAL_JITTER_M, SAMPLE_EVERY, room_people, sample_tensors, split_by_event, training_views
 from .data import session_people
 from ..models import load_stance  # noqa: F401 (the loader, for the training and evaluation callers)
 from .stance_model import StanceConfig, StanceNet, predict_stance  # noqa: F401
@@ -72,14 +72,27 @@ def load_stance_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
     return {person: stance_samples(view, scene) for person, view, scene in training_views(data, people)}
 
 
-def stance_loss_for(scene: Scene):
+def _footprints(scenes: list[Scene], room: np.ndarray, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``footprint_features`` of each sample in its own room (``room`` indexes ``scenes``)."""
+    return room_footprint_features(footprint_tables(scenes), room, goal, yaw)
+
+
+def stance_loss_for(scene: Scene | list[Scene]):
+    """The loss; with a list of scenes each batch carries "room", the index of each sample's scene."""
+    scenes = scene if isinstance(scene, list) else [scene]
+    tables = footprint_tables(scenes)
+
     def stance_loss(model: StanceNet, batch: dict):
         goal = batch["goal"]
         foot = batch["footprint"]
         if model.training:
             goal = goal + GOAL_JITTER_M * torch.randn_like(goal)
             # The furniture under a jittered goal can change near an edge.
-            foot = torch.from_numpy(footprint_features(scene, goal.numpy(), batch["yaw"].numpy()))
+            if "room" in batch:
+                foot = torch.from_numpy(room_footprint_features(tables, batch["room"].numpy(), goal.numpy(),
+                                                                batch["yaw"].numpy()))
+            else:
+                foot = torch.from_numpy(footprint_features(scenes[0], goal.numpy(), batch["yaw"].numpy()))
         pred = model(batch["hist"], goal, batch["yaw"], batch["carrying"], foot)
         err = pred - batch["base"]
         loss = F.smooth_l1_loss(pred, batch["base"], beta=0.05)
@@ -88,9 +101,13 @@ def stance_loss_for(scene: Scene):
     return stance_loss
 
 
-def _tensors(arrays: dict[str, np.ndarray], scene: Scene) -> dict[str, torch.Tensor]:
+def _tensors(arrays: dict[str, np.ndarray], scene: Scene | list[Scene]) -> dict[str, torch.Tensor]:
     t = sample_tensors(arrays)
-    t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))   # as cue_inputs
+    if isinstance(scene, list):                   # samples of several rooms: "room" says whose
+        t["room"] = torch.from_numpy(arrays["room"])
+        t["footprint"] = torch.from_numpy(_footprints(scene, arrays["room"], arrays["goal"], arrays["yaw"]))
+    else:
+        t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))  # as cue_inputs
     return t
 
 
@@ -105,19 +122,34 @@ def stance_errors(model: StanceNet, scene: Scene, arrays: dict[str, np.ndarray],
     if jitter_m:
         g = torch.Generator().manual_seed(seed)
         goal = goal + jitter_m * torch.randn(goal.shape, generator=g)
-    foot = torch.from_numpy(footprint_features(scene, goal.numpy(), arrays["yaw"]))
+    if isinstance(scene, list):
+        foot = torch.from_numpy(_footprints(scene, arrays["room"], goal.numpy(), arrays["yaw"]))
+    else:
+        foot = torch.from_numpy(footprint_features(scene, goal.numpy(), arrays["yaw"]))
     pred = model(t["hist"], goal, t["yaw"], t["carrying"], foot)
     d = (pred - t["base"]).norm(dim=1).numpy()
     return {"mean": float(d.mean()), "p90": float(np.percentile(d, 90))}
 
 
 def train_stance(data: Path, out: Path, epochs: int = STANCE_EPOCHS, seed: int = 0, device: str = "cpu",
-                 resume: bool = False, log=print) -> dict:
+                 resume: bool = False, log=print, rooms=()) -> dict:
+    """The stance model on the training people of ``data`` and on every person of the dataset
+    folders ``rooms`` (other rooms, each sample with its own room's furniture)."""
     from ..affordance.pipeline import dataset_scene
 
     scene = dataset_scene(data)
     train_people, _ = session_people(data)
-    train, val = split_by_event(load_stance_samples(data, train_people), seed)
+    samples = load_stance_samples(data, train_people)
+    if rooms:
+        scenes = [scene] + [dataset_scene(Path(folder)) for folder in rooms]
+        for arrays in samples.values():
+            arrays["room"] = np.zeros(len(arrays["base"]), np.int64)
+        for k, folder in enumerate(rooms, start=1):
+            for p, arrays in load_stance_samples(Path(folder), room_people(Path(folder))).items():
+                if arrays:
+                    samples[1000 * k + p] = {**arrays, "room": np.full(len(arrays["base"]), k, np.int64)}
+        scene = scenes
+    train, val = split_by_event(samples, seed)
     log(f"stance: {len(train['base'])} training / {len(val['base'])} validation samples (people {train_people})")
     cfg = StanceConfig()
     torch.manual_seed(seed)
