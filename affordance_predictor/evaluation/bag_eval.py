@@ -332,6 +332,14 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             "oracle_predictions": oracle_outputs, "scored": scored_stamps}
 
 
+def _time_bins(times: np.ndarray):
+    """(label, mask) for each bin of ``TTC_BINS_S`` that holds any of ``times``."""
+    for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
+        m = (times >= lo) & (times < hi)
+        if m.any():
+            yield (f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}"), m
+
+
 def _by_time_to_contact(samples: list) -> list[dict]:
     """Rows per bin of the true time to the next contact: mean 1.5 s error of each row, and the
     time-to-contact model's mean absolute error (both capped at 3 s) where it ran."""
@@ -339,13 +347,9 @@ def _by_time_to_contact(samples: list) -> list[dict]:
         return []
     a = np.array(samples, dtype=float)
     rows = []
-    for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
-        m = (a[:, 0] >= lo) & (a[:, 0] < hi)
-        if not m.any():
-            continue
+    for label, m in _time_bins(a[:, 0]):
         ran = m & np.isfinite(a[:, 1])
-        row = {"time to next contact (s)": f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}",
-               "cycles": int(m.sum())}
+        row = {"time to next contact (s)": label, "cycles": int(m.sum())}
         for i, name in enumerate(TTC_ROWS):
             row[f"{name} (m)"] = float(a[m, 2 + i].mean())
         row["ours / VRED"] = float(a[m, 3].mean() / max(a[m, 2].mean(), 1e-12))
@@ -361,14 +365,9 @@ def _place_by_time(samples: list) -> list[dict]:
     if not samples:
         return []
     a = np.array(samples, dtype=float)
-    rows = []
-    for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
-        m = (a[:, 0] >= lo) & (a[:, 0] < hi)
-        if m.any():
-            rows.append({"time to placement (s)": f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}",
-                         "cycles": int(m.sum()), "place MSE (m^2)": float(a[m, 1].mean()),
-                         "surface right": float(a[m, 2].mean()), "valid": float(a[m, 3].mean())})
-    return rows
+    return [{"time to placement (s)": label, "cycles": int(m.sum()), "place MSE (m^2)": float(a[m, 1].mean()),
+             "surface right": float(a[m, 2].mean()), "valid": float(a[m, 3].mean())}
+            for label, m in _time_bins(a[:, 0])]
 
 
 def _plot_by_time_to_contact(rows: list[dict], png: Path, name: str) -> None:
