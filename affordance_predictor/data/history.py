@@ -193,9 +193,10 @@ def footprint_tables(scenes: list[Scene]) -> np.ndarray:
 
 def room_footprint_features(tables: np.ndarray, room: np.ndarray, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """``footprint_features`` of each goal in its own room, in one pass: ``tables`` from
-    ``footprint_tables``, ``room`` (N,) its index per goal, goals (N, 3), headings (N,)."""
-    t = tables[np.asarray(room)]                                                     # (N, S, 7)
-    goal = np.asarray(goal, dtype=float)
+    ``footprint_tables``, ``room`` (N,) its index per goal (or one index for all), goals (N, 3),
+    headings (N,)."""
+    goal = np.atleast_2d(np.asarray(goal, dtype=float))
+    t = tables[np.broadcast_to(np.asarray(room), goal.shape[:1])]                   # (N, S, 7)
     c, sn = np.cos(t[..., 2]), np.sin(t[..., 2])
     dx, dy = goal[:, None, 0] - t[..., 0], goal[:, None, 1] - t[..., 1]
     uv = np.stack([c * dx + sn * dy, -sn * dx + c * dy], -1)                         # (N, S, 2)

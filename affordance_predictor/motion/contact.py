@@ -32,7 +32,7 @@ from ..data.windows import SessionView
 from ..training import TrainConfig, fit, save_checkpoint
 from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
 from .contact_model import ContactConfig, ContactTimeNet, goal_frame, goal_step, time_to_contact  # noqa: F401
-from .data import session_people
+from .data import dataset_people, session_people
 
 SAMPLE_EVERY = 12            # 120 Hz frames between samples (0.1 s)
 CONTACT_EPOCHS = 30
@@ -103,11 +103,6 @@ def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]
     return {person: contact_samples(view) for person, view, _ in training_views(data, people)}
 
 
-def room_people(folder: Path) -> list[int]:
-    """Every person of a dataset folder (another room: all of them train)."""
-    return sorted({p for p, _ in find_sessions(folder)})
-
-
 def split_by_event(per_person: dict[int, dict[str, np.ndarray]], seed: int
                    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Training and validation samples: 1/8 of each person's events (all their samples) validate."""
@@ -169,7 +164,7 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     train_people, _ = session_people(data)
     samples = load_contact_samples(data, train_people)
     for k, folder in enumerate(rooms, start=1):
-        samples.update({1000 * k + p: a for p, a in load_contact_samples(Path(folder), room_people(Path(folder))).items()})
+        samples.update({1000 * k + p: a for p, a in load_contact_samples(Path(folder), dataset_people(Path(folder))).items()})
     train, val = split_by_event(samples, seed)
     log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
         f"(people {train_people})")

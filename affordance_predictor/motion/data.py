@@ -13,8 +13,14 @@ from ..data.history import HISTORY, HORIZON, STEP  # noqa: F401 (the window cons
 from .frames import reference, to_local
 
 
+def dataset_people(data: Path) -> list[int]:
+    """Every person of a dataset folder."""
+    return sorted({p for p, _ in find_sessions(data)})
+
+
 def session_people(data: Path) -> tuple[list[int], list[int]]:
-    return split_people(sorted({p for p, _ in find_sessions(data)}))
+    """The training and the held-out people of a dataset folder."""
+    return split_people(dataset_people(data))
 
 
 def load_20hz(data: Path, people) -> dict[int, np.ndarray]:

@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from ..affordance.evaluate import PEOPLE_CHOICES  # noqa: E402
 from ..affordance.pipeline import dataset_scene  # noqa: E402
 from ..affordance.place_model import DEFAULT_MODEL_FILE  # noqa: E402
 from ..affordance.report import save_figure, write_table  # noqa: E402
@@ -38,7 +39,7 @@ from ..data.windows import SessionView  # noqa: E402
 from ..models import load_model  # noqa: E402
 from ..online.cycle import GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
 from ..online.window import Window  # noqa: E402
-from .data import session_people  # noqa: E402
+from .data import dataset_people, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
 from .goal import DEFAULTS, GoalConfig, GoalOptimizer  # noqa: E402
 from .stance_model import predict_stance  # noqa: E402
@@ -109,12 +110,10 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
                     config: GoalConfig = DEFAULTS, people: str = "held-out") -> dict:
     """Table III on the held-out people of ``data`` (``people="all"``: on every person, for a
     dataset no model saw, such as a room from ``simulate --rooms``)."""
-    if people not in ("held-out", "all"):
-        raise ValueError(f"people must be 'held-out' or 'all', not {people!r}")
+    if people not in PEOPLE_CHOICES:
+        raise ValueError(f"people must be one of {PEOPLE_CHOICES}, not {people!r}")
     scene = dataset_scene(data)
-    everyone, test_people = session_people(data)
-    if people == "all":
-        test_people = sorted(set(everyone) | set(test_people))
+    test_people = dataset_people(data) if people == "all" else session_people(data)[1]
     goals = AffordanceGoals(models, scene)
     place_cycle, grasp_cycle = PlaceCycle(scene, models), GraspCycle(scene, models)
     errors = {r: {"body": [], "wrist": []} for r in ROWS}

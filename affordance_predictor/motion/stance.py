@@ -34,8 +34,8 @@ from ..data.history import WRIST, cue_inputs, footprint_features, footprint_tabl
 from ..data.windows import SessionView
 from ..scene.model import Scene
 from ..training import TrainConfig, fit, save_checkpoint
-from .contact import GOAL_JITTER_M, SAMPLE_EVERY, room_people, sample_tensors, split_by_event, training_views
-from .data import session_people
+from .contact import GOAL_JITTER_M, SAMPLE_EVERY, sample_tensors, split_by_event, training_views
+from .data import dataset_people, session_people
 from ..models import load_stance  # noqa: F401 (the loader, for the training and evaluation callers)
 from .stance_model import StanceConfig, StanceNet, predict_stance  # noqa: F401
 
@@ -72,15 +72,15 @@ def load_stance_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
     return {person: stance_samples(view, scene) for person, view, scene in training_views(data, people)}
 
 
-def _footprints(scenes: list[Scene], room: np.ndarray, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """``footprint_features`` of each sample in its own room (``room`` indexes ``scenes``)."""
-    return room_footprint_features(footprint_tables(scenes), room, goal, yaw)
+def _footprints(scene: Scene | list[Scene], room, goal: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """``footprint_features`` of each sample in its room: ``scene`` one room (``room`` 0) or a
+    list of rooms that ``room`` (N,) indexes."""
+    return room_footprint_features(footprint_tables(scene if isinstance(scene, list) else [scene]), room, goal, yaw)
 
 
 def stance_loss_for(scene: Scene | list[Scene]):
     """The loss; with a list of scenes each batch carries "room", the index of each sample's scene."""
-    scenes = scene if isinstance(scene, list) else [scene]
-    tables = footprint_tables(scenes)
+    tables = footprint_tables(scene if isinstance(scene, list) else [scene])
 
     def stance_loss(model: StanceNet, batch: dict):
         goal = batch["goal"]
@@ -88,11 +88,8 @@ def stance_loss_for(scene: Scene | list[Scene]):
         if model.training:
             goal = goal + GOAL_JITTER_M * torch.randn_like(goal)
             # The furniture under a jittered goal can change near an edge.
-            if "room" in batch:
-                foot = torch.from_numpy(room_footprint_features(tables, batch["room"].numpy(), goal.numpy(),
-                                                                batch["yaw"].numpy()))
-            else:
-                foot = torch.from_numpy(footprint_features(scenes[0], goal.numpy(), batch["yaw"].numpy()))
+            room = batch["room"].numpy() if "room" in batch else 0
+            foot = torch.from_numpy(room_footprint_features(tables, room, goal.numpy(), batch["yaw"].numpy()))
         pred = model(batch["hist"], goal, batch["yaw"], batch["carrying"], foot)
         err = pred - batch["base"]
         loss = F.smooth_l1_loss(pred, batch["base"], beta=0.05)
@@ -102,17 +99,13 @@ def stance_loss_for(scene: Scene | list[Scene]):
 
 
 def _tensors(arrays: dict[str, np.ndarray], scene: Scene | list[Scene]) -> dict[str, torch.Tensor]:
-    t = sample_tensors(arrays)
-    if isinstance(scene, list):                   # samples of several rooms: "room" says whose
-        t["room"] = torch.from_numpy(arrays["room"])
-        t["footprint"] = torch.from_numpy(_footprints(scene, arrays["room"], arrays["goal"], arrays["yaw"]))
-    else:
-        t["footprint"] = torch.from_numpy(footprint_features(scene, arrays["goal"], arrays["yaw"]))  # as cue_inputs
+    t = sample_tensors(arrays)                    # with "room" where the samples come from several rooms
+    t["footprint"] = torch.from_numpy(_footprints(scene, arrays.get("room", 0), arrays["goal"], arrays["yaw"]))
     return t
 
 
 @torch.no_grad()
-def stance_errors(model: StanceNet, scene: Scene, arrays: dict[str, np.ndarray], jitter_m: float = 0.0,
+def stance_errors(model: StanceNet, scene: Scene | list[Scene], arrays: dict[str, np.ndarray], jitter_m: float = 0.0,
                   seed: int = 0) -> dict[str, float]:
     """Mean distance (m) of the predicted base at contact from the true one, with the goal as
     given or moved by ``jitter_m`` per axis (about a predicted goal's error)."""
@@ -122,10 +115,7 @@ def stance_errors(model: StanceNet, scene: Scene, arrays: dict[str, np.ndarray],
     if jitter_m:
         g = torch.Generator().manual_seed(seed)
         goal = goal + jitter_m * torch.randn(goal.shape, generator=g)
-    if isinstance(scene, list):
-        foot = torch.from_numpy(_footprints(scene, arrays["room"], goal.numpy(), arrays["yaw"]))
-    else:
-        foot = torch.from_numpy(footprint_features(scene, goal.numpy(), arrays["yaw"]))
+    foot = torch.from_numpy(_footprints(scene, arrays.get("room", 0), goal.numpy(), arrays["yaw"]))
     pred = model(t["hist"], goal, t["yaw"], t["carrying"], foot)
     d = (pred - t["base"]).norm(dim=1).numpy()
     return {"mean": float(d.mean()), "p90": float(np.percentile(d, 90))}
@@ -145,7 +135,7 @@ def train_stance(data: Path, out: Path, epochs: int = STANCE_EPOCHS, seed: int =
         for arrays in samples.values():
             arrays["room"] = np.zeros(len(arrays["base"]), np.int64)
         for k, folder in enumerate(rooms, start=1):
-            for p, arrays in load_stance_samples(Path(folder), room_people(Path(folder))).items():
+            for p, arrays in load_stance_samples(Path(folder), dataset_people(Path(folder))).items():
                 if arrays:
                     samples[1000 * k + p] = {**arrays, "room": np.full(len(arrays["base"]), k, np.int64)}
         scene = scenes
