@@ -35,7 +35,7 @@ data: $(STAMP)
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit (the two
 # gaze heads are seeded too, but were not re-made here to check that).
-SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance
+SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance motion_path
 # Twenty more generated people (seed 1) for the gaze heads only: none of them is a test person.
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
@@ -51,6 +51,7 @@ weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0* --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done

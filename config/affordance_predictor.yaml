@@ -96,6 +96,10 @@ predictor_node:
     # by this much, alpha2 * tolerance_m^2 (the goals themselves are off by centimetres; 0 = the
     # relative test alone) [live]
     tolerance_m: 0.005
+    # share of the path model's correction of the base (x, y, heading) applied to a prediction
+    # that no goal conditions (0 = the network's own path; needs a motion_path.pt and the scene)
+    # [live]
+    path_weight: 1.0
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

@@ -86,7 +86,7 @@ def test_simulate_rooms_writes_a_dataset_per_room(tmp_path, capsys):
 
 
 def test_training_across_rooms_of_other_layouts(tmp_path):
-    """``train place|grasp|contact|stance --extra-data`` and ``train heads --rooms`` take rooms
+    """``train place|grasp|contact|stance|path --extra-data`` and ``train heads --rooms`` take rooms
     whose number of surfaces differs from the training room's; the surface head then scores any
     room's candidates, and the stance model reads each room's own furniture."""
     import torch
@@ -108,17 +108,25 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
                      "--extra-data", *extra]) == 0
     assert main(["train", "heads", "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                  "--rooms", *extra]) == 0
-    for what in ("contact", "stance"):
+    for what in ("contact", "stance", "path"):
         assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                      "--extra-data", *extra]) == 0
     for name in ("place_surface", "place_surface_gaze", "grasp_object", "grasp_object_gaze", "motion_contact",
-                 "motion_stance"):
+                 "motion_stance", "motion_path"):
         assert (models / f"{name}.pt").is_file(), name
     scorer = load_model(models / "place_surface.pt").eval()
     for r in range(2):
         table = torch.from_numpy(surface_table(load_scene(rooms / f"room_{r:02d}" / "scene.yaml")))
         logits = scorer(torch.randn(2, 10, 6, 3), torch.eye(4)[:2], table)
         assert logits.shape == (2, len(table)) and torch.isfinite(logits).all()
+    # The path model reads any room's surfaces, as a set.
+    from affordance_predictor.motion.path_model import predict_path
+
+    path = load_model(models / "motion_path.pt").eval()
+    for r in range(2):
+        room = load_scene(rooms / f"room_{r:02d}" / "scene.yaml")
+        out = predict_path(path, room, np.zeros((20, 66)), np.zeros((30, 66)), np.zeros(3))
+        assert out.shape == (3, 3) and np.isfinite(out).all()
     # The stance samples of each room were paired with that room's footprints.
     from affordance_predictor.data.history import footprint_features
     from affordance_predictor.motion.stance import _footprints

@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-TARGETS = ("place", "grasp", "motion", "contact", "stance", "heads")
+TARGETS = ("place", "grasp", "motion", "contact", "stance", "path", "heads")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", choices=TARGETS,
-                   help="which models to train (motion: the VRED model, then the time-to-contact and the "
-                        "stance models; contact, stance: only that one; heads: only the surface and object "
+                   help="which models to train (motion: the VRED model, then the time-to-contact, the stance "
+                        "and the path models; contact, stance, path: only that one (path corrects the VRED "
+                        "of --out, or the shipped one); heads: only the surface and object "
                         "heads, which read the eye gaze when the dataset has it)")
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
@@ -27,9 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="continue interrupted runs from their checkpoints")
     p.add_argument("--extra-data", type=Path, nargs="+", default=(),
                    help="heads: more dataset folders (same scene) whose people all train the gaze heads; "
-                        "place, grasp, contact, stance, motion: dataset folders of other rooms (each with its "
+                        "place, grasp, contact, stance, path, motion: dataset folders of other rooms (each with its "
                         "scene.yaml, e.g. from simulate --rooms) whose people all train the placeability / "
-                        "graspability models, or the time-to-contact and stance models (not VRED), too")
+                        "graspability models, or the time-to-contact, stance and path models (not VRED), too")
     p.add_argument("--rooms", type=Path, nargs="+", default=(),
                    help="heads: dataset folders of other rooms (each with its scene.yaml and eye gaze) whose "
                         "people all train the gaze heads too")
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
                               args.resume, rooms=args.extra_data)
     else:
         from ..motion.contact import CONTACT_EPOCHS, train_contact
+        from ..motion.path import PATH_EPOCHS, train_path
         from ..motion.stance import STANCE_EPOCHS, train_stance
 
         timings = {}
@@ -78,5 +80,8 @@ def run(args: argparse.Namespace) -> int:
         if args.what in ("motion", "stance"):
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume, rooms=args.extra_data))
+        if args.what in ("motion", "path"):
+            timings.update(train_path(args.data, args.out, (own and args.epochs) or PATH_EPOCHS, seed,
+                                      args.device, args.resume, rooms=args.extra_data))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

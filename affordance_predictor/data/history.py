@@ -224,3 +224,52 @@ def cue_inputs(links: np.ndarray, goal: np.ndarray, yaw: np.ndarray, carrying: n
     if scene is not None:
         out["footprint"] = torch.from_numpy(footprint_features(scene, goal, yaw))
     return out
+
+
+# ---------------------------------------------------------------------- path
+#: Horizon steps (1-based) whose base the path model corrects (``motion.path_model``).
+PATH_STEPS = (10, 20, 30)
+#: Base coordinates of the motion state: x, y, yaw.
+PATH_BASE = (0, 1, 5)
+
+
+def local_surfaces(tables: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Surface tables (B, S, 7) (``surface_table`` rows) seen from references (B, 3) = x, y,
+    yaw -> (B, S, 8): centre x, y in the reference frame, cosine and sine of the surface's yaw
+    relative to the heading, size u, v, height, is_table."""
+    c, s = np.cos(ref[:, 2])[:, None], np.sin(ref[:, 2])[:, None]
+    dx, dy = tables[..., 0] - ref[:, 0:1], tables[..., 1] - ref[:, 1:2]
+    rel = tables[..., 2] - ref[:, 2:3]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, np.cos(rel), np.sin(rel), tables[..., 4], tables[..., 5],
+                     tables[..., 3], tables[..., 6]], -1).astype(np.float32)
+
+
+def path_inputs(hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray, scene: Scene | None = None,
+                gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None,
+                gaze_on: np.ndarray | None = None, tables: np.ndarray | None = None,
+                mask: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+    """Local histories (B, 20, 66), VRED's local predictions (B, 30, 66), their references
+    (B, 3), the room (``scene``, or per-sample surface ``tables`` (B, S, 7) with ``mask`` (B, S)
+    for rooms of several sizes) and the gaze windows (B, 40, 3) with the eyes -> the tensors
+    of ``PathNet``: hist (B, 20, 6), vred (B, 3, 3), gaze (B, 20, 6) (directions and eyes in the
+    reference frame, every ``STRIDE``-th step), gaze_on (B,), surfaces (B, S, 8), mask (B, S)."""
+    ref = np.asarray(ref, dtype=np.float64)
+    b = len(ref)
+    if tables is None:
+        tables = np.broadcast_to(surface_table(scene)[None], (b, len(scene.surfaces), 7))
+        mask = np.ones((b, len(scene.surfaces)), bool)
+    g = gaze_inputs(gaze, gaze_eyes, gaze_on, b)
+    c = torch.from_numpy(np.cos(ref[:, 2])).float()[:, None]
+    s = torch.from_numpy(np.sin(ref[:, 2])).float()[:, None]
+    d, e = g["gaze"], g["gaze_eyes"]
+    ex = e[..., 0] - torch.from_numpy(ref[:, 0:1]).float()
+    ey = e[..., 1] - torch.from_numpy(ref[:, 1:2]).float()
+    on = g["gaze_on"][:, None, None]
+    local = torch.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], d[..., 2],
+                         c * ex + s * ey, -s * ex + c * ey, e[..., 2]], -1) * on
+    steps = np.asarray(PATH_STEPS) - 1
+    return {"hist": torch.as_tensor(np.asarray(hist_local, np.float32)[:, :, :6]),
+            "vred": torch.as_tensor(np.asarray(vred_local, np.float32)[:, steps][:, :, PATH_BASE]),
+            "gaze": local, "gaze_on": g["gaze_on"],
+            "surfaces": torch.from_numpy(local_surfaces(np.asarray(tables, np.float64), ref)),
+            "mask": torch.as_tensor(np.asarray(mask, bool))}

@@ -33,7 +33,8 @@ def main(argv=None) -> int:
                    help="with --live: use nodes already running with use_sim_time:=true instead of starting them")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a predictor setting other than its default (the predictor_node parameters alpha1, "
-                        "alpha2, alpha3, controls, max_iterations, goal_timeout_s, contact_slack_s), e.g. --set "
+                        "alpha2, alpha3, controls, max_iterations, goal_timeout_s, solve_budget_ms, tolerance_m, "
+                        "path_weight, contact_slack_s), e.g. --set "
                         "alpha3=0; with --live it is passed to the started suite as a parameter too")
     args = p.parse_args(argv)
     from ..motion.goal import GoalConfig

@@ -40,6 +40,10 @@ def _motion(kind: str) -> Callable[[dict], nn.Module]:
         from ..motion.contact_model import ContactConfig, ContactTimeNet
 
         return lambda c: ContactTimeNet(ContactConfig(**c))
+    if kind == "motion_path":
+        from ..motion.path_model import PathConfig, PathNet
+
+        return lambda c: PathNet(PathConfig(**c))
     from ..motion.stance_model import StanceConfig, StanceNet
 
     return lambda c: StanceNet(StanceConfig(**c))
@@ -49,7 +53,7 @@ def _motion(kind: str) -> Callable[[dict], nn.Module]:
 KINDS: dict[str, Callable[[str], Callable[[dict], nn.Module]]] = {
     "place_mdn": _place, "place_autoencoder": _place, "place_surface": _place,
     "grasp_net": _grasp, "grasp_object": _grasp,
-    "motion_vred": _motion, "motion_contact": _motion, "motion_stance": _motion,
+    "motion_vred": _motion, "motion_contact": _motion, "motion_stance": _motion, "motion_path": _motion,
 }
 
 

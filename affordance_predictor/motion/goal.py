@@ -97,6 +97,9 @@ class GoalConfig:
     tolerance_m: float = _setting(0.005, "the solve also stops once what is left to gain is below the cost of missing "
                                        "the wrist goal by this much, alpha2 * tolerance_m^2 (the goals themselves are "
                                        "off by centimetres; 0 = the relative test alone)", low=0.0, high=0.1)
+    path_weight: float = _setting(1.0, "share of the path model's correction of the base (x, y, heading) applied to "
+                                       "a prediction that no goal conditions (0 = the network's own path; needs a "
+                                       "motion_path.pt and the scene)", low=0.0, high=1.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)

@@ -32,9 +32,11 @@ from ..models import load_model, require
 from ..motion.contact_model import goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
+from ..motion.path_model import apply_path, predict_path
 from ..motion.stance_model import predict_stance
 from ..scene import Scene
-from .estimators import GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object
+from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
+                         optional_model)
 from .window import Window
 
 PLACE, GRASP = "place", "grasp"
@@ -182,6 +184,7 @@ class Prediction:
     iterations: int
     seconds: float
     cut: bool = False           # the optimiser's time budget ended its updates early
+    path: bool = False          # the base path is the path model's (``motion.path``)
 
 
 @dataclass
@@ -204,7 +207,9 @@ class PredictorCycle:
     The goal goes on the horizon step where the time-to-contact model expects the hand to
     reach it, with the stance model's base position on the same step; a contact later than
     the horizon (plus ``contact_slack_s``), or happening now, leaves the network's prediction
-    unconditioned."""
+    unconditioned. An unconditioned prediction gets its base path (x, y, heading) from the
+    path model (``motion.path``), which sees the room and the gaze, where the models folder has
+    one and the cycle has the scene (``path_weight`` says how much of it)."""
 
     def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
         self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
@@ -216,6 +221,8 @@ class PredictorCycle:
         self.scene = scene
         self.stance_model = (load_model(require(models, "motion_stance.pt"), "motion_stance")
                              if scene is not None else None)
+        #: Where the body goes when no goal conditions the prediction (the scene is its input).
+        self.path_model = optional_model(models, "motion_path.pt", "motion_path") if scene is not None else None
         #: Real-time budget of one goal solve (s); None (offline, lock-step) for no limit.
         self.budget_s: float | None = None
         self._delta: torch.Tensor | None = None
@@ -240,7 +247,7 @@ class PredictorCycle:
         stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
-            self.step(q, None)
+            self.step(q, None, gaze=np.tile([1.0, 0.0, 0.0], (40, 1)), gaze_eyes=np.repeat(links[-1:, 3], 40, 0))
         self._delta = None
         self.budget_cuts = 0
 
@@ -275,37 +282,47 @@ class PredictorCycle:
                 # And where will the person stand then?
                 stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
         used = step is not None
-        pred = self.step(q, goal.point if used else None, step, stance)
+        pred = self.step(q, goal.point if used else None, step, stance, window.gaze, window.gaze_eyes)
         self.budget_cuts += pred.cut
+        plain = "the path model's base path" if pred.path else "unconditioned network prediction"
         if used:
             message = f"conditioned on the {goal.kind} goal at step {step}"
         elif tau is not None and tau < 0.05:
-            message = "the hand is at the goal now: unconditioned network prediction"
+            message = f"the hand is at the goal now: {plain}"
         elif tau is not None:
-            message = f"goal contact expected in {tau:.2f} s, outside the horizon: unconditioned network prediction"
+            message = f"goal contact expected in {tau:.2f} s, outside the horizon: {plain}"
         elif self.config.max_iterations == 0:
-            message = "max_iterations is 0: unconditioned network prediction"
+            message = f"max_iterations is 0: {plain}"
         else:
-            message = "no fresh goal: unconditioned network prediction"
+            message = f"no fresh goal: {plain}"
         values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
-                  "goal": goal.kind if used else "none",
+                  "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
                   "solves cut by the time budget": self.budget_cuts}
         return PredictorOutput(pred, goal, used, tau, step, stance, message, values)
 
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
-             stance_world: np.ndarray | None = None) -> Prediction:
+             stance_world: np.ndarray | None = None, gaze: np.ndarray | None = None,
+             gaze_eyes: np.ndarray | None = None) -> Prediction:
         """One solve; ``goal_step`` (1..T, default T) is the step the goal applies to, and
         ``stance_world`` (base x, y at that step, from ``stance``) the base's target there.
-        Without a goal: the network's prediction, and the warm start is cleared."""
+        Without a goal: the network's prediction, its base path corrected by the path model
+        where there is one (``gaze``, ``gaze_eyes`` (40, 3): the window's eye gaze, when there
+        is a stream), and the warm start is cleared."""
         ref = reference(q_window[-1:])
-        hist = torch.from_numpy(to_local(q_window[None], ref)[0]).float()
+        local = to_local(q_window[None], ref)[0]
+        hist = torch.from_numpy(local).float()
         if goal_world is None:
             t0 = time.perf_counter()
             future = self.optimizer.predict(hist).numpy()
             self._delta = None
-            return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0)
+            path = self.path_model is not None and self.config.path_weight > 0
+            if path:
+                correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
+                future = apply_path(future, self.config.path_weight * correction)
+            return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0,
+                              path=path)
         goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
                               torch.from_numpy(ref).float())[0]
         warm = None

@@ -45,7 +45,7 @@ def _moved(made: tuple[str, dict[str, np.ndarray]], obj: str, others: dict[str, 
     return False
 
 
-def _optional_model(models: Path, name: str, kind: str):
+def optional_model(models: Path, name: str, kind: str):
     """The checkpoint ``name`` of the models folder, or None where the folder has none."""
     path = Path(models) / name
     return load_model(path, kind) if path.is_file() else None
@@ -108,7 +108,7 @@ class PlaceEstimator:
         self.mdn = load_model(require(models, model_name), "place_mdn")
         self.scorer = load_model(require(models, "place_surface.pt"), "place_surface")
         #: The surface head for windows with eye gaze, where the models folder has one.
-        self.gaze_scorer = _optional_model(models, SURFACE_GAZE_FILE, "place_surface")
+        self.gaze_scorer = optional_model(models, SURFACE_GAZE_FILE, "place_surface")
         self.point = point
         self._rows_cache: tuple | None = None
 
@@ -185,7 +185,7 @@ class GraspEstimator:
         self.net = load_model(require(models, f"grasp_{head}.pt"), "grasp_net")
         self.scorer = load_model(require(models, "grasp_object.pt"), "grasp_object")
         #: The object head for windows with eye gaze, where the models folder has one.
-        self.gaze_scorer = _optional_model(models, OBJECT_GAZE_FILE, "grasp_object")
+        self.gaze_scorer = optional_model(models, OBJECT_GAZE_FILE, "grasp_object")
         self.types = scene.object_types
         self.head = head
 

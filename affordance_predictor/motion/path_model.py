@@ -1,0 +1,91 @@
+"""The path model: where the body will be over the horizon, as a correction of the network's
+base path (training and the rationale: ``path.py``).
+
+``PathNet`` reads the base history of the window (in the frame of its last pose), the base that
+VRED predicts at ``PATH_STEPS`` (10, 20, 30), the eye gaze (when there is a stream) and the furniture of the
+room (each surface in the same frame, a set of any size), and returns the correction of VRED's
+base x, y and heading at those steps. ``apply_path`` spreads it over the whole horizon: linearly
+between those steps, from no correction at the last observed pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..affordance.frames import _gaze_gate
+from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
+from ..scene.model import Scene
+
+SURFACE_FEATURES = 8
+MASKED = -1e4
+
+
+@dataclass
+class PathConfig:
+    history: int = HISTORY
+    gaze_steps: int = 20
+    hidden: int = 256
+    surface_hidden: int = 64
+    gaze_dropout: float = 0.3
+
+
+class PathNet(nn.Module):
+    def __init__(self, config: PathConfig):
+        super().__init__()
+        self.config = config
+        h, e = config.hidden, config.surface_hidden
+        steps = len(PATH_STEPS)
+        d_in = config.history * 6 + steps * 3 + config.gaze_steps * 6 + 1
+        self.person = nn.Sequential(nn.Linear(d_in, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        self.surface = nn.Sequential(nn.Linear(SURFACE_FEATURES, e), nn.ReLU(), nn.Linear(e, e))
+        self.query = nn.Linear(h, e)
+        self.out = nn.Sequential(nn.Linear(h + e, h), nn.ReLU(), nn.Linear(h, steps * 3))
+
+    def forward(self, hist: torch.Tensor, vred: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor,
+                surfaces: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """hist (B, 20, 6) local base history, vred (B, 3, 3) VRED's base at ``PATH_STEPS``,
+        gaze (B, 20, 6) local gaze directions and eyes, gaze_on (B,), surfaces (B, S, 8), mask
+        (B, S) -> the correction (B, 3, 3) of x, y, yaw at ``PATH_STEPS``."""
+        on = _gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
+        p = self.person(torch.cat([hist.flatten(1), vred.flatten(1), gaze.flatten(1) * on[:, None], on[:, None]], 1))
+        e = self.surface(surfaces)                                              # (B, S, e)
+        score = (e * self.query(p)[:, None]).sum(-1) / e.shape[-1] ** 0.5
+        attention = torch.softmax(score.masked_fill(~mask, MASKED), -1)
+        pooled = (attention[..., None] * e).sum(1)
+        return self.out(torch.cat([p, pooled], 1)).view(-1, len(PATH_STEPS), 3)
+
+
+def path_profile(horizon: int) -> np.ndarray:
+    """(horizon, len(PATH_STEPS)) weights that spread corrections at ``PATH_STEPS`` over the
+    horizon: linear between them, from zero before the first step."""
+    knots = np.array((0,) + PATH_STEPS, dtype=float)
+    t = np.arange(1, horizon + 1, dtype=float)
+    out = np.zeros((horizon, len(PATH_STEPS)))
+    for k in range(len(PATH_STEPS)):
+        unit = np.zeros(len(knots))
+        unit[k + 1] = 1.0
+        out[:, k] = np.interp(t, knots, unit)
+    return out
+
+
+def apply_path(future_local: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """A local prediction (T, 66) with its base x, y, yaw corrected by ``correction`` (3, 3)."""
+    out = np.array(future_local, copy=True)
+    out[:, PATH_BASE] += path_profile(len(out)) @ np.asarray(correction, dtype=out.dtype)
+    return out
+
+
+@torch.no_grad()
+def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
+                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> np.ndarray:
+    """The correction (3, 3) for one window: local history (20, 66), VRED's local prediction
+    (30, 66), the reference x, y, yaw (3,), and the window's eye gaze (40, 3) when there is a
+    stream."""
+    x = path_inputs(hist_local[None], vred_local[None], np.asarray(ref)[None], scene,
+                    None if gaze is None else gaze[None], None if gaze_eyes is None else gaze_eyes[None])
+    out = model.eval()(x["hist"], x["vred"], x["gaze"], x["gaze_on"], x["surfaces"], x["mask"])
+    return out[0].numpy().astype(float)

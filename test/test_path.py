@@ -1,0 +1,100 @@
+"""The path model (where the body goes when no goal conditions the prediction): its online
+inputs are its training tensors, the shipped model corrects VRED's base on an unseen person,
+and the predictor cycle applies it only where no goal conditions the prediction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from affordance_predictor.body import HumanBody
+from affordance_predictor.data import load_session, write_session
+from affordance_predictor.data.history import HISTORY, PATH_STEPS, STEP, surface_table
+from affordance_predictor.data.windows import SessionView
+from affordance_predictor.models import load_model
+from affordance_predictor.motion.frames import reference, to_local, to_world
+from affordance_predictor.motion.goal import DEFAULTS
+from affordance_predictor.motion.path import _tensors, path_errors, path_samples
+from affordance_predictor.motion.path_model import apply_path, path_profile
+from affordance_predictor.online.cycle import PredictorCycle
+from affordance_predictor.resources import weights_dir
+from affordance_predictor.scene import load_scene
+from affordance_predictor.sim.person import sample_people
+from affordance_predictor.sim.session import simulate_session
+
+
+@pytest.fixture(scope="module")
+def unseen(tmp_path_factory):
+    """Two minutes of a person and a seed that no shipped model has seen, and its path samples."""
+    scene = load_scene()
+    session = simulate_session(scene, sample_people(1, 23)[0], 2.0, seed=23)
+    out = tmp_path_factory.mktemp("path")
+    write_session(out, session)
+    body = HumanBody.from_urdf()
+    view = SessionView.build(load_session(out, 1, joint_names=body.joint_names), scene, body)
+    vred = load_model(weights_dir() / "motion_vred.pt", "motion_vred")
+    samples = {**path_samples(view, vred), "table": surface_table(scene)}
+    return scene, view, samples
+
+
+def test_profile_spreads_the_corrections_over_the_horizon():
+    w = path_profile(30)
+    assert w.shape == (30, 3)
+    for k, step in enumerate(PATH_STEPS):
+        assert w[step - 1] == pytest.approx(np.eye(3)[k])
+    assert w[4] == pytest.approx([0.5, 0.0, 0.0]) and w[24] == pytest.approx([0.0, 0.5, 0.5])
+    future = np.zeros((30, 66))
+    out = apply_path(future, np.array([[0.1, 0.0, 0.0], [0.2, -0.1, 0.1], [0.4, -0.2, 0.3]]))
+    assert out[29, [0, 1, 5]] == pytest.approx([0.4, -0.2, 0.3]) and out[14, 0] == pytest.approx(0.15)
+    assert not out[:, 6:].any() and not out[:, 2:5].any()
+
+
+def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a_goal(unseen):
+    """The predictor cycle's unconditioned prediction is VRED with the model's correction of the
+    training tensors of the same window; with a goal, or with path_weight 0, it is untouched."""
+    scene, view, samples = unseen
+    models = weights_dir()
+    cycle = PredictorCycle(HumanBody.from_urdf(), models, DEFAULTS, scene)
+    plain = PredictorCycle(HumanBody.from_urdf(), models, DEFAULTS)           # no scene: no path model
+    assert cycle.path_model is not None and plain.path_model is None
+    x = _tensors([samples], "train")
+    k = 7                                                   # a window well into the session
+    end = 2 * HISTORY + 4 * k                               # path_samples' k-th window (stride 4)
+    q20 = view.session.q[::STEP]
+    q_window = q20[end - HISTORY:end]
+    gaze, eyes, on = view.gaze_window((end - 1) * STEP)
+    assert on == 1.0
+    with torch.no_grad():
+        correction = cycle.path_model(*(x[n][k:k + 1] for n in ("hist", "vred", "gaze", "gaze_on", "surfaces",
+                                                              "mask")))[0].numpy()
+    ref = reference(q_window[-1:])
+    vred = plain.step(q_window, None).future
+    expected = to_world(apply_path(to_local(vred[None], ref)[0], correction)[None], ref)[0]
+    pred = cycle.step(q_window, None, gaze=gaze, gaze_eyes=eyes)
+    assert pred.path and not plain.step(q_window, None).path
+    np.testing.assert_allclose(pred.future, expected, atol=1e-5, rtol=0)
+    assert np.abs(pred.future[-1, :2] - vred[-1, :2]).max() > 1e-3      # it did move the base
+    # A goal: the solve alone decides (the path model is not applied).
+    goal = view.links[(end - 1) * STEP, 9] + np.array([0.2, 0.1, 0.0])
+    conditioned = cycle.step(q_window, goal, 30)
+    plain.reset()
+    assert not conditioned.path
+    np.testing.assert_allclose(conditioned.future, plain.step(q_window, goal, 30).future, atol=1e-6, rtol=0)
+    cycle.configure(DEFAULTS.replace(path_weight=0.0))
+    off = cycle.step(q_window, None, gaze=gaze, gaze_eyes=eyes)
+    assert not off.path and np.array_equal(off.future, vred)
+
+
+def test_the_shipped_model_corrects_the_base_of_an_unseen_person(unseen):
+    """1.5 s ahead, the base (x, y) and the heading are much closer to the truth than VRED's."""
+    _, _, samples = unseen
+    x = _tensors([samples], "train")
+    errors = path_errors(load_model(weights_dir() / "motion_path.pt", "motion_path"), x)
+    assert errors["corrected base m"] < 0.75 * errors["VRED base m"], errors
+    assert errors["corrected heading rad"] < 0.85 * errors["VRED heading rad"], errors
+    # Without gaze it still helps (the room and the history alone).
+    x["gaze_on"] = torch.zeros_like(x["gaze_on"])
+    x["gaze"] = torch.zeros_like(x["gaze"])
+    blind = path_errors(load_model(weights_dir() / "motion_path.pt", "motion_path"), x)
+    assert blind["corrected base m"] < 0.9 * blind["VRED base m"], blind
