@@ -36,13 +36,13 @@ data: $(STAMP)
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit (the two
 # gaze heads are seeded too, but were not re-made here to check that).
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance motion_path
-# Twenty more generated people (seed 1) for the gaze heads only: none of them is a test person.
+# Twenty more generated people (seed 1) for the gaze heads and the path model: none of them is a test person.
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
 # Eight procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
 # and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
-# also train on them, so that a room they never saw looks familiar.
+# also train on them, and so does the path model, so that a room they never saw looks familiar.
 # No test room or person is among them.
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 8 --room-seed 1 --seed 100 --participants 3 --minutes 10
@@ -51,7 +51,7 @@ weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0* --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
-	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_0* --out models
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_0* data/extra --out models
 	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0* --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
