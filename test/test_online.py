@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from affordance_predictor.body import HumanBody
-from affordance_predictor.online.estimators import carried_object
+from affordance_predictor.online.estimators import FREE_SPOT_STEP_M, carried_object, nearest_free_spot
+from affordance_predictor.scene import valid_mask
 from affordance_predictor.online.inputs import InputError, SkeletonValidator, TimedBuffer, validate_pose, window_times
 from affordance_predictor.scene.layout import set_table
 
@@ -93,6 +94,33 @@ def test_carried_object(scene):
     lifted["cup 1"] = cup
     assert carried_object(scene, lifted, cup[:3] + np.array([0.08, 0.0, 0.05])) == "cup 1"
     assert carried_object(scene, lifted, cup[:3] + np.array([1.0, 0.0, 0.0])) is None
+
+
+def test_a_taken_place_point_moves_to_the_nearest_free_spot(scene):
+    """Where the expected point is free it stays; where another object stands there, the point
+    moves to the nearest grid point where the carried object fits, and no free grid point is
+    nearer."""
+    poses = set_table(scene)
+    table = scene.surface("table")
+    lifted = dict(poses)
+    cup = lifted["cup 1"].copy()
+    cup[2] += 0.3
+    lifted["cup 1"] = cup
+    spec = scene.object("cup 1")
+    plate = table.to_surface(poses["plate 1"][None, :2])[0]              # a plate stands there
+    assert not valid_mask(scene, table, spec, lifted, plate[None])[0]
+    moved = nearest_free_spot(scene, table, "cup 1", plate, lifted)
+    assert valid_mask(scene, table, spec, lifted, moved[None])[0]
+    d = np.linalg.norm(moved - plate)
+    assert 0.03 < d < 0.5
+    # No free point of a finer grid is nearer by more than the search grid's half diagonal.
+    su, sv = table.size
+    fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 200), np.linspace(-sv / 2, sv / 2, 150)), -1).reshape(-1, 2)
+    free = fine[valid_mask(scene, table, spec, lifted, fine)]
+    assert np.linalg.norm(free - plate, axis=1).min() > d - FREE_SPOT_STEP_M * 0.75
+    # A free point is kept as it is.
+    free_uv = free[len(free) // 2]
+    assert np.array_equal(nearest_free_spot(scene, table, "cup 1", free_uv, lifted), free_uv)
 
 
 def test_warm_up_leaves_no_trace(scene):

@@ -20,7 +20,7 @@ from ..body import HumanBody
 from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history,
                             place_inputs, place_surface_row, stack_rows)
 from ..models import CheckpointError, load_model, require
-from ..scene import Scene, cell_centres
+from ..scene import Scene, cell_centres, valid_mask
 
 CARRY_RADIUS_M = 0.35
 #: A standing object that moved less than this, and turned less than ``TURNED_RAD``, since the
@@ -28,6 +28,8 @@ CARRY_RADIUS_M = 0.35
 #: 0.8 mm, sigma).
 MOVED_M = 0.005
 TURNED_RAD = np.deg2rad(2.0)
+#: Spacing of the points searched for the nearest free spot when the place point is taken (m).
+FREE_SPOT_STEP_M = 0.02
 
 
 def _moved(made: tuple[str, dict[str, np.ndarray]], obj: str, others: dict[str, np.ndarray]) -> bool:
@@ -58,6 +60,24 @@ def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarra
         return plain(*inputs)
     g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
     return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"])
+
+
+def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: dict[str, np.ndarray]) -> np.ndarray:
+    """``uv`` when the object ``obj`` fits there (``valid_mask``), else the point of a
+    ``FREE_SPOT_STEP_M`` grid over the surface where it fits that is nearest to ``uv`` (``uv``
+    itself where it fits nowhere). Of the points where the object can stand, the nearest to
+    the expected point has the least expected squared error."""
+    spec = scene.object(obj)
+    if valid_mask(scene, surface, spec, poses, np.asarray(uv, dtype=float)[None])[0]:
+        return uv
+    su, sv = surface.size
+    u = np.arange(-su / 2 + FREE_SPOT_STEP_M / 2, su / 2, FREE_SPOT_STEP_M)
+    v = np.arange(-sv / 2 + FREE_SPOT_STEP_M / 2, sv / 2, FREE_SPOT_STEP_M)
+    grid = np.stack(np.meshgrid(u, v), -1).reshape(-1, 2)
+    ok = grid[valid_mask(scene, surface, spec, poses, grid)]
+    if not len(ok):
+        return uv
+    return ok[int(np.argmin(((ok - uv) ** 2).sum(-1)))].astype(np.asarray(uv).dtype)
 
 
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
@@ -94,7 +114,8 @@ def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarra
 class PlaceEstimate:
     components: np.ndarray      # (S*K, 7): x, y, z, weight, sigma_u, sigma_v, surface
     goal: np.ndarray            # (3,) wrist goal p*
-    place_point: np.ndarray     # (3,) expected object position on the most likely surface
+    place_point: np.ndarray     # (3,) expected object position on the most likely surface (the nearest
+                                #      point where the object fits, when that one is taken)
     surface: int                # most likely surface
     surface_probs: np.ndarray   # (S,)
     heatmap: np.ndarray         # (H, W) density on the most likely surface, sums to 1
@@ -157,7 +178,7 @@ class PlaceEstimator:
         kw = torch.softmax(logits[best], -1)
         uv = (kw[:, None] * mu[best]).sum(0) if self.point == "expected" else mu[best, int(kw.argmax())]
         surface = self.scene.surfaces[best]
-        place_point = surface.to_world(uv.numpy())
+        place_point = surface.to_world(nearest_free_spot(self.scene, surface, obj, uv.numpy(), poses))
         # The wrist goal: where the wrist is when the carried object stands at the place point.
         goal = place_point + (links[-1, WRIST] - carried_track[-1, :3])
         grid = cell_centres(surface, 24)
