@@ -52,7 +52,7 @@ def newest_gaze(gaze: torch.Tensor | None, eyes: torch.Tensor | None, gaze_on: t
     return gaze[:, -steps:], eyes[:, -steps:], gaze_on
 
 
-def _gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.Tensor:
+def gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.Tensor:
     """Presence (B,), with whole gaze windows dropped at random while training, so that one set
     of weights serves streams with and without gaze."""
     if training and dropout > 0:
@@ -89,7 +89,7 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     nv = torch.maximum(torch.minimum(ev, half_v), -half_v)
     to = torch.stack([nu - eu, nv - ev, -ez], -1)
     cos = (to * torch.stack([gu, gv, gz], -1)).sum(-1) / torch.linalg.norm(to, dim=-1).clamp_min(1e-3)
-    on = _gaze_gate(gaze_on, training, dropout)[:, None, None]
+    on = gaze_gate(gaze_on, training, dropout)[:, None, None]
     feats = torch.cat([first.float().permute(0, 2, 1), cos.permute(0, 2, 1)], -1) * on       # (B, S, 2T)
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
@@ -104,6 +104,6 @@ def object_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.
     to = objects[:, None] - eyes[:, :, None]                                            # (B, T, O, 3)
     cos = (to * gaze[:, :, None]).sum(-1) / torch.linalg.norm(to, dim=-1).clamp_min(1e-3)
     closest = (cos == cos.max(-1, keepdim=True).values).float()
-    on = _gaze_gate(gaze_on, training, dropout)[:, None, None]
+    on = gaze_gate(gaze_on, training, dropout)[:, None, None]
     feats = torch.cat([cos.permute(0, 2, 1), closest.permute(0, 2, 1)], -1) * on
     return torch.cat([feats, on.expand(b, o, 1)], -1)

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..affordance.frames import _gaze_gate
+from ..affordance.frames import gaze_gate
 from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
 from ..scene.model import Scene
 
@@ -50,7 +50,7 @@ class PathNet(nn.Module):
         """hist (B, 20, 6) local base history, vred (B, 3, 3) VRED's base at ``PATH_STEPS``,
         gaze (B, 20, 6) local gaze directions and eyes, gaze_on (B,), surfaces (B, S, 8), mask
         (B, S) -> the correction (B, 3, 3) of x, y, yaw at ``PATH_STEPS``."""
-        on = _gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
+        on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
         p = self.person(torch.cat([hist.flatten(1), vred.flatten(1), gaze.flatten(1) * on[:, None], on[:, None]], 1))
         e = self.surface(surfaces)                                              # (B, S, e)
         score = (e * self.query(p)[:, None]).sum(-1) / e.shape[-1] ** 0.5
