@@ -93,7 +93,8 @@ class AffordanceGoals:
 
 
 def session_window(view: SessionView, frame: int) -> Window:
-    """The window a node would read at ``frame`` of a recorded session (its 120 Hz samples)."""
+    """The window a node would read at ``frame`` of a recorded session (its 120 Hz samples),
+    with the session's eye gaze where it has a stream (``SessionView.gaze_window``)."""
     frames = view.window_frames(frame)
     session = view.session
     stamp = frame / MOCAP_HZ
@@ -102,8 +103,9 @@ def session_window(view: SessionView, frame: int) -> Window:
     def track(name: str, _times) -> np.ndarray | None:
         return session.objects[name][frames] if name in session.objects else None
 
+    gaze, eyes, on = view.gaze_window(frame)
     return Window(stamp, frame // STEP, session.q[frames], view.links[frames], times, view.poses_at(frame),
-                  dict(session.scale), track)
+                  dict(session.scale), track, gaze if on else None, eyes if on else None)
 
 
 def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: int | None = None,
