@@ -6,8 +6,9 @@ affordance models: the placeability MDN on the true target surface while carryin
 Gaussian grasp model for the true object while the hand is empty), and the oracle (goal =
 the true wrist position at the end of the horizon). "ours (online cycle)" is what the node
 does on the same window: the affordance cycles (``online.cycle``, surface and object *not*
-given) make the goal, and the predictor's cycle puts it on the step the time-to-contact model
-expects, or uses none when it expects the contact after the horizon (plus the slack).
+given, the session's eye gaze where it has a stream) make the goal, and the predictor's cycle
+puts it on the step the time-to-contact model expects, or uses none when it expects the
+contact after the horizon (plus the slack), where the path model sets the base.
 
 Beyond the paper, the "ours" rows also pull the base towards the stance model's prediction of
 where the person stands at contact (``stance.py``, from the predicted goal); "ours (wrist goal
