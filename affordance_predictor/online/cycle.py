@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from ..body import HumanBody
-from ..data.history import WRIST
+from ..data.history import GAZE_HISTORY, HISTORY_LINKS, WRIST
 from ..models import load_model, require
 from ..motion.contact_model import goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
@@ -247,7 +247,8 @@ class PredictorCycle:
         stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
-            self.step(q, None, gaze=np.tile([1.0, 0.0, 0.0], (40, 1)), gaze_eyes=np.repeat(links[-1:, 3], 40, 0))
+            self.step(q, None, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
+                      gaze_eyes=np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0))
         self._delta = None
         self.budget_cuts = 0
 
