@@ -16,7 +16,7 @@ from affordance_predictor.models import load_model
 from affordance_predictor.motion.frames import reference, to_local, to_world
 from affordance_predictor.motion.goal import DEFAULTS
 from affordance_predictor.motion.path import _tensors, path_errors, path_samples
-from affordance_predictor.motion.path_model import apply_path, path_profile
+from affordance_predictor.motion.path_model import apply_path, path_profile, run_path
 from affordance_predictor.online.cycle import PredictorCycle
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
@@ -66,8 +66,7 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     gaze, eyes, on = view.gaze_window((end - 1) * STEP)
     assert on == 1.0
     with torch.no_grad():
-        correction = cycle.path_model(*(x[n][k:k + 1] for n in ("hist", "vred", "gaze", "gaze_on", "surfaces",
-                                                              "mask")))[0].numpy()
+        correction = run_path(cycle.path_model, {n: v[k:k + 1] for n, v in x.items()})[0].numpy()
     ref = reference(q_window[-1:])
     vred = plain.step(q_window, None).future
     expected = to_world(apply_path(to_local(vred[None], ref)[0], correction)[None], ref)[0]

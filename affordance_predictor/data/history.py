@@ -233,6 +233,12 @@ PATH_STEPS = (10, 20, 30)
 PATH_BASE = (0, 1, 5)
 
 
+def _in_heading(c, s, dx, dy) -> list:
+    """A world offset (dx, dy) in the frame of a heading with cosine ``c`` and sine ``s``
+    (numpy or torch): the two rotated components."""
+    return [c * dx + s * dy, -s * dx + c * dy]
+
+
 def local_surfaces(tables: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """Surface tables (B, S, 7) (``surface_table`` rows) seen from references (B, 3) = x, y,
     yaw -> (B, S, 8): centre x, y in the reference frame, cosine and sine of the surface's yaw
@@ -240,7 +246,7 @@ def local_surfaces(tables: np.ndarray, ref: np.ndarray) -> np.ndarray:
     c, s = np.cos(ref[:, 2])[:, None], np.sin(ref[:, 2])[:, None]
     dx, dy = tables[..., 0] - ref[:, 0:1], tables[..., 1] - ref[:, 1:2]
     rel = tables[..., 2] - ref[:, 2:3]
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, np.cos(rel), np.sin(rel), tables[..., 4], tables[..., 5],
+    return np.stack([*_in_heading(c, s, dx, dy), np.cos(rel), np.sin(rel), tables[..., 4], tables[..., 5],
                      tables[..., 3], tables[..., 6]], -1).astype(np.float32)
 
 
@@ -265,8 +271,8 @@ def path_inputs(hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
     ex = e[..., 0] - torch.from_numpy(ref[:, 0:1]).float()
     ey = e[..., 1] - torch.from_numpy(ref[:, 1:2]).float()
     on = g["gaze_on"][:, None, None]
-    local = torch.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], d[..., 2],
-                         c * ex + s * ey, -s * ex + c * ey, e[..., 2]], -1) * on
+    local = torch.stack([*_in_heading(c, s, d[..., 0], d[..., 1]), d[..., 2], *_in_heading(c, s, ex, ey), e[..., 2]],
+                        -1) * on
     steps = np.asarray(PATH_STEPS) - 1
     return {"hist": torch.as_tensor(np.asarray(hist_local, np.float32)[:, :, :6]),
             "vred": torch.as_tensor(np.asarray(vred_local, np.float32)[:, steps][:, :, PATH_BASE]),

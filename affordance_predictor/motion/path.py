@@ -29,15 +29,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..body import HumanBody
-from ..data import find_sessions, load_session
 from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_STEPS, STEP, path_inputs, surface_table
 from ..data.windows import SessionView
 from ..models import load_model
 from ..training import TrainConfig, fit, save_checkpoint
 from .data import dataset_people, session_people
 from .frames import reference, to_local
-from .path_model import PathConfig, PathNet, apply_path, predict_path  # noqa: F401
+from .contact import training_views
+from .path_model import PathConfig, PathNet, apply_path, predict_path, run_path  # noqa: F401
 
 PATH_EPOCHS = 30
 SAMPLE_STRIDE = 4            # 20 Hz steps between samples (0.2 s)
@@ -68,17 +67,11 @@ def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[s
 
 def load_path_samples(data: Path, people, vred) -> list[dict[str, np.ndarray]]:
     """``path_samples`` of every session of ``people``, each with its room's surface table."""
-    from ..affordance.pipeline import dataset_scene
-
-    scene = dataset_scene(data)
     out = []
-    for person, take in find_sessions(data):
-        if person in people:
-            body = HumanBody.from_urdf()
-            view = SessionView.build(load_session(data, person, take, joint_names=body.joint_names), scene, body)
-            arrays = path_samples(view, vred)
-            if arrays:
-                out.append({**arrays, "table": surface_table(scene)})
+    for _, view, scene in training_views(data, people):
+        arrays = path_samples(view, vred)
+        if arrays:
+            out.append({**arrays, "table": surface_table(scene)})
     return out
 
 
@@ -104,8 +97,7 @@ def _tensors(sessions: list[dict[str, np.ndarray]], part: str) -> dict[str, torc
 
 
 def path_loss(model: PathNet, batch: dict):
-    out = model(batch["hist"], batch["vred"], batch["gaze"], batch["gaze_on"], batch["surfaces"], batch["mask"])
-    err = out - batch["target"]
+    err = run_path(model, batch) - batch["target"]
     loss = (err[..., :2] ** 2).sum(-1).mean() + ((YAW_RADIUS_M * err[..., 2]) ** 2).mean()
     return loss, {"base error m": float(err[:, -1, :2].norm(dim=-1).mean().detach())}
 
@@ -114,7 +106,7 @@ def path_loss(model: PathNet, batch: dict):
 def path_errors(model: PathNet, x: dict[str, torch.Tensor]) -> dict[str, float]:
     """Mean base (x, y) and heading error 1.5 s ahead, VRED's and corrected."""
     model.eval()
-    out = model(x["hist"], x["vred"], x["gaze"], x["gaze_on"], x["surfaces"], x["mask"])
+    out = run_path(model, x)
     before, after = x["target"][:, -1], x["target"][:, -1] - out[:, -1]
     return {"VRED base m": float(before[:, :2].norm(dim=-1).mean()),
             "corrected base m": float(after[:, :2].norm(dim=-1).mean()),

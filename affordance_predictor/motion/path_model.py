@@ -59,6 +59,15 @@ class PathNet(nn.Module):
         return self.out(torch.cat([p, pooled], 1)).view(-1, len(PATH_STEPS), 3)
 
 
+#: The tensors of ``path_inputs`` that ``PathNet`` reads, in the order of its arguments.
+INPUTS = ("hist", "vred", "gaze", "gaze_on", "surfaces", "mask")
+
+
+def run_path(model: PathNet, x: dict[str, torch.Tensor]) -> torch.Tensor:
+    """``model`` on the tensors of ``path_inputs`` (a batch of training tensors or one window)."""
+    return model(*(x[k] for k in INPUTS))
+
+
 def path_profile(horizon: int) -> np.ndarray:
     """(horizon, len(PATH_STEPS)) weights that spread corrections at ``PATH_STEPS`` over the
     horizon: linear between them, from zero before the first step."""
@@ -87,5 +96,4 @@ def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_loca
     stream."""
     x = path_inputs(hist_local[None], vred_local[None], np.asarray(ref)[None], scene,
                     None if gaze is None else gaze[None], None if gaze_eyes is None else gaze_eyes[None])
-    out = model.eval()(x["hist"], x["vred"], x["gaze"], x["gaze_on"], x["surfaces"], x["mask"])
-    return out[0].numpy().astype(float)
+    return run_path(model.eval(), x)[0].numpy().astype(float)
