@@ -28,7 +28,9 @@ place_node:
     mocap_reliable: false
     # placeability checkpoint in models_dir
     place_model: "place_mlp_penalty_free.pt"
-    # goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)
+    # place point: 'expected' (the mixture's mean over all surfaces, at the nearest spot where the object
+    # can stand: the least expected squared error), 'surface' (the mean on the most likely surface) or
+    # 'mode' (the most likely kernel on it)
     point_estimate: "expected"
 
 grasp_node:

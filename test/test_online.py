@@ -123,6 +123,55 @@ def test_a_taken_place_point_moves_to_the_nearest_free_spot(scene):
     assert np.array_equal(nearest_free_spot(scene, table, "cup 1", free_uv, lifted), free_uv)
 
 
+def test_the_place_point_is_the_valid_spot_nearest_to_the_mean_over_all_surfaces(scene):
+    """Unsure between two surfaces, the published point is the point where the object can stand
+    nearest to the mixture's mean over both; its expected squared error (x, y) is the least of
+    all such points, less than that of the mean on the more likely surface. Sure of one surface,
+    it is the mean on that surface."""
+    from affordance_predictor.online.estimators import nearest_spot
+
+    poses = set_table(scene)
+    lifted = dict(poses)
+    cup = lifted["cup 1"].copy()
+    cup[2] += 0.3
+    lifted["cup 1"] = cup
+    spec = scene.object("cup 1")
+    rng = np.random.default_rng(3)
+    # Two hypotheses far apart: a point on the table and one on another surface.
+    table = scene.surface("table")
+    other = next(s for s in scene.surfaces if s is not table and s.kind != "table")
+    a = table.to_world(np.zeros(2))[:2]
+    b = other.to_world(np.zeros(2))[:2]
+    probs = np.zeros(len(scene.surfaces))
+    probs[table.index], probs[other.index] = 0.6, 0.4
+    mean = 0.6 * a + 0.4 * b
+    best, uv = nearest_spot(scene, "cup 1", mean, lifted, probs)
+    surface = scene.surfaces[best]
+    assert valid_mask(scene, surface, spec, lifted, uv[None])[0]
+    point = surface.to_world(uv)[:2]
+    # The expected squared error over the two hypotheses (each spread by 5 cm).
+    ys = np.concatenate([a + rng.normal(0, 0.05, (600, 2)), b + rng.normal(0, 0.05, (400, 2))])
+    mse = lambda p: float(((ys - p) ** 2).sum(-1).mean())   # noqa: E731
+    assert mse(point) < mse(a) - 0.1
+    # No point where the cup can stand, on any surface, is nearer to the mean (a finer grid).
+    for s in scene.surfaces:
+        su, sv = s.size
+        fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 120), np.linspace(-sv / 2, sv / 2, 60)), -1).reshape(-1, 2)
+        free = fine[valid_mask(scene, s, spec, lifted, fine)]
+        if len(free):
+            assert np.linalg.norm(s.to_world(free)[:, :2] - mean, axis=1).min() > (
+                np.linalg.norm(point - mean) - FREE_SPOT_STEP_M * 0.75)
+    # Sure of the table: the mean on it, where the cup can stand there.
+    probs[:] = 0.0
+    probs[table.index] = 1.0
+    su, sv = table.size
+    fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 120), np.linspace(-sv / 2, sv / 2, 60)), -1).reshape(-1, 2)
+    free = fine[valid_mask(scene, table, spec, lifted, fine)]
+    free_uv = free[np.argmin(np.linalg.norm(free, axis=1))]
+    best, uv = nearest_spot(scene, "cup 1", table.to_world(free_uv)[:2], lifted, probs)
+    assert best == table.index and np.allclose(uv, free_uv)
+
+
 def test_warm_up_leaves_no_trace(scene):
     """The start-up cycle on a synthetic window must not change what the first real cycle gives:
     no warm start, no cached plane features carried over."""

@@ -28,6 +28,8 @@ CARRY_RADIUS_M = 0.35
 #: 0.8 mm, sigma).
 MOVED_M = 0.005
 TURNED_RAD = np.deg2rad(2.0)
+#: How the published place point is made (``PlaceEstimator``, the place node's point_estimate).
+POINT_ESTIMATES = ("expected", "surface", "mode")
 #: Spacing of the points searched for the nearest free spot when the place point is taken (m).
 FREE_SPOT_STEP_M = 0.02
 
@@ -80,6 +82,27 @@ def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: di
     return ok[int(np.argmin(((ok - uv) ** 2).sum(-1)))].astype(np.asarray(uv).dtype)
 
 
+def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.ndarray], probs: np.ndarray
+                 ) -> tuple[int, np.ndarray]:
+    """The surface and the point (u, v) on it where ``obj`` can stand that is nearest to the world
+    point ``xy`` (x, y; ``nearest_free_spot`` on every surface). Of surfaces that offer a point
+    as near (within ``FREE_SPOT_STEP_M``, as the levels of a shelf do), the most likely by
+    ``probs`` (S,). With ``xy`` the mixture's mean over all surfaces this point has the least
+    expected squared error (x, y) of all points where the object can stand: E||p - y||^2 =
+    ||p - E y||^2 + E||y - E y||^2."""
+    found, spec = [], scene.object(obj)
+    for i, surface in enumerate(scene.surfaces):
+        uv = nearest_free_spot(scene, surface, obj, surface.to_surface(np.asarray(xy, dtype=float)), poses)
+        if valid_mask(scene, surface, spec, poses, uv[None])[0]:
+            found.append((float(np.linalg.norm(surface.to_world(uv)[:2] - xy)), i, uv))
+    if not found:
+        best = int(np.argmax(probs))
+        return best, scene.surfaces[best].to_surface(np.asarray(xy, dtype=float))
+    nearest = min(f[0] for f in found)
+    _, best, uv = max((f for f in found if f[0] <= nearest + FREE_SPOT_STEP_M), key=lambda f: probs[f[1]])
+    return best, uv
+
+
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
     """The object held in the right hand: off every surface and close to the wrist."""
     best, best_d = None, CARRY_RADIUS_M
@@ -114,8 +137,8 @@ def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarra
 class PlaceEstimate:
     components: np.ndarray      # (S*K, 7): x, y, z, weight, sigma_u, sigma_v, surface
     goal: np.ndarray            # (3,) wrist goal p*
-    place_point: np.ndarray     # (3,) expected object position on the most likely surface (the nearest
-                                #      point where the object fits, when that one is taken)
+    place_point: np.ndarray     # (3,) where the object will stand: by default the nearest point where it
+                                #      can stand to the mixture's mean over all surfaces (``nearest_spot``)
     surface: int                # most likely surface
     surface_probs: np.ndarray   # (S,)
     heatmap: np.ndarray         # (H, W) density on the most likely surface, sums to 1
@@ -125,6 +148,8 @@ class PlaceEstimate:
 class PlaceEstimator:
     def __init__(self, scene: Scene, models: Path, model_name: str = DEFAULT_MODEL_FILE,
                  point: str = "expected"):
+        if point not in POINT_ESTIMATES:
+            raise ValueError(f"point must be one of {POINT_ESTIMATES}, not {point!r}")
         self.scene = scene
         self.mdn = load_model(require(models, model_name), "place_mdn")
         self.scorer = load_model(require(models, "place_surface.pt"), "place_surface")
@@ -174,11 +199,20 @@ class PlaceEstimator:
             sig = torch.exp(log_sigma[s_idx]).numpy()
             for k in range(mu.shape[1]):
                 comps.append([*xyz[k], float(w[s_idx, k]), sig[k, 0], sig[k, 1], s_idx])
-        best = int(probs.argmax())
-        kw = torch.softmax(logits[best], -1)
-        uv = (kw[:, None] * mu[best]).sum(0) if self.point == "expected" else mu[best, int(kw.argmax())]
+        if self.point == "expected":
+            # Over all surfaces: the mixture's mean (x, y), moved to the nearest spot where the
+            # object can stand (``nearest_spot``).
+            kw = torch.softmax(logits, -1)                                          # (S, K)
+            means = (kw[..., None] * mu).sum(1).numpy()                             # (S, 2) per surface u, v
+            xy = np.array([sf.to_world(means[i])[:2] for i, sf in enumerate(self.scene.surfaces)])
+            best, uv = nearest_spot(self.scene, obj, (probs.numpy()[:, None] * xy).sum(0), poses, probs.numpy())
+        else:
+            best = int(probs.argmax())
+            kw = torch.softmax(logits[best], -1)
+            uv = (mu[best, int(kw.argmax())] if self.point == "mode" else (kw[:, None] * mu[best]).sum(0)).numpy()
+            uv = nearest_free_spot(self.scene, self.scene.surfaces[best], obj, uv, poses)
         surface = self.scene.surfaces[best]
-        place_point = surface.to_world(nearest_free_spot(self.scene, surface, obj, uv.numpy(), poses))
+        place_point = surface.to_world(uv)
         # The wrist goal: where the wrist is when the carried object stands at the place point.
         goal = place_point + (links[-1, WRIST] - carried_track[-1, :3])
         grid = cell_centres(surface, 24)

@@ -25,6 +25,7 @@ from ..body import HumanBody
 from ..data.history import RATE_HZ
 from ..motion.goal import GoalConfig
 from ..online.cycle import TORCH_THREADS
+from ..online.estimators import POINT_ESTIMATES
 from ..online.health import Health
 from ..online.inputs import InputError, TimedBuffer
 from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
@@ -84,7 +85,7 @@ COMMON_PARAMETERS = {
 
 #: Allowed values of the node parameters that take one of a few words (the predictor's solver
 #: settings are checked by ``GoalConfig``).
-CHOICES = {"point_estimate": ("expected", "mode"), "grasp_head": GRASP_HEADS}
+CHOICES = {"point_estimate": POINT_ESTIMATES, "grasp_head": GRASP_HEADS}
 GOAL_SETTINGS = GoalConfig.parameters()
 #: Allowed ranges (inclusive) of the numeric parameters, declared in their descriptors (so that
 #: ``ros2 param describe`` and rqt show them) and checked on every change.

@@ -21,7 +21,10 @@ from .run import run_node
 class PlaceNode(AffordanceNode):
     PARAMETERS = {
         "place_model": (DEFAULT_MODEL_FILE, "placeability checkpoint in models_dir"),
-        "point_estimate": ("expected", "goal point: 'expected' (mixture mean) or 'mode' (most likely kernel)"),
+        "point_estimate": ("expected", "place point: 'expected' (the mixture's mean over all surfaces, at the "
+                                       "nearest spot where the object can stand: the least expected squared "
+                                       "error), 'surface' (the mean on the most likely surface) or 'mode' (the "
+                                       "most likely kernel on it)"),
     }
 
     def __init__(self, **kwargs):
