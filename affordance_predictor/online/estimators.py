@@ -64,14 +64,26 @@ def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarra
     return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"])
 
 
+def _clamped(surface, radius: float, uv: np.ndarray) -> np.ndarray | None:
+    """The point of ``surface`` nearest to ``uv`` whose distance from every edge is at least
+    ``radius`` (u, v), or None where the surface is too small for that."""
+    half = np.asarray(surface.size, dtype=float) / 2.0 - radius - 1e-9
+    if (half < 0.0).any():
+        return None
+    return np.clip(np.asarray(uv, dtype=float), -half, half)
+
+
 def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: dict[str, np.ndarray]) -> np.ndarray:
-    """``uv`` when the object ``obj`` fits there (``valid_mask``), else the point of a
-    ``FREE_SPOT_STEP_M`` grid over the surface where it fits that is nearest to ``uv`` (``uv``
-    itself where it fits nowhere). Of the points where the object can stand, the nearest to
-    the expected point has the least expected squared error."""
+    """``uv`` when the object ``obj`` fits there (``valid_mask``), else the nearest point where
+    it fits: the point nearest to ``uv`` clear of the edges when nothing stands there, else the
+    nearest point of a ``FREE_SPOT_STEP_M`` grid over the surface (``uv`` itself where it fits
+    nowhere). Of the points where the object can stand, the nearest to the expected point has
+    the least expected squared error."""
     spec = scene.object(obj)
-    if valid_mask(scene, surface, spec, poses, np.asarray(uv, dtype=float)[None])[0]:
-        return uv
+    uv = np.asarray(uv)
+    inner = _clamped(surface, spec.footprint.bounding_radius, uv)
+    if inner is not None and valid_mask(scene, surface, spec, poses, inner[None])[0]:
+        return uv if np.array_equal(inner, uv) else inner.astype(uv.dtype)
     su, sv = surface.size
     u = np.arange(-su / 2 + FREE_SPOT_STEP_M / 2, su / 2, FREE_SPOT_STEP_M)
     v = np.arange(-sv / 2 + FREE_SPOT_STEP_M / 2, sv / 2, FREE_SPOT_STEP_M)
@@ -79,7 +91,7 @@ def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: di
     ok = grid[valid_mask(scene, surface, spec, poses, grid)]
     if not len(ok):
         return uv
-    return ok[int(np.argmin(((ok - uv) ** 2).sum(-1)))].astype(np.asarray(uv).dtype)
+    return ok[int(np.argmin(((ok - uv) ** 2).sum(-1)))].astype(uv.dtype)
 
 
 def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.ndarray], probs: np.ndarray
@@ -90,14 +102,26 @@ def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.nda
     ``probs`` (S,). With ``xy`` the mixture's mean over all surfaces this point has the least
     expected squared error (x, y) of all points where the object can stand: E||p - y||^2 =
     ||p - E y||^2 + E||y - E y||^2."""
-    found, spec = [], scene.object(obj)
+    spec = scene.object(obj)
+    xy = np.asarray(xy, dtype=float)
+    # No point of a surface is nearer than its point nearest to xy clear of its edges: search the
+    # surfaces in that order, and stop once that bound is beyond the nearest point found.
+    bounds = []
     for i, surface in enumerate(scene.surfaces):
-        uv = nearest_free_spot(scene, surface, obj, surface.to_surface(np.asarray(xy, dtype=float)), poses)
+        inner = _clamped(surface, spec.footprint.bounding_radius, surface.to_surface(xy))
+        if inner is not None:
+            bounds.append((float(np.linalg.norm(surface.to_world(inner)[:2] - xy)), i))
+    found = []
+    for bound, i in sorted(bounds):
+        if found and bound > min(f[0] for f in found) + FREE_SPOT_STEP_M:
+            break
+        surface = scene.surfaces[i]
+        uv = nearest_free_spot(scene, surface, obj, surface.to_surface(xy), poses)
         if valid_mask(scene, surface, spec, poses, uv[None])[0]:
             found.append((float(np.linalg.norm(surface.to_world(uv)[:2] - xy)), i, uv))
     if not found:
         best = int(np.argmax(probs))
-        return best, scene.surfaces[best].to_surface(np.asarray(xy, dtype=float))
+        return best, scene.surfaces[best].to_surface(xy)
     nearest = min(f[0] for f in found)
     _, best, uv = max((f for f in found if f[0] <= nearest + FREE_SPOT_STEP_M), key=lambda f: probs[f[1]])
     return best, uv
