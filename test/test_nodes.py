@@ -410,8 +410,9 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     probe = graph["probe"]
     before = probe.count("/predicted_motion")
     exe = os.path.join(os.path.dirname(sys.executable), "replay")
+    # (stderr to a file: a pipe nobody reads blocks the process once it is full)
     proc = subprocess.Popen([exe, str(tmp_path / "loop"), "--loop"], env=dict(os.environ),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=open(tmp_path / "replay.log", "w"), text=True)
     try:
         time.sleep(10.5)                                  # three passes of 3 s
     finally:
@@ -436,7 +437,10 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ["ROS_DOMAIN_ID"]) + 100),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     exe = os.path.join(os.path.dirname(sys.executable), "predictor_node")
-    node_proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # (stderr to a file: a pipe nobody reads blocks the node once it is full, and then SIGINT
+    # cannot stop it)
+    node_proc = subprocess.Popen([exe], env=env, stdout=subprocess.DEVNULL, stderr=open(tmp_path / "node.log", "w"),
+                                 text=True)
     scene = load_scene()
     session = simulate_session(scene, sample_people(1, 12)[0], 0.1, seed=12)
     try:
@@ -462,14 +466,14 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
         assert stop(node_proc) == 0
 
 
-def test_a_namespace_applies_to_every_topic_but_diagnostics():
+def test_a_namespace_applies_to_every_topic_but_diagnostics(tmp_path):
     """`ros2 launch ... namespace:=person1` (or -r __ns:=/person1): the suite's topics move under
     the namespace, its inputs included; /diagnostics stays where aggregators look for it."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ["ROS_DOMAIN_ID"]) + 60),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     exe = os.path.join(os.path.dirname(sys.executable), "affordance_suite")
     proc = subprocess.Popen([exe, "--ros-args", "-r", "__ns:=/person1"], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=open(tmp_path / "suite.log", "w"), text=True)
     try:
         with ros_domain(env["ROS_DOMAIN_ID"]) as context:
             node = rclpy.create_node("graph_reader", context=context)

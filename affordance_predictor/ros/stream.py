@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -65,7 +66,9 @@ def live_suite(data: Path, scene) -> None:
 
     session = load_session(data, 2, joint_names=HumanBody.from_urdf().joint_names)
     exe = Path(sys.executable).parent / "affordance_suite"
-    suite = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # Its log goes to a file: a pipe read only at the end would block the suite once it is full.
+    log = tempfile.TemporaryFile("w+")
+    suite = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=log, text=True)
     rclpy.init()
     node = rclpy.create_node("demo_probe")
     got = []
@@ -83,7 +86,8 @@ def live_suite(data: Path, scene) -> None:
     node.destroy_node()
     rclpy.try_shutdown()
     if not got:
-        print("      no /predicted_motion received:", (suite.stderr.read() or "")[-500:])
+        log.seek(0)
+        print("      no /predicted_motion received:", log.read()[-500:])
         return
     late = [m for r, m in got if r > t0 + 1.5]
     last = got[-1][1]
