@@ -102,6 +102,10 @@ predictor_node:
     # that no goal conditions (0 = the network's own path; needs a motion_path.pt and the scene)
     # [live]
     path_weight: 1.0
+    # a grasp goal goes this much after the expected contact: the hand holds the object before it
+    # moves it (0.25 s, the median on the generated training people), so the wrist stays at the
+    # object until the object moves [live]
+    grasp_hold_s: 0.25
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

@@ -81,3 +81,11 @@ def test_goal_step_from_the_contact_time():
     assert predictor.goal_step(2.2) is None                # after the horizon and the slack
     predictor.configure(GoalConfig(contact_slack_s=0.0))
     assert predictor.goal_step(1.6) is None
+    # A grasp goal goes grasp_hold_s later (the hand holds the object before it moves it), never
+    # past the horizon; whether there is a goal at all stays with the contact time.
+    predictor.configure(GoalConfig(grasp_hold_s=0.25))
+    assert predictor.goal_step(0.72, "grasp") == 19 and predictor.goal_step(0.72, "place") == 14
+    assert predictor.goal_step(1.4, "grasp") == 30
+    assert predictor.goal_step(0.01, "grasp") is None      # the hand is there now
+    predictor.configure(GoalConfig(grasp_hold_s=0.0))
+    assert predictor.goal_step(0.72, "grasp") == 14

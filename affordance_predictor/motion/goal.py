@@ -100,6 +100,10 @@ class GoalConfig:
     path_weight: float = _setting(1.0, "share of the path model's correction of the base (x, y, heading) applied to "
                                        "a prediction that no goal conditions (0 = the network's own path; needs a "
                                        "motion_path.pt and the scene)", low=0.0, high=1.0)
+    grasp_hold_s: float = _setting(0.25, "a grasp goal goes this much after the expected contact: the hand holds the "
+                                         "object before it moves it (0.25 s, the median on the generated training "
+                                         "people), so the wrist stays at the object until the object moves",
+                                   low=0.0, high=1.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from ..body import HumanBody
-from ..data.history import GAZE_HISTORY, HISTORY_LINKS, WRIST
+from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
 from ..motion.contact_model import goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
@@ -265,9 +265,14 @@ class PredictorCycle:
         """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap)."""
         return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
 
-    def goal_step(self, tau_s: float) -> int | None:
-        """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see ``contact_model.goal_step``)."""
-        return goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
+    def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
+        """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see
+        ``contact_model.goal_step``). A grasp goal goes ``grasp_hold_s`` later: the hand holds
+        the object that long before it moves it, and the goal is where the wrist is until then."""
+        step = goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
+        if step is None or kind != GRASP:
+            return step
+        return min(self.optimizer.horizon, int(round((tau_s + self.config.grasp_hold_s) / STEP_S)))
 
     def run(self, window: Window, goal: Goal | None) -> PredictorOutput:
         """The cycle on one window with the goal the board gave (or None)."""
@@ -278,7 +283,7 @@ class PredictorCycle:
         if goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
-            step = self.goal_step(tau)
+            step = self.goal_step(tau, goal.kind)
             if step is not None:
                 # And where will the person stand then?
                 stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
