@@ -40,19 +40,20 @@ SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
-# Eight procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
+# Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
 # and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
-# also train on them, and so does the path model, so that a room they never saw looks familiar.
+# also train on the first eight, the path model on all sixteen, so that a room they never saw
+# looks familiar. (The first eight are those of --rooms 8: a room depends on its index only.)
 # No test room or person is among them.
 data-rooms: $(STAMP)
-	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 8 --room-seed 1 --seed 100 --participants 3 --minutes 10
+	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
 weights: data data-extra data-rooms
-	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0* --out models
-	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0* --out models
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
+	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
-	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_0* data/extra --out models
-	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0* --out models
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
+	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
 
