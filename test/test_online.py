@@ -265,3 +265,32 @@ def test_the_gaze_stream_is_validated_and_windowed():
     assert buffers.window().gaze is None
     buffers.reset()
     assert len(buffers.gaze.stamps) == 0
+
+
+def test_the_affordance_cycles_of_a_sample_wait_for_its_prediction():
+    """The goal board lets the predictor's cycle on a sample go first: an affordance cycle
+    waits until that cycle is done (or a later one), at most its timeout, and not at all where
+    no predictor runs in the process."""
+    import threading
+    import time
+
+    from affordance_predictor.online.cycle import GoalBoard
+
+    board = GoalBoard()
+    t0 = time.monotonic()
+    assert board.wait_predicted(1.0, 5.0) and time.monotonic() - t0 < 0.5       # no predictor here
+    board.register_predictor()
+    t0 = time.monotonic()
+    assert not board.wait_predicted(1.0, 0.2)
+    assert 0.19 < time.monotonic() - t0 < 2.0                                      # waited its timeout
+    done = []
+    waiter = threading.Thread(target=lambda: done.append(board.wait_predicted(2.0, 10.0)))
+    waiter.start()
+    time.sleep(0.2)
+    assert not done                                                                # still waiting
+    board.predicted(2.05)                                                          # a later sample counts
+    waiter.join(5.0)
+    assert done == [True]
+    assert board.wait_predicted(2.0, 0.0)
+    board.clear()                                                                  # a new timeline
+    assert not board.wait_predicted(2.0, 0.05)

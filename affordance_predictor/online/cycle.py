@@ -115,7 +115,13 @@ class GoalBoard:
     on that sample); ``offer`` a goal that came over a topic. ``goal_for`` answers what the
     predictor may use on a sample: per source the latest entry on an *older* sample, the
     freshest of those goals within the timeout. ``wait_for`` blocks until every in-process
-    source finished a given sample (the lock-step replay relies on it)."""
+    source finished a given sample (the lock-step replay relies on it).
+
+    The predictor uses the goals of older samples only, so on each sample its cycle goes first:
+    it calls ``predicted`` when its trajectory is out, and the in-process affordance cycles
+    ``wait_predicted`` for that (at most a period) before they start. Under one interpreter
+    lock the cycles of one sample otherwise share the cores, and each takes as long as all
+    of them."""
 
     KEEP = 8                   # entries per source
 
@@ -123,6 +129,8 @@ class GoalBoard:
         self._entries: dict[str, deque] = {}
         self._local: set[str] = set()
         self._cond = threading.Condition()
+        self._predictor = False
+        self._predicted = -np.inf
 
     def register(self, source: str) -> None:
         """An in-process source, which posts after every cycle."""
@@ -143,7 +151,31 @@ class GoalBoard:
         with self._cond:
             for entries in self._entries.values():
                 entries.clear()
+            self._predicted = -np.inf
             self._cond.notify_all()
+
+    def register_predictor(self) -> None:
+        """An in-process predictor, which calls ``predicted`` after every cycle."""
+        with self._cond:
+            self._predictor = True
+
+    def predicted(self, stamp: float) -> None:
+        """The predictor's cycle on ``stamp`` is done (an earlier stamp: a new timeline)."""
+        with self._cond:
+            self._predicted = stamp
+            self._cond.notify_all()
+
+    def wait_predicted(self, stamp: float, timeout_s: float) -> bool:
+        """Until the in-process predictor has done its cycle on ``stamp`` (or a later one), at
+        most ``timeout_s``; at once where there is none. Whether it had."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while self._predictor and self._predicted < stamp:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
 
     def offer(self, goal: Goal) -> None:
         self.post(goal.kind, goal.stamp, goal)

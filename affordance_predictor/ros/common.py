@@ -379,6 +379,9 @@ class AffordanceNode(MocapNode):
 
     def cycle(self, window: Window) -> None:
         out = None
+        if self.board is not None:
+            # The predictor's cycle on this sample first (it reads the goals of older ones).
+            self.board.wait_predicted(window.stamp, self.period)
         try:
             out = self.affordance.run(window)
         finally:

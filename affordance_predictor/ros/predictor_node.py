@@ -64,7 +64,9 @@ class PredictorNode(MocapNode):
         # In the suite the affordance cycles post their goals on the shared board; alone, the
         # goals come over their topics.
         self.in_process = self.board is not None
-        if not self.in_process:
+        if self.in_process:
+            self.board.register_predictor()
+        else:
             self.board = GoalBoard()
             for kind in (PLACE, GRASP):
                 self.create_subscription(PointStamped, f"affordance/{kind}/goal",
@@ -116,10 +118,14 @@ class PredictorNode(MocapNode):
             self.board.wait_for(self._previous, SIM_GOAL_WAIT_S)
         self._previous = window.stamp
         goal = self.board.goal_for(window.stamp, self.config.goal_timeout_s)
-        out = self.predictor.run(window, goal)
-        header = Header(frame_id=self.frame_id)
-        s_to_stamp(window.stamp, header.stamp)
-        self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, out.prediction.future))
+        try:
+            out = self.predictor.run(window, goal)
+            header = Header(frame_id=self.frame_id)
+            s_to_stamp(window.stamp, header.stamp)
+            self.traj_pub.publish(joint_trajectory(header, self.body.joint_names, out.prediction.future))
+        finally:
+            if self.in_process:
+                self.board.predicted(window.stamp)      # the affordance cycles of this sample may go
         self.publish_views(header, window, out)
         self._describe()
         self.end_cycle()
