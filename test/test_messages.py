@@ -79,3 +79,30 @@ def test_place_markers_one_disc_per_kernel_and_the_goal():
     assert len(discs) == 2 and abs(discs[0].scale.x - 0.2) < 1e-9 and discs[0].color.a > discs[1].color.a
     assert abs(discs[1].pose.orientation.z - np.sin(np.pi / 4)) < 1e-9     # along its surface's axes
     assert [m.ns for m in arr.markers].count("place_goal") == 1
+
+
+def test_a_pose_read_from_its_bytes_equals_the_decoded_message():
+    """``parse_pose_stamped`` reads what rclpy's own deserializer reads, for frame ids of every
+    length up to the 8-byte alignment and beyond, and declines bytes of another layout."""
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from affordance_predictor.ros.messages import parse_pose_stamped
+
+    rng = np.random.default_rng(5)
+    for n in range(0, 20):
+        msg = PoseStamped()
+        msg.header.frame_id = "w" * n
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(rng.integers(0, 2 ** 31)), int(rng.integers(0, 10 ** 9))
+        v = rng.normal(size=7)
+        (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z, msg.pose.orientation.x,
+         msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w) = map(float, v)
+        data = serialize_message(msg)
+        back = deserialize_message(data, PoseStamped)
+        sec, nanosec, frame, values = parse_pose_stamped(data)
+        assert (sec, nanosec, frame) == (back.header.stamp.sec, back.header.stamp.nanosec, back.header.frame_id)
+        p, o = back.pose.position, back.pose.orientation
+        assert values == (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+    assert parse_pose_stamped(b"\x00\x00" + data[2:]) is None          # big endian: decoded the usual way
+    assert parse_pose_stamped(data[:-8]) is None                         # cut short
+    assert parse_pose_stamped(data + b"\x00" * 8) is None                # not this layout

@@ -31,6 +31,7 @@ from ..online.inputs import InputError, TimedBuffer
 from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
 from ..resources import weights_dir
 from ..scene import load_scene
+from .messages import parse_pose_stamped
 
 #: The longest joint name a skeleton message may carry (bytes), for its size bound.
 MAX_JOINT_NAME_BYTES = 64
@@ -424,7 +425,8 @@ class MocapInputs:
         for spec in scene.objects if with_objects else []:
             topic = f"/mocap/objects/{spec.topic_name}/pose"
             node.create_subscription(PoseStamped, topic[1:],
-                                     lambda msg, name=spec.body_name, t=topic: self._on_pose(msg, name, t), qos)
+                                     lambda data, name=spec.body_name, t=topic: self._on_raw_pose(data, name, t), qos,
+                                     raw=True)
 
     @property
     def skeleton(self) -> TimedBuffer:
@@ -480,16 +482,36 @@ class MocapInputs:
             self.counters.reject("/mocap/gaze")
             self.node.get_logger().warn(f"rejected /mocap/gaze message: {exc}", throttle_duration_sec=2.0)
 
+    def _on_raw_pose(self, data: bytes, name: str, topic: str) -> None:
+        """An object pose as bytes: read directly (``parse_pose_stamped``), or decoded as a
+        message where the bytes are not the plain little-endian layout."""
+        parsed = parse_pose_stamped(data)
+        if parsed is None:
+            try:
+                msg = deserialize_message(data, PoseStamped)
+            except Exception as exc:      # noqa: BLE001 - bytes that are no PoseStamped at all
+                self.counters.reject(topic)
+                self.node.get_logger().warn(f"rejected {topic} message: not a PoseStamped ({exc})",
+                                            throttle_duration_sec=2.0)
+                return
+            self._on_pose(msg, name, topic)
+            return
+        sec, nanosec, frame, v = parsed
+        self._add_pose(name, topic, frame, v[:3], v[3:], stamp_seconds(sec, nanosec))
+
     def _on_pose(self, msg: PoseStamped, name: str, topic: str) -> None:
         p, o = msg.pose.position, msg.pose.orientation
-        frame = msg.header.frame_id
+        self._add_pose(name, topic, msg.header.frame_id, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w),
+                       stamp_to_s(msg.header.stamp))
+
+    def _add_pose(self, name: str, topic: str, frame: str, position, orientation, stamp: float) -> None:
         if frame and frame != self.frame_id:
             self.counters.reject(topic)
             self.node.get_logger().warn(f"rejected {topic} message: frame {frame[:40]!r} is not {self.frame_id!r} "
                                         "(the frame_id parameter)", throttle_duration_sec=2.0)
             return
         try:
-            self.buffers.add_pose(name, (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp_to_s(msg.header.stamp))
+            self.buffers.add_pose(name, tuple(position), tuple(orientation), stamp)
         except InputError as exc:
             self.counters.reject(topic)
             self.node.get_logger().warn(f"rejected {topic} message: {exc}", throttle_duration_sec=2.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, PointStamped
@@ -10,6 +12,33 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
+
+
+#: A serialized PoseStamped: the 4-byte CDR encapsulation (little endian: 00 01), then stamp
+#: (int32 sec, uint32 nanosec) and frame_id (uint32 length with the NUL, the bytes), then 7
+#: float64 (position x y z, orientation x y z w) aligned to 8 bytes of the payload.
+_STAMP = struct.Struct("<iII")
+_POSE = struct.Struct("<7d")
+
+
+def parse_pose_stamped(data: bytes) -> tuple[int, int, str, tuple[float, ...]] | None:
+    """The stamp (sec, nanosec), frame_id and the 7 pose values of a serialized
+    ``geometry_msgs/PoseStamped``, read straight from its bytes (a fraction of the cost of
+    building the message objects, at 1,200 object poses a second); None where the bytes are
+    not a little-endian CDR PoseStamped (the caller then decodes it the usual way)."""
+    if len(data) < 4 + 12 + 56 or data[0] != 0 or data[1] != 1:
+        return None
+    sec, nanosec, n = _STAMP.unpack_from(data, 4)
+    if n < 1 or 16 + n > len(data) or data[16 + n - 1] != 0:
+        return None
+    offset = 4 + ((12 + n + 7) & ~7)
+    if offset + 56 != len(data):
+        return None
+    try:
+        frame = bytes(data[16:16 + n - 1]).decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    return sec, nanosec, frame, _POSE.unpack_from(data, offset)
 
 
 def point_cloud(header, columns: dict[str, np.ndarray]) -> PointCloud2:
