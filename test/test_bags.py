@@ -155,7 +155,8 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
         threading.Thread(target=executor.spin, daemon=True).start()
         time.sleep(1.0)
         exe = os.path.join(os.path.dirname(sys.executable), "replay")
-        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--ros-args", "-r",
+        # (--delay: the player's publishers are new, and discovering this listener takes a while)
+        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "1.0", "--ros-args", "-r",
                                "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
                               timeout=120)
         assert proc.returncode == 0, proc.stderr

@@ -26,6 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", action="store_true", help="publish /clock from the bag's stamps")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics")
     p.add_argument("--loop", action="store_true", help="start again at the end")
+    p.add_argument("--delay", type=float, default=0.0,
+                   help="seconds to wait before the first message, so that subscribers started just before "
+                        "are discovered and hear the bag from its start (as ros2 bag play --delay)")
     p.add_argument("--lockstep", action="store_true",
                    help="one 20 Hz tick at a time, each waiting for /predicted_motion (implies /clock)")
     p.epilog = "ROS arguments go after --ros-args, e.g. --ros-args -r /mocap/skeleton:=/other/skeleton"
@@ -69,6 +72,8 @@ def main(argv=None) -> int:
     clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=10)) if args.clock else None
     code = 0
     try:
+        if args.delay > 0:
+            time.sleep(args.delay)
         while True:
             t_wall0 = t_bag0 = last_clock = None
             for topic, t_ns, msg in tqdm(read_bag_messages(args.bag, wanted), desc="replay", unit="msg"):
