@@ -1,6 +1,6 @@
 """Goal-optimisation benchmark: the reference L-BFGS against the fast Gauss-Newton path.
 
-    python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 2]
+    python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 1]
 
 Both solve the same objective (alpha1 ||delta||^2 + alpha2 ||FK_rWrist(x_T) - p*||^2) through the
 same VRED network (GRU width 256, 30 steps) on the same inputs: 1 s histories from the held-out
@@ -22,6 +22,7 @@ from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, sessio
 from affordance_predictor.motion.frames import reference, to_local
 from affordance_predictor.models import load_vred
 from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, RTOL, GoalConfig, GoalOptimizer
+from affordance_predictor.online.cycle import TORCH_THREADS
 from affordance_predictor.resources import weights_dir
 
 
@@ -30,7 +31,8 @@ def main() -> None:
     parser.add_argument("--models", type=Path, default=weights_dir())
     parser.add_argument("--data", type=Path, default=Path("data/default"))
     parser.add_argument("--cycles", type=int, default=200)
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=TORCH_THREADS,
+                        help=f"torch CPU threads of both solvers (default {TORCH_THREADS}, the node's)")
     parser.add_argument("--iterations", type=int, default=ITERATIONS,
                         help="most linearisations (adjoint passes) of the fast path")
     parser.add_argument("--chord-steps", type=int, default=CHORD_STEPS, help="accepted updates per linearisation")
