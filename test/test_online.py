@@ -96,6 +96,13 @@ def test_carried_object(scene):
     assert carried_object(scene, lifted, cup[:3] + np.array([1.0, 0.0, 0.0])) is None
 
 
+def _free_points(scene, surface, spec, poses, nu: int, nv: int) -> np.ndarray:
+    """The points of an nu x nv grid over ``surface`` (corners included) where ``spec`` fits."""
+    su, sv = surface.size
+    fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, nu), np.linspace(-sv / 2, sv / 2, nv)), -1).reshape(-1, 2)
+    return fine[valid_mask(scene, surface, spec, poses, fine)]
+
+
 def test_a_taken_place_point_moves_to_the_nearest_free_spot(scene):
     """Where the expected point is free it stays; where another object stands there, the point
     moves to the nearest grid point where the carried object fits, and no free grid point is
@@ -114,9 +121,7 @@ def test_a_taken_place_point_moves_to_the_nearest_free_spot(scene):
     d = np.linalg.norm(moved - plate)
     assert 0.03 < d < 0.5
     # No free point of a finer grid is nearer by more than the search grid's half diagonal.
-    su, sv = table.size
-    fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 200), np.linspace(-sv / 2, sv / 2, 150)), -1).reshape(-1, 2)
-    free = fine[valid_mask(scene, table, spec, lifted, fine)]
+    free = _free_points(scene, table, spec, lifted, 200, 150)
     assert np.linalg.norm(free - plate, axis=1).min() > d - FREE_SPOT_STEP_M * 0.75
     # A free point is kept as it is.
     free_uv = free[len(free) // 2]
@@ -155,18 +160,14 @@ def test_the_place_point_is_the_valid_spot_nearest_to_the_mean_over_all_surfaces
     assert mse(point) < mse(a) - 0.1
     # No point where the cup can stand, on any surface, is nearer to the mean (a finer grid).
     for s in scene.surfaces:
-        su, sv = s.size
-        fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 120), np.linspace(-sv / 2, sv / 2, 60)), -1).reshape(-1, 2)
-        free = fine[valid_mask(scene, s, spec, lifted, fine)]
+        free = _free_points(scene, s, spec, lifted, 120, 60)
         if len(free):
             assert np.linalg.norm(s.to_world(free)[:, :2] - mean, axis=1).min() > (
                 np.linalg.norm(point - mean) - FREE_SPOT_STEP_M * 0.75)
     # Sure of the table: the mean on it, where the cup can stand there.
     probs[:] = 0.0
     probs[table.index] = 1.0
-    su, sv = table.size
-    fine = np.stack(np.meshgrid(np.linspace(-su / 2, su / 2, 120), np.linspace(-sv / 2, sv / 2, 60)), -1).reshape(-1, 2)
-    free = fine[valid_mask(scene, table, spec, lifted, fine)]
+    free = _free_points(scene, table, spec, lifted, 120, 60)
     free_uv = free[np.argmin(np.linalg.norm(free, axis=1))]
     best, uv = nearest_spot(scene, "cup 1", table.to_world(free_uv)[:2], lifted, probs)
     assert best == table.index and np.allclose(uv, free_uv)

@@ -73,14 +73,10 @@ def _clamped(surface, radius: float, uv: np.ndarray) -> np.ndarray | None:
     return np.clip(np.asarray(uv, dtype=float), -half, half)
 
 
-def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: dict[str, np.ndarray]) -> np.ndarray:
-    """``uv`` when the object ``obj`` fits there (``valid_mask``), else the nearest point where
-    it fits: the point nearest to ``uv`` clear of the edges when nothing stands there, else the
-    nearest point of a ``FREE_SPOT_STEP_M`` grid over the surface (``uv`` itself where it fits
-    nowhere). Of the points where the object can stand, the nearest to the expected point has
-    the least expected squared error."""
-    spec = scene.object(obj)
-    uv = np.asarray(uv)
+def _free_spot(scene: Scene, surface, spec, uv: np.ndarray, poses: dict[str, np.ndarray]) -> np.ndarray | None:
+    """The point of ``surface`` nearest to ``uv`` where the object ``spec`` fits (``valid_mask``),
+    or None where it fits nowhere: ``uv`` itself, else the point nearest to it clear of the
+    edges when nothing stands there, else the nearest point of a ``FREE_SPOT_STEP_M`` grid."""
     inner = _clamped(surface, spec.footprint.bounding_radius, uv)
     if inner is not None and valid_mask(scene, surface, spec, poses, inner[None])[0]:
         return uv if np.array_equal(inner, uv) else inner.astype(uv.dtype)
@@ -90,14 +86,23 @@ def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: di
     grid = np.stack(np.meshgrid(u, v), -1).reshape(-1, 2)
     ok = grid[valid_mask(scene, surface, spec, poses, grid)]
     if not len(ok):
-        return uv
+        return None
     return ok[int(np.argmin(((ok - uv) ** 2).sum(-1)))].astype(uv.dtype)
+
+
+def nearest_free_spot(scene: Scene, surface, obj: str, uv: np.ndarray, poses: dict[str, np.ndarray]) -> np.ndarray:
+    """``uv`` when the object ``obj`` fits there (``valid_mask``), else the nearest point where
+    it fits (``_free_spot``; ``uv`` itself where it fits nowhere). Of the points where the object
+    can stand, the nearest to the expected point has the least expected squared error."""
+    uv = np.asarray(uv)
+    spot = _free_spot(scene, surface, scene.object(obj), uv, poses)
+    return uv if spot is None else spot
 
 
 def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.ndarray], probs: np.ndarray
                  ) -> tuple[int, np.ndarray]:
     """The surface and the point (u, v) on it where ``obj`` can stand that is nearest to the world
-    point ``xy`` (x, y; ``nearest_free_spot`` on every surface). Of surfaces that offer a point
+    point ``xy`` (x, y; ``_free_spot`` on every surface). Of surfaces that offer a point
     as near (within ``FREE_SPOT_STEP_M``, as the levels of a shelf do), the most likely by
     ``probs`` (S,). With ``xy`` the mixture's mean over all surfaces this point has the least
     expected squared error (x, y) of all points where the object can stand: E||p - y||^2 =
@@ -116,8 +121,8 @@ def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.nda
         if found and bound > min(f[0] for f in found) + FREE_SPOT_STEP_M:
             break
         surface = scene.surfaces[i]
-        uv = nearest_free_spot(scene, surface, obj, surface.to_surface(xy), poses)
-        if valid_mask(scene, surface, spec, poses, uv[None])[0]:
+        uv = _free_spot(scene, surface, spec, surface.to_surface(xy), poses)
+        if uv is not None:
             found.append((float(np.linalg.norm(surface.to_world(uv)[:2] - xy)), i, uv))
     if not found:
         best = int(np.argmax(probs))
@@ -163,9 +168,10 @@ class PlaceEstimate:
     goal: np.ndarray            # (3,) wrist goal p*
     place_point: np.ndarray     # (3,) where the object will stand: by default the nearest point where it
                                 #      can stand to the mixture's mean over all surfaces (``nearest_spot``)
-    surface: int                # most likely surface
+    surface: int                # the surface of the place point: the most likely one, unless the point
+                                #      nearest to the mean over all surfaces lies on another
     surface_probs: np.ndarray   # (S,)
-    heatmap: np.ndarray         # (H, W) density on the most likely surface, sums to 1
+    heatmap: np.ndarray         # (H, W) density on that surface, sums to 1
     heatmap_resolution: float   # m per cell
 
 
