@@ -243,6 +243,11 @@ class GoalOptimizer:
         return (self.alpha1 * ((delta ** 2).sum(-1) * self.weights).sum(-1)
                 + self.alpha2 * ((wrist - goal) ** 2).sum(-1))
 
+    def _stance_or_none(self, stance: torch.Tensor | None) -> torch.Tensor | None:
+        """The stance, or None where its weight alpha3 is 0: the solve is then the wrist goal's
+        alone, on the same path (a zero-weighted stance row would change only the rounding)."""
+        return None if self.alpha3 == 0 else stance
+
     def _target(self, goal: torch.Tensor, stance: torch.Tensor | None) -> torch.Tensor:
         """The residual target: the wrist goal (3,), and with a stance b* (2,) also s b*, so that
         alpha2 ||s (b_k - b*)||^2 = alpha3 ||b_k - b*||^2."""
@@ -266,6 +271,7 @@ class GoalOptimizer:
     def solve_lbfgs(self, history: torch.Tensor, goal: torch.Tensor, iterations: int = 10,
                     step: int | None = None, stance: torch.Tensor | None = None) -> GoalResult:
         t0 = time.perf_counter()
+        stance = self._stance_or_none(stance)
         target = self._target(goal, stance)
         start = self._start(history)
         delta = torch.zeros(1, self.horizon, history.shape[-1], requires_grad=True)
@@ -339,6 +345,7 @@ class GoalOptimizer:
         iterations = self.config.max_iterations if iterations is None else iterations
         deadline = None if budget_s is None else t0 + budget_s
         cut = False
+        stance = self._stance_or_none(stance)
         target = self._target(goal, stance)     # (3,) or, with a stance, (5,)
         atol = self.alpha2 * self.config.tolerance_m ** 2
         index = self._index(step)
