@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -122,12 +123,30 @@ def test_replay_executable(recorded, tmp_path):
                                "-r", "__node:=player"], env=env, capture_output=True, text=True, timeout=120)
     assert remapped.returncode == 0, remapped.stderr
     # Ctrl-C ends a looping replay cleanly: exit 0, no traceback.
-    looping = subprocess.Popen([exe, str(out), "--loop"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               text=True)
-    time.sleep(3.0)
+    looping = subprocess.Popen([exe, str(out), "--loop"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # Interrupted once it replays (its progress bar is on stderr), however slow the start.
+    seen, deadline = b"", time.monotonic() + 60
+    while b"msg" not in seen and time.monotonic() < deadline and looping.poll() is None:
+        if select.select([looping.stderr], [], [], 0.5)[0]:
+            seen += os.read(looping.stderr.fileno(), 4096)
+    assert b"msg" in seen, seen.decode(errors="replace")
+    time.sleep(0.5)
     looping.send_signal(signal.SIGINT)
-    _, err = looping.communicate(timeout=30)
+    _, rest = looping.communicate(timeout=30)
+    err = (seen + rest).decode(errors="replace")
     assert looping.returncode == 0 and "Traceback" not in err, err
+
+
+def test_replay_interrupted_while_starting(recorded, monkeypatch):
+    """Ctrl-C before the first message (while it opens the bag) ends the player cleanly too."""
+    from affordance_predictor.bags import io as bag_io
+    from affordance_predictor.ros import replay
+
+    def interrupted(*_):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bag_io, "bag_topics", interrupted)
+    assert replay.main([str(recorded[2])]) == 0
 
 
 def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded):

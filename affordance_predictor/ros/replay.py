@@ -39,6 +39,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C while it was starting (imports, opening the bag): nothing half-done to undo.
+        try:
+            import rclpy
+            rclpy.try_shutdown()
+        except Exception:                 # noqa: BLE001 - interrupted before rclpy was usable
+            pass
+        return 0
+
+
+def _main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     # Everything from --ros-args on is ROS's (remapping, -p use_sim_time:=true, ...).
     cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
