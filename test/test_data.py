@@ -10,7 +10,8 @@ from affordance_predictor.body import HumanBody
 from affordance_predictor.data import DatasetError, find_sessions, load_session, write_session
 from affordance_predictor.data.events import events_from_segments, split_people
 from affordance_predictor.data.windows import (
-    HISTORY, HISTORY_LINKS, PLACE_TIMES_S, SessionView, grasp_samples, motion_sequence, place_samples,
+    HISTORY, HISTORY_LINKS, PLACE_TIMES_S, PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, motion_sequence,
+    place_samples,
 )
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
@@ -181,7 +182,16 @@ def test_windows(written):
     assert len(places) >= n_moves          # several times before each placement
     s = places[0]
     assert s["skeleton"].shape == (HISTORY, len(HISTORY_LINKS), 3) and s["carried"].shape == (HISTORY, 3)
-    assert 0.5 <= s["tte_s"] <= 4.0 and s["tte_s"] in PLACE_TIMES_S
+    assert all(p["tte_s"] in PLACE_TRAIN_TIMES_S for p in places)
+    assert set(PLACE_TIMES_S) <= set(PLACE_TRAIN_TIMES_S)
+    # A carry is sampled back to its grasp (up to 9 s before the placement): the longest
+    # training time that fits in the carry is among its samples.
+    for event in (e for e in view.events() if e.kind == "place"):
+        times = [p["tte_s"] for p in places if p["event_frame"] == event.frame]
+        carry_s = (event.frame - event.segment[0]) / 120.0
+        if times:
+            assert max(times) <= carry_s + 1e-6
+            assert max(times) == max(t for t in PLACE_TRAIN_TIMES_S if t <= carry_s + 1e-6)
     for s in places:
         # The window ends while the object is carried, and the target lies on the surface.
         surface = scene.surfaces[s["surface"]]

@@ -17,10 +17,10 @@ import numpy as np
 
 from ..data import find_sessions, load_session
 from ..data.history import HISTORY_LINKS, MAX_OTHERS, others_table, place_row, surface_table  # noqa: F401
-from ..data.windows import PLACE_TIMES_S, SessionView, grasp_samples, place_samples
+from ..data.windows import PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
 
-CACHE_VERSION = 5
+CACHE_VERSION = 6
 GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
 
 
@@ -96,7 +96,7 @@ def _grasp_arrays(view: SessionView) -> dict[str, list]:
 
 def _key(folder: Path, scene: Scene) -> str:
     files = sorted((p.name, p.stat().st_size, int(p.stat().st_mtime)) for p in folder.glob("p*_*_*.hdf5"))
-    blob = json.dumps([CACHE_VERSION, files, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TIMES_S),
+    blob = json.dumps([CACHE_VERSION, files, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TRAIN_TIMES_S),
                        list(GRASP_TIMES_S)])
     return hashlib.sha1(blob.encode()).hexdigest()[:12]
 

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from ..data.windows import PLACE_TIMES_S  # noqa: E402
 from .dataset import load_arrays, surface_table  # noqa: E402
 from .grasp import GraspBaseline, grasp_nll, grasp_tensors, predict_offset  # noqa: E402
 from .pipeline import dataset_scene, load_model, people_of  # noqa: E402
@@ -94,6 +95,9 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
     _require_checkpoints(models, [f"place_{n}.pt" for n in VARIANTS] + ["place_surface.pt"], "place")
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
+    # The models train on every tick of a carry (``PLACE_TRAIN_TIMES_S``); Table I and the surface
+    # table score the protocol's times, 4 s ... 0.5 s before the placement.
+    arrays = arrays.subset(arrays["tte"] <= PLACE_TIMES_S[-1] + 1e-6)
     train_people, test_people = _test_people(arrays, people)
     sets = {"train": place_tensors(arrays.people(train_people), scene),
             "test": place_tensors(arrays.people(test_people), scene)}

@@ -18,7 +18,12 @@ from .events import Event, events_from_segments
 from .history import GAZE_HISTORY, HISTORY, HISTORY_LINKS, MOCAP_HZ, STEP, WRIST
 from .mogaze import DatasetError, RecordedSession
 
-PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.125), 3))   # 4 s ... 0.5 s before placing
+#: The times before a placement that Table I scores (4 s ... 0.5 s, every 1/8 s).
+PLACE_TIMES_S = tuple(np.round(np.arange(0.5, 4.0001, 0.125), 3))
+#: The times the placeability models train on: those, then every 1/2 s from 4.5 s to 9 s before
+#: the placement. A node estimates the place on every tick of a carry, and most carries are
+#: longer than 4 s (generated default room: median 4.3 s, 60 % over 4 s, 99 % under 6.8 s).
+PLACE_TRAIN_TIMES_S = PLACE_TIMES_S + tuple(np.round(np.arange(4.5, 9.0001, 0.5), 3))
 GRASP_TIME_S = 1.0
 
 
@@ -78,7 +83,7 @@ class SessionView:
         return events_from_segments(self.session.segments)
 
 
-def place_samples(view: SessionView, times_s=PLACE_TIMES_S) -> list[dict]:
+def place_samples(view: SessionView, times_s=PLACE_TRAIN_TIMES_S) -> list[dict]:
     """One sample per placement and time before it, while the object is being carried."""
     scene, session = view.scene, view.session
     samples = []
