@@ -146,6 +146,7 @@ def test_replay_interrupted_while_starting(recorded, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(bag_io, "bag_topics", interrupted)
+    monkeypatch.setattr(sys, "setswitchinterval", lambda _: None)   # the player's own, not this process's
     assert replay.main([str(recorded[2])]) == 0
 
 
@@ -174,8 +175,9 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
         threading.Thread(target=executor.spin, daemon=True).start()
         time.sleep(1.0)
         exe = os.path.join(os.path.dirname(sys.executable), "replay")
-        # (--delay: the player's publishers are new, and discovering this listener takes a while)
-        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "1.0", "--ros-args", "-r",
+        # (--delay: the player's publishers are new, and discovering this listener takes a while,
+            # over 1 s on a loaded machine)
+        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "3.0", "--ros-args", "-r",
                                "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
                               timeout=120)
         assert proc.returncode == 0, proc.stderr
