@@ -176,7 +176,7 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
         time.sleep(1.0)
         exe = os.path.join(os.path.dirname(sys.executable), "replay")
         # (--delay: the player's publishers are new, and discovering this listener takes a while,
-            # over 1 s on a loaded machine)
+        # over 1 s on a loaded machine)
         proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "3.0", "--ros-args", "-r",
                                "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
                               timeout=120)

@@ -9,6 +9,7 @@ import pytest
 from affordance_predictor.body import HumanBody
 from affordance_predictor.data import DatasetError, find_sessions, load_session, write_session
 from affordance_predictor.data.events import events_from_segments, split_people
+from affordance_predictor.data.history import MOCAP_HZ
 from affordance_predictor.data.windows import (
     HISTORY, HISTORY_LINKS, PLACE_TIMES_S, PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, motion_sequence,
     place_samples,
@@ -188,7 +189,7 @@ def test_windows(written):
     # training time that fits in the carry is among its samples.
     for event in (e for e in view.events() if e.kind == "place"):
         times = [p["tte_s"] for p in places if p["event_frame"] == event.frame]
-        carry_s = (event.frame - event.segment[0]) / 120.0
+        carry_s = (event.frame - event.segment[0]) / MOCAP_HZ
         if times:
             assert max(times) <= carry_s + 1e-6
             assert max(times) == max(t for t in PLACE_TRAIN_TIMES_S if t <= carry_s + 1e-6)
