@@ -2,7 +2,7 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "affordance_predictor"
 
@@ -23,6 +23,9 @@ setup(
     # installation) and are declared in package.xml.
     install_requires=["numpy", "pyyaml", "h5py", "tqdm", "matplotlib", "torch>=2.13,<2.15",
                       "pin", "mcap", "mcap-ros2-support", "rosbags"],
+    # The goal solver's C loops (called through ctypes; the package runs without them, slower).
+    ext_modules=[Extension(f"{PACKAGE}.motion._kernels", [f"{PACKAGE}/motion/_kernels.c"],
+                           extra_compile_args=["-O3", "-fno-math-errno", "-std=c11"], optional=True)],
     zip_safe=False,
     maintainer="affordance_predictor maintainers",
     maintainer_email="maintainers@affordance-predictor.dev",

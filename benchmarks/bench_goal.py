@@ -1,6 +1,7 @@
 """Goal-optimisation benchmark: the reference L-BFGS against the fast Gauss-Newton path.
 
-    python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 1]
+    python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 1] [--stance]
+                                    [--kernels c|torch] [--no-reuse]
 
 Both solve the same objective (alpha1 ||delta||^2 + alpha2 ||FK_rWrist(x_T) - p*||^2) through the
 same VRED network (GRU width 256, 30 steps) on the same inputs: 1 s histories from the held-out
@@ -21,6 +22,7 @@ from affordance_predictor.body import HumanBody
 from affordance_predictor.motion.data import HISTORY, HORIZON, load_20hz, session_people
 from affordance_predictor.motion.frames import reference, to_local
 from affordance_predictor.models import load_vred
+from affordance_predictor.motion import kernels
 from affordance_predictor.motion.goal import CHORD_STEPS, CONTROL_PROFILES, CONTROLS, ITERATIONS, RTOL, GoalConfig, GoalOptimizer
 from affordance_predictor.online.cycle import TORCH_THREADS
 from affordance_predictor.resources import weights_dir
@@ -43,12 +45,17 @@ def main() -> None:
                         help="also pull the base to its true position at 1.5 s (the stance term, alpha3)")
     parser.add_argument("--budget-ms", type=float, default=0.0,
                         help="time budget of each fast solve, as the predictor node's solve_budget_ms (0 = none)")
+    parser.add_argument("--kernels", choices=("c", "torch"), default="c",
+                        help="the network's passes in the C loops (motion/_kernels.c, where built) or in TorchScript")
+    parser.add_argument("--no-reuse", action="store_true",
+                        help="warm solves linearise afresh instead of starting from the previous cycle's G")
     parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
                         help="weights of ||delta_t||^2 over the horizon (both solvers)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="another solver setting (motion.goal.GoalConfig, as the node's parameters), "
                              "e.g. --set alpha1=2.0")
     args = parser.parse_args()
+    os.environ["AFFORDANCE_KERNELS"] = args.kernels
     torch.set_num_threads(args.threads)
     model = load_vred(args.models / "motion_vred.pt")
     body = HumanBody.from_urdf()
@@ -78,13 +85,14 @@ def main() -> None:
                 opt.solve_fast(hist, goal, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol, stance=stance)
                 warmed_up = True
             a = opt.solve_lbfgs(hist, goal, stance=stance)
-            warm = None if prev is None else torch.cat([prev[1:], prev[-1:]])
+            warm = None if prev is None else torch.cat([prev.delta[1:], prev.delta[-1:]])
+            jacobian = None if prev is None or args.no_reuse else (prev.index, prev.jacobian)
             b = opt.solve_fast(hist, goal, warm, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol,
-                               budget_s=budget, stance=stance)
+                               budget_s=budget, stance=stance, jacobian0=jacobian)
             c = opt.solve_fast(hist, goal, None, iterations=args.iterations, chord_steps=args.chord_steps, rtol=args.rtol,
                                budget_s=budget, stance=stance)
             cuts += b.cut
-            prev = b.delta
+            prev = b
             ref_t.append(a.seconds)
             fast_t.append(b.seconds)
             cold_t.append(c.seconds)
@@ -99,7 +107,9 @@ def main() -> None:
     ref_obj, fast_obj, cold_obj = np.array(ref_obj), np.array(fast_obj), np.array(cold_obj)
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
           f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}, "
-          f"{'wrist goal and stance' if args.stance else 'wrist goal'}")
+          f"{'wrist goal and stance' if args.stance else 'wrist goal'}, network passes in "
+          f"{'C' if kernels.available() else 'TorchScript'}, "
+          f"{'a fresh linearisation each cycle' if args.no_reuse else 'the previous linearisation reused'}")
     print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, rtol {args.rtol:g}, "
           f"budget {f'{args.budget_ms:g} ms' if budget else 'none'} (warm solves cut by it: {cuts})")
     print(f"{'solver':32s} {'p50 ms':>8s} {'p99 ms':>8s} {'mean objective':>15s}")

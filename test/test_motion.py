@@ -47,7 +47,8 @@ def test_delta_zero_reproduces_the_network_exactly(shipped, history):
     zero = model(history[None], torch.zeros(1, 30, 66))
     assert torch.equal(plain, zero)
     opt = GoalOptimizer(model, body)
-    assert torch.equal(opt.rollout(opt._start(history), torch.zeros(1, 30, 66))[0], plain[0])
+    # The solver's passes (no autograd: the C loops where built) reproduce its own prediction.
+    assert torch.equal(opt.rollout(opt._start(history), torch.zeros(1, 30, 66))[0], opt.predict(history))
 
 
 def _decode_with_normalisation(model, h, pos, vel, delta):
@@ -234,3 +235,29 @@ def test_tolerance_stops_once_little_is_left_to_gain(shipped, history, reach):
     # A start already within the tolerance is kept without a linearisation.
     again = loose.solve_fast(history, goal, coarse.delta)
     assert again.iterations == 0 and again.objective <= max(coarse.objective, loose.alpha2 * 0.02 ** 2)
+
+
+def test_align_jacobian_reads_columns_at_equal_lags():
+    from affordance_predictor.motion.goal import align_jacobian
+
+    g = torch.arange(30.0)[None, :, None].expand(3, 30, 66).reshape(3, -1)     # column t holds t
+    later = align_jacobian(g, 29, 25, 30).reshape(3, 30, 66)
+    assert torch.equal(later[0, :26, 0], torch.arange(4.0, 30.0))           # same lag: t + 4
+    assert torch.equal(later[:, 26:], torch.zeros(3, 4, 66))               # after the goal step
+    earlier = align_jacobian(g, 10, 20, 30).reshape(3, 30, 66)
+    assert float(earlier[0, 20, 0]) == 10.0 and float(earlier[0, 0, 0]) == 0.0    # longer lags: the earliest
+    assert torch.equal(earlier[:, 21:], torch.zeros(3, 9, 66))
+
+
+def test_a_fitting_previous_linearisation_saves_the_adjoint_pass(reach, history):
+    opt, _, goal = reach
+    first = opt.solve_fast(history, goal)
+    assert first.iterations >= 1 and first.jacobian is not None and first.index == opt.horizon - 1
+    # The same problem from half the solution: the previous G fits, no fresh linearisation is needed.
+    again = opt.solve_fast(history, goal, 0.5 * first.delta, jacobian0=(first.index, first.jacobian))
+    fresh = opt.solve_fast(history, goal, 0.5 * first.delta)
+    assert again.iterations == 0 and fresh.iterations >= 1
+    assert again.objective <= 1.5 * fresh.objective + opt.alpha2 * opt.config.tolerance_m ** 2
+    # A G of another residual (wrist and stance: 5 rows) is not used for the wrist goal alone.
+    wrong = (first.index, torch.cat([first.jacobian, first.jacobian[:2]]))
+    assert opt.solve_fast(history, goal, 0.5 * first.delta, jacobian0=wrong).iterations >= 1

@@ -30,7 +30,12 @@ Two solvers on the same objective:
   ``RHO_TRUST``): most solves then end without the adjoint pass that only confirmed it (on
   ``bench_goal``'s 200 cycles, 1.6 adjoint passes per solve instead of 2.6, median objective
   2.0e-5 for both). Warm-starts from the previous cycle's delta, or from delta = 0 when that
-  is better.
+  is better, and from the previous cycle's last G (``jacobian0``): a control's effect on the
+  wrist depends mostly on how many steps before the goal it acts, so G is read at equal lags
+  (``align_jacobian``), and a fresh adjoint pass follows only when an update from it fails or
+  gains clearly other than it predicted (on ``bench_goal --stance``'s 200 cycles: 0.6 adjoint
+  passes per solve instead of 1.3). The network's passes run in C where the extension is built
+  (``kernels.py``).
 
   The damping matters: the network answers large bends nonlinearly, and the previous cycle's
   controls often fit the next history badly (in the benchmark, their median objective on the
@@ -190,6 +195,11 @@ class GoalResult:
     evaluations: int
     seconds: float
     cut: bool = False          # the time budget ended the updates early
+    #: The last linearisation of the wrist (and stance) residual at the goal step, G (m, T*66),
+    #: Broyden-corrected by the updates after it, and that goal step's index: the next cycle's
+    #: ``solve_fast`` starts from it (``jacobian0``) instead of a fresh adjoint pass.
+    jacobian: torch.Tensor | None = None
+    index: int | None = None
 
 
 class GoalOptimizer:
@@ -310,22 +320,30 @@ class GoalOptimizer:
         rows[0, 0] = rows[1, 1] = self._stance_scale           # baseTransX, baseTransY
         return torch.cat([w, self._stance_scale * state[:2].float()]), torch.cat([jac, rows])
 
+    def _wrists(self, states: torch.Tensor, stance: bool = False) -> torch.Tensor:
+        """Pinocchio FK of the right wrist at B states (B, 66): (B, 3), with ``stance`` also the
+        scaled base x, y: (B, 5)."""
+        w = torch.from_numpy(self.body.positions(states.detach().double().numpy(), ["rWrist"])[:, 0]).float()
+        if not stance:
+            return w
+        return torch.cat([w, self._stance_scale * states[:, :2].float()], -1)
+
     def _evaluate(self, start, deltas: torch.Tensor, goal: torch.Tensor, index: int) -> list[tuple]:
         """Objectives of B candidate controls (B, T, 66), from one batched taped unroll of k
         steps (a batch of two costs little more than one): per candidate (objective, states
-        (k, 66), wrist, wrist Jacobian, tape)."""
+        (k, 66), residual (wrist, and stance), tape). The wrist Jacobian is taken only where a
+        linearisation needs it (``_wrist_and_jacobian``)."""
         h, last, vel = start
         future, tapes = self.model.decode_taped(h, last, vel, deltas, index + 1)
-        out = []
-        for i in range(deltas.shape[0]):
-            w, jac = self._wrist_and_jacobian(future[i, index], goal.shape[0] > 3)
-            out.append((float(self.objective(deltas[i], w, goal)), future[i], w, jac, tapes[i]))
-        return out
+        res = self._wrists(future[:, index], goal.shape[0] > 3)
+        objs = self.objective(deltas, res, goal[None])
+        return [(float(objs[i]), future[i], res[i], tapes[i]) for i in range(deltas.shape[0])]
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
                    iterations: int | None = None, chord_steps: int = CHORD_STEPS, step: int | None = None,
                    rtol: float = RTOL, broyden: bool = True, budget_s: float | None = None,
-                   stance: torch.Tensor | None = None) -> GoalResult:
+                   stance: torch.Tensor | None = None,
+                   jacobian0: tuple[int, torch.Tensor] | None = None) -> GoalResult:
         """Levenberg-Marquardt on the exact objective, with the Gauss-Newton model of the
         wrist: up to ``iterations`` linearisations (an adjoint pass each, at the best controls
         so far), each used for ``chord_steps`` accepted updates (Newton-chord, Broyden-
@@ -340,7 +358,13 @@ class GoalOptimizer:
         much time has passed since the call; the best controls so far are returned.
 
         ``stance`` (base x, y in the local frame, from ``stance.py``) adds alpha3 ||b_k - b*||^2:
-        where the body stands at the goal step, besides where the wrist is."""
+        where the body stands at the goal step, besides where the wrist is.
+
+        ``jacobian0`` (the previous cycle's ``(result.index, result.jacobian)``) is the first
+        linearisation when the warm start ``delta0`` is the better start: a control's effect on
+        the wrist depends mostly on how many steps before the goal step it acts, so G is read
+        at equal lags (``align_jacobian``). An update from it that fails, or that gains
+        clearly less or more than it predicted, is followed by a fresh linearisation."""
         t0 = time.perf_counter()
         iterations = self.config.max_iterations if iterations is None else iterations
         deadline = None if budget_s is None else t0 + budget_s
@@ -361,11 +385,15 @@ class GoalOptimizer:
         firsts = self._evaluate(start, starts, target, index)
         pick = min(range(len(firsts)), key=lambda i: firsts[i][0])
         delta = starts[pick].clone()
-        best_obj, best_future, best_w, best_jac, best_tape = firsts[pick]
+        best_obj, best_future, best_w, best_tape = firsts[pick]
         # The damping's scale: alpha1, the weight it adds to (1 when alpha1 = 0, no regulariser).
         scale = self.alpha1 if self.alpha1 > 0 else 1.0
         evals, done, accepted, mu = 1, 0, False, MU_START * scale
         g, chords, fresh, trusted, stale = None, 0, False, False, False
+        reused = False
+        if jacobian0 is not None and pick == 0 and delta0 is not None and jacobian0[1].shape[0] == target.shape[0]:
+            g, reused = align_jacobian(jacobian0[1], jacobian0[0], index, self.horizon), True
+        last_g = g
         while True:
             if best_obj <= atol:
                 break                   # less than the tolerance is left to gain, whatever the model says
@@ -375,10 +403,11 @@ class GoalOptimizer:
             if g is None:
                 # G = dw/d delta = J_fk(x_k) dx_k/d delta: the adjoint pass of the taped
                 # unroll at the best controls, seeded by the rows of the wrist (and stance) Jacobian.
-                g = self.model.adjoint(best_tape, best_jac).reshape(target.shape[0], -1)  # (m, T*66)
+                jac = self._wrist_and_jacobian(best_future[index], target.shape[0] > 3)[1]
+                g = self.model.adjoint(best_tape, jac).reshape(target.shape[0], -1)  # (m, T*66)
                 evals += 1
                 done += 1
-                chords, fresh = 0, True
+                chords, fresh, reused, last_g = 0, True, False, g
             # Levenberg-Marquardt step on the linearised objective plus mu ||delta - delta_k||_W^2.
             # With c = alpha1 + mu it is delta = (1 - alpha1/c) delta_k + (alpha2/c) W^-1 G^T lam,
             # lam = (c/alpha2 I + G W^-1 G^T)^-1 (c/alpha2 (p* - w_k) + (alpha1/alpha2) G delta_k):
@@ -411,8 +440,12 @@ class GoalOptimizer:
             results = self._evaluate(start, torch.stack(trials), target, index)
             evals += 1
             pick = min(range(2), key=lambda i: results[i][0])
-            obj, fut, w, jac, tape = results[pick]
+            obj, fut, w, tape = results[pick]
             if obj >= best_obj:
+                if reused:
+                    # The previous cycle's G does not fit this one: linearise here.
+                    g = None
+                    continue
                 # The linearisation overshot: more damping, a shorter step with the same G.
                 mu = mus[1] * MU_UP
                 if mu > MU_MAX * scale:
@@ -428,11 +461,14 @@ class GoalOptimizer:
                 ss = float(step_ @ step_)
                 if ss > 0.0:
                     g = g + torch.outer(w - best_w - g @ step_, step_) / ss
-            delta, best_obj, best_future, best_w, best_jac, best_tape = trials[pick], obj, fut, w, jac, tape
+            delta, best_obj, best_future, best_w, best_tape = trials[pick], obj, fut, w, tape
             accepted = True
             chords += 1
+            last_g = g
             trusted = abs(rho - 1.0) <= RHO_TRUST
-            if chords >= chord_steps:
+            if reused and not trusted:
+                g = None                    # the previous cycle's G was off: linearise here
+            elif chords >= chord_steps:
                 if done >= iterations:
                     break
                 if trusted:
@@ -446,8 +482,23 @@ class GoalOptimizer:
             cold = self.solve_fast(history, goal, None, iterations, chord_steps, step, rtol, broyden, left, stance)
             if cold.objective < best_obj:
                 return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, done + cold.iterations,
-                                  evals + cold.evaluations, time.perf_counter() - t0, cold.cut)
+                                  evals + cold.evaluations, time.perf_counter() - t0, cold.cut, cold.jacobian,
+                                  cold.index)
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
-        return GoalResult(delta, best_future, best_obj, best_w[:3], done, evals, time.perf_counter() - t0, cut)
+        return GoalResult(delta, best_future, best_obj, best_w[:3], done, evals, time.perf_counter() - t0, cut,
+                          last_g, index)
+
+
+def align_jacobian(g: torch.Tensor, index_from: int, index_to: int, horizon: int) -> torch.Tensor:
+    """G (m, T*66) of a goal at step index ``index_from`` read for one at ``index_to``: the
+    column of a control ``l`` steps before the goal step is the earlier one's at the same lag
+    ``l`` (the earliest control's where the earlier goal had no control that far back), and
+    controls after the goal step get zeros."""
+    m = g.shape[0]
+    g = g.reshape(m, horizon, -1)
+    t = torch.arange(horizon)
+    out = g[:, (t + (index_from - index_to)).clamp(0, horizon - 1)]
+    out[:, index_to + 1:] = 0.0
+    return out.reshape(m, -1)

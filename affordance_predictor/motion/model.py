@@ -11,6 +11,9 @@ into the weights: it runs the 30 steps in C++, without the Python interpreter lo
 prediction cycle is not slowed by other Python threads of the same process (the node suite
 runs several). Training goes through the same function (it is differentiable in every input),
 so the online path and the trained network are the same computation.
+
+Passes that need no autograd (the goal solver's, and every prediction) run the same maths as C
+loops where they were built (``kernels.py``, ``_kernels.c``): about three times faster a pass.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from typing import List, Optional, Tuple
 
 import torch
 from torch import nn
+
+from . import kernels
 
 
 @dataclass
@@ -154,8 +159,32 @@ class VRED(nn.Module):
     def encode(self, history: torch.Tensor) -> torch.Tensor:
         """history (B, H, 66) local states -> decoder start state (B, hidden)."""
         vel = torch.diff(history, dim=1, prepend=history[:, :1])
-        _, h = self.encoder(self._features(history, vel))
+        features = self._features(history, vel)
+        kernels = None if self._differentiating(features) else self._kernels()
+        if kernels is not None:
+            return kernels.encode(features)
+        _, h = self.encoder(features)
         return h[0]
+
+    def _differentiating(self, *inputs) -> bool:
+        """Whether autograd must see this pass: training, or an input that needs gradients."""
+        return torch.is_grad_enabled() and (any(p.requires_grad for p in self.parameters())
+                                            or any(t is not None and t.requires_grad for t in inputs))
+
+    def _kernels(self):
+        """The C loops for the present weights (``kernels.py``), rebuilt when a weight changes;
+        None where they are not built."""
+        if not kernels.available():
+            return None
+        key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
+        cached = getattr(self, "_c_kernels", None)
+        if cached is None or cached[0] != key:
+            e = self.encoder
+            with torch.no_grad():
+                cached = (key, kernels.Kernels(self._folded(), (e.weight_ih_l0, e.bias_ih_l0, e.weight_hh_l0,
+                                                                e.bias_hh_l0)))
+            self._c_kernels = cached
+        return cached[1]
 
     def _folded(self):
         """Decoder weights acting on raw positions and velocities: W [(p - m)/s, v/sv] + b =
@@ -188,6 +217,10 @@ class VRED(nn.Module):
         steps = steps or self.config.horizon
         if delta is not None and delta.shape[1] < steps:
             raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
+        if not self._differentiating(h, last, last_vel, delta):
+            c = self._kernels()
+            if c is not None:
+                return c.unroll(h, last, last_vel, delta, steps)[0]
         learning = torch.is_grad_enabled() and any(p.requires_grad for p in self.parameters())
         return _unroll(h, last, last_vel, delta, steps, *(self._folded() if learning else self._folded_frozen()))
 
@@ -199,13 +232,20 @@ class VRED(nn.Module):
         if delta.shape[1] < steps:
             raise ValueError(f"delta has {delta.shape[1]} steps, the unroll needs {steps}")
         b = delta.shape[0]
+        c = self._kernels()
+        if c is not None:
+            states, tape = c.unroll(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps, True)
+            return states, [tape[i] for i in range(b)]
         states, xs, hs = _unroll_taped(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps,
                                        *self._folded_frozen())
         return states, [(xs[i], hs[i]) for i in range(b)]
 
     @torch.no_grad()
-    def adjoint(self, tape: tuple[torch.Tensor, torch.Tensor], seeds: torch.Tensor) -> torch.Tensor:
-        """d(seeds_i . x_steps)/d delta of one taped trajectory, for each row of seeds (m, 66): (m, T, 66)."""
+    def adjoint(self, tape, seeds: torch.Tensor) -> torch.Tensor:
+        """d(seeds_i . x_steps)/d delta of one taped trajectory (a tape of ``decode_taped``), for
+        each row of seeds (m, 66): (m, T, 66)."""
+        if isinstance(tape, torch.Tensor):          # the C loops' tape
+            return self._kernels().adjoint(tape, seeds, self.config.horizon)
         return _adjoint(tape[0], tape[1], seeds, self.config.horizon, *self._folded_frozen())
 
     def decode_jacobian(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor, delta: torch.Tensor,

@@ -258,6 +258,7 @@ class PredictorCycle:
         #: Real-time budget of one goal solve (s); None (offline, lock-step) for no limit.
         self.budget_s: float | None = None
         self._delta: torch.Tensor | None = None
+        self._jacobian: tuple[int, torch.Tensor] | None = None
         self.budget_cuts = 0
 
     def configure(self, config: GoalConfig) -> None:
@@ -269,7 +270,7 @@ class PredictorCycle:
 
     def reset(self) -> None:
         """Forget the warm start (a new timeline)."""
-        self._delta = None
+        self._delta = self._jacobian = None
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
         """A conditioned and an unconditioned cycle on a synthetic window (``warm_up_window``);
@@ -281,7 +282,7 @@ class PredictorCycle:
             self.step(q, goal, self.optimizer.horizon, stance)
             self.step(q, None, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
                       gaze_eyes=np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0))
-        self._delta = None
+        self._delta = self._jacobian = None
         self.budget_cuts = 0
 
     def stance(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray, carrying: bool
@@ -354,7 +355,7 @@ class PredictorCycle:
         if goal_world is None:
             t0 = time.perf_counter()
             future = self.optimizer.predict(hist).numpy()
-            self._delta = None
+            self._delta = self._jacobian = None
             path = self.path_model is not None and self.config.path_weight > 0
             if path:
                 correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
@@ -373,7 +374,9 @@ class PredictorCycle:
             b = np.array([[stance_world[0], stance_world[1], 0.0]], dtype=np.float32)
             stance = point_to_local(torch.from_numpy(b), torch.from_numpy(ref).float())[0, :2]
         res = self.optimizer.solve_fast(hist, goal, warm, self.config.max_iterations, step=step,
-                                        budget_s=self.budget_s, stance=stance)
+                                        budget_s=self.budget_s, stance=stance, jacobian0=self._jacobian)
         self._delta = res.delta
+        # The last linearisation, for the next cycle's first update (no adjoint pass where it fits).
+        self._jacobian = None if res.jacobian is None else (res.index, res.jacobian)
         return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds, res.cut)
