@@ -413,20 +413,28 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     # (stderr to a file: a pipe nobody reads blocks the process once it is full)
     proc = subprocess.Popen([exe, str(tmp_path / "loop"), "--loop"], env=dict(os.environ),
                             stdout=subprocess.DEVNULL, stderr=open(tmp_path / "replay.log", "w"), text=True)
+    def passes():
+        with probe.lock:
+            new = list(probe.got.get("/predicted_motion", []))[before:]
+        stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in new])
+        return np.split(stamps, np.nonzero(np.diff(stamps) < 0)[0] + 1)
+
     try:
-        time.sleep(10.5)                                  # three passes of 3 s
+        # Three passes of 3 s: wait until the third has begun (the player's start-up takes
+        # seconds on a loaded machine), at most 40 s.
+        deadline = time.monotonic() + 40.0
+        while len(passes()) < 3 and time.monotonic() < deadline:
+            time.sleep(0.25)
     finally:
         stop(proc)
     time.sleep(0.5)
     assert graph["suite"].poll() is None
-    with probe.lock:
-        new = probe.got["/predicted_motion"][before:]
-    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in new])
-    passes = np.split(stamps, np.nonzero(np.diff(stamps) < 0)[0] + 1)
-    assert len(passes) >= 2, stamps
-    # Every pass after the first one: predictions from 1 s of history on, ~20 Hz.
-    for p in passes[1:-1] if len(passes) > 2 else passes[1:]:
-        assert len(p) >= 20, [len(p) for p in passes]
+    got = passes()
+    assert len(got) >= 3, [len(p) for p in got]
+    # Every whole pass after the first one (the last is cut short by the stop): predictions from
+    # 1 s of history on, ~20 Hz.
+    for p in got[1:-1]:
+        assert len(p) >= 20, [len(p) for p in got]
     assert diagnostics_value(probe, "predictor_node", "time jumps back (new timelines)") >= 1
 
 
