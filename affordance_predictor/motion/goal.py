@@ -33,8 +33,8 @@ Two solvers on the same objective:
   is better, and from the previous cycle's last G (``jacobian0``): a control's effect on the
   wrist depends mostly on how many steps before the goal it acts, so G is read at equal lags
   (``align_jacobian``), and a fresh adjoint pass follows only when an update from it fails or
-  gains clearly other than it predicted (on ``bench_goal --stance``'s 200 cycles: 0.6 adjoint
-  passes per solve instead of 1.3). The network's passes run in C where the extension is built
+  gains clearly other than it predicted (on 400 consecutive cycles of the held-out people, 8 runs
+  of 50 with the stance: 0.6 adjoint passes per solve instead of 1.3). The network's passes run in C where the extension is built
   (``kernels.py``).
 
   The damping matters: the network answers large bends nonlinearly, and the previous cycle's
