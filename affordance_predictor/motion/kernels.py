@@ -4,7 +4,7 @@
 (plain and taped) and the adjoint pass; training and the reference L-BFGS (which differentiate
 through the network) stay on PyTorch. Where the extension was not built (no C compiler when the
 package was installed) or ``AFFORDANCE_KERNELS=torch`` is set, ``VRED`` runs the TorchScript
-functions of ``model.py`` instead: the same maths, about three times slower per pass
+functions of ``model.py`` instead: the same maths, about 2.5 times slower per pass
 (``benchmarks/bench_goal.py --kernels torch``).
 """
 

@@ -13,7 +13,7 @@ runs several). Training goes through the same function (it is differentiable in 
 so the online path and the trained network are the same computation.
 
 Passes that need no autograd (the goal solver's, and every prediction) run the same maths as C
-loops where they were built (``kernels.py``, ``_kernels.c``): about three times faster a pass.
+loops where they were built (``kernels.py``, ``_kernels.c``): about 2.5 times faster a pass.
 """
 
 from __future__ import annotations
@@ -160,9 +160,9 @@ class VRED(nn.Module):
         """history (B, H, 66) local states -> decoder start state (B, hidden)."""
         vel = torch.diff(history, dim=1, prepend=history[:, :1])
         features = self._features(history, vel)
-        kernels = None if self._differentiating(features) else self._kernels()
-        if kernels is not None:
-            return kernels.encode(features)
+        c = None if self._differentiating(features) else self._kernels()
+        if c is not None:
+            return c.encode(features)
         _, h = self.encoder(features)
         return h[0]
 
@@ -176,14 +176,20 @@ class VRED(nn.Module):
         None where they are not built."""
         if not kernels.available():
             return None
-        key = tuple((t.data_ptr(), t._version) for t in (*self.parameters(), *self.buffers()))
-        cached = getattr(self, "_c_kernels", None)
+        e = self.encoder
+        return self._cached("_c_kernels", (*self.parameters(), *self.buffers()),
+                            lambda: kernels.Kernels(self._folded_frozen(), (e.weight_ih_l0, e.bias_ih_l0,
+                                                                            e.weight_hh_l0, e.bias_hh_l0)))
+
+    def _cached(self, name: str, tensors, build):
+        """``build()`` without gradients, kept under ``name`` until one of ``tensors`` changes
+        (the solver's passes run several times a cycle on the same weights)."""
+        key = tuple((t.data_ptr(), t._version) for t in tensors)
+        cached = getattr(self, name, None)
         if cached is None or cached[0] != key:
-            e = self.encoder
             with torch.no_grad():
-                cached = (key, kernels.Kernels(self._folded(), (e.weight_ih_l0, e.bias_ih_l0, e.weight_hh_l0,
-                                                                e.bias_hh_l0)))
-            self._c_kernels = cached
+                cached = (key, build())
+            setattr(self, name, cached)
         return cached[1]
 
     def _folded(self):
@@ -200,16 +206,10 @@ class VRED(nn.Module):
                 self.out.weight * self.vel_std[:, None], self.out.bias * self.vel_std)
 
     def _folded_frozen(self):
-        """``_folded`` without gradients, kept until a parameter or buffer changes (the solver's
-        passes run several times a cycle on the same weights)."""
-        key = tuple((t.data_ptr(), t._version) for t in (*self.decoder.parameters(), *self.out.parameters(),
-                                                          self.pos_mean, self.pos_std, self.vel_std))
-        cached = getattr(self, "_frozen", None)
-        if cached is None or cached[0] != key:
-            with torch.no_grad():
-                cached = (key, tuple(t.detach().contiguous() for t in self._folded()))
-            self._frozen = cached
-        return cached[1]
+        """``_folded`` without gradients, kept until a parameter or buffer changes."""
+        return self._cached("_frozen", (*self.decoder.parameters(), *self.out.parameters(), self.pos_mean,
+                                        self.pos_std, self.vel_std),
+                            lambda: tuple(t.detach().contiguous() for t in self._folded()))
 
     def decode(self, h: torch.Tensor, last: torch.Tensor, last_vel: torch.Tensor,
                delta: torch.Tensor | None = None, steps: int | None = None) -> torch.Tensor:
