@@ -34,8 +34,8 @@ Two solvers on the same objective:
   wrist depends mostly on how many steps before the goal it acts, so G is read at equal lags
   (``align_jacobian``), and a fresh adjoint pass follows only when an update from it fails or
   gains clearly other than it predicted (on 400 consecutive cycles of the held-out people, 8 runs
-  of 50 with the stance: 0.6 adjoint passes per solve instead of 1.3). The network's passes run in C where the extension is built
-  (``kernels.py``).
+  of 50 with the stance: 0.6 adjoint passes per solve instead of 1.3). The network's passes
+  run in C where the extension is built (``kernels.py``).
 
   The damping matters: the network answers large bends nonlinearly, and the previous cycle's
   controls often fit the next history badly (in the benchmark, their median objective on the
@@ -311,14 +311,13 @@ class GoalOptimizer:
     def _wrist_and_jacobian(self, state: torch.Tensor, stance: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
         """Pinocchio FK and translational Jacobian of the right wrist at one state (66,): (3,),
         (3, 66); with ``stance`` also the scaled base x, y and their (constant) rows: (5,), (5, 66)."""
-        q = state.detach().double().numpy()[None]
-        w = torch.from_numpy(self.body.positions(q, ["rWrist"])[0, 0]).float()
-        jac = torch.from_numpy(self.body.jacobians(q, "rWrist")[0]).float()
+        w = self._wrists(state[None], stance)[0]
+        jac = torch.from_numpy(self.body.jacobians(state.detach().double().numpy()[None], "rWrist")[0]).float()
         if not stance:
             return w, jac
         rows = torch.zeros(2, jac.shape[1])
         rows[0, 0] = rows[1, 1] = self._stance_scale           # baseTransX, baseTransY
-        return torch.cat([w, self._stance_scale * state[:2].float()]), torch.cat([jac, rows])
+        return w, torch.cat([jac, rows])
 
     def _wrists(self, states: torch.Tensor, stance: bool = False) -> torch.Tensor:
         """Pinocchio FK of the right wrist at B states (B, 66): (B, 3), with ``stance`` also the
