@@ -33,7 +33,11 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
     # The oracle goal puts the wrist where it really is at 1.5 s.
     assert rows[("oracle goal", "right wrist")]["1500 ms"] < rows[("VRED", "right wrist")]["1500 ms"]
     assert a["before_contact"] == b["before_contact"] and a["at_contact"] == b["at_contact"]
+    assert a["at_contact_by_time"] == b["at_contact_by_time"]
+    # The breakdown by kind and time covers every cycle of the at-contact table.
+    assert sum(r["cycles"] for r in a["at_contact_by_time"]) == a["at_contact"][0]["predictions"]
     for name in ("bag_motion.md", "bag_motion.png", "bag_before_contact.csv", "bag_at_contact.md",
+                 "bag_at_contact_by_time.csv",
                  "bag_by_time_to_contact.csv", "bag_by_time_to_contact.png"):
         assert (tmp_path / "a" / name).is_file(), name
     preds = [m for _, _, m in read_bag_messages(tmp_path / "a" / "bag_predictions")]

@@ -196,6 +196,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact = {r: [] for r in ROWS}
+    contact_detail = []          # (kind of the next contact, true time to it, predicted, wrist error of each row)
     place_err, place_valid, grasp_err = [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
@@ -243,6 +244,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
                 if 1 <= contact_step <= HORIZON:
                     at_contact[row].append(d[contact_step - 1, KEY_WRIST])
+        if scored and 1 <= contact_step <= HORIZON:
+            contact_detail.append((contacts[nxt[0]][1], contact_times[nxt[0]] - newest,
+                                   pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
+                                   *[at_contact[r][-1] for r in ROWS]))
             if before:
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
@@ -292,6 +297,11 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                       out / f"{path.name}_at_contact",
                       f"{path.name}: right-wrist error at the moment of the next contact, for predictions whose "
                       "next contact lies within the horizon")
+    detail_rows = _at_contact_by_time(contact_detail)
+    md += write_table(detail_rows, list(detail_rows[0]) if detail_rows else ["next contact"],
+                      out / f"{path.name}_at_contact_by_time",
+                      f"{path.name}: right-wrist error at the moment of the next contact (m), by its kind and the "
+                      "true time to it, and the time-to-contact model's error there (predicted minus true, s)")
     extra = [{"metric": "placeability MSE (m^2, expected point)", "value": float(np.mean(place_err)) if place_err else None,
               "samples": len(place_err)},
              {"metric": "valid-placement rate", "value": float(np.mean(place_valid)) if place_valid else None,
@@ -327,6 +337,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
+            "at_contact_by_time": detail_rows,
             "place_by_time": place_rows,
             "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
             "oracle_predictions": oracle_outputs, "scored": scored_stamps}
@@ -356,6 +367,34 @@ def _by_time_to_contact(samples: list) -> list[dict]:
         row["time to contact MAE (s)"] = (float(np.abs(np.minimum(a[ran, 1], 3.0) - np.minimum(a[ran, 0], 3.0)).mean())
                                           if ran.any() else None)
         rows.append(row)
+    return rows
+
+
+def _at_contact_by_time(samples: list) -> list[dict]:
+    """Rows per kind of the next contact and bin of the true time to it (within the horizon):
+    the wrist error at the contact of each row, and the time-to-contact model's mean signed
+    and absolute error where it ran."""
+    rows = []
+    for kind in (GRASP, PLACE):
+        part = [s_[1:] for s_ in samples if s_[0] == kind]
+        if not part:
+            continue
+        a = np.array(part, dtype=float)
+        # The contact is within the horizon (its step in 1..HORIZON), so the last bin is open.
+        for lo, hi in ((-np.inf, 0.5), (0.5, 1.0), (1.0, np.inf)):
+            m = (a[:, 0] > lo) & (a[:, 0] <= hi)
+            if not m.any():
+                continue
+            ran = m & np.isfinite(a[:, 1])
+            row = {"next contact": kind, "time to it (s)": f"{max(lo, 0):g}-{min(hi, HORIZON * STEP_S):g}",
+                   "cycles": int(m.sum())}
+            for i, name in enumerate(ROWS):
+                row[f"{name} (m)"] = float(a[m, 2 + i].mean())
+            row["ours / VRED"] = float(a[m, 2 + ROWS.index("ours")].mean() / max(a[m, 2 + ROWS.index("VRED")].mean(), 1e-12))
+            err = a[ran, 1] - a[ran, 0]
+            row["time to contact bias (s)"] = float(err.mean()) if ran.any() else None
+            row["time to contact MAE (s)"] = float(np.abs(err).mean()) if ran.any() else None
+            rows.append(row)
     return rows
 
 
