@@ -244,13 +244,13 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
                 if 1 <= contact_step <= HORIZON:
                     at_contact[row].append(d[contact_step - 1, KEY_WRIST])
+            if before:
+                errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         if scored and 1 <= contact_step <= HORIZON:
             contact_detail.append((contacts[nxt[0]][1], contact_times[nxt[0]] - newest,
                                    pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
                                    *[at_contact[r][-1] for r in ROWS]))
-            if before:
-                errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
-                errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
         if not scored:
