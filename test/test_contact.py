@@ -45,7 +45,26 @@ def test_samples_count_down_to_each_contact(samples):
     assert set(np.unique(samples["carrying"])) == {0.0, 1.0}
 
 
-def test_shipped_model_on_an_unseen_person(samples):
+@pytest.fixture(scope="module")
+def unseen_people(samples, tmp_path_factory):
+    """The samples of three people that no shipped model has seen: the fixture's and two more.
+    A model is judged across people: on one person alone the error swings with how that person
+    moves (over five such people the shipped model's MAE within the horizon ranged 0.06-0.22 s,
+    the model before it 0.08-0.24 s)."""
+    scene = load_scene()
+    parts = [samples]
+    for seed in (12, 13):
+        session = simulate_session(scene, sample_people(1, seed)[0], 2.0, seed=seed)
+        out = tmp_path_factory.mktemp(f"contact{seed}")
+        write_session(out, session)
+        body = HumanBody.from_urdf()
+        parts.append(contact_samples(SessionView.build(load_session(out, 1, joint_names=body.joint_names), scene,
+                                                       body)))
+    return {k: np.concatenate([p[k] for p in parts]) for k in samples}
+
+
+def test_shipped_model_on_unseen_people(unseen_people):
+    samples = unseen_people
     model = load_contact(weights_dir() / "motion_contact.pt")
     rows = {r["time to contact (s)"]: r for r in contact_errors(model, samples)}
     tau = samples["tau"]
