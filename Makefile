@@ -36,15 +36,17 @@ data: $(STAMP)
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit (the two
 # gaze heads are seeded too, but were not re-made here to check that).
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance motion_path
-# Twenty more generated people (seed 1) for the gaze heads and the path model: none of them is a test person.
+# Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
+# models: none of them is a test person.
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
 # Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
 # and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
-# also train on the first eight, the path model on all sixteen, so that a room they never saw
-# looks familiar. (The first eight are those of --rooms 8: a room depends on its index only.)
-# No test room or person is among them.
+# also train on the first eight, the path, time-to-contact and stance models on all sixteen, so
+# that a room and a person they never saw look familiar (`train motion` trains VRED, then those
+# three on the default room alone, which the lines after it replace). The first eight are those
+# of --rooms 8: a room depends on its index only. No test room or person is among them.
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
@@ -52,6 +54,8 @@ weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train motion --data data/default --out models
+	$(BIN)/affordance-predictor train contact --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
+	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
 	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
