@@ -195,8 +195,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     contact_times = np.array([c[0] for c in contacts])
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
-    at_contact = {r: [] for r in ROWS}
-    contact_detail = []          # (kind of the next contact, true time to it, predicted, wrist error of each row)
+    at_contact = []              # (kind of the next contact, true time to it, predicted, wrist error of each row)
     place_err, place_valid, grasp_err = [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
@@ -236,6 +235,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         nxt = np.nonzero(contact_times > newest)[0]
         contact_step = (int(round((contact_times[nxt[0]] - newest) / STEP_S)) if len(nxt) else 0)
         body_1500 = {}                                   # 9 key joints 1.5 s ahead, per row
+        wrist_at = {}                                    # right wrist at the next contact, per row
         for row, fut in preds.items():
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
             body_1500[row] = d[-1].sum()
@@ -243,14 +243,14 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
                 if 1 <= contact_step <= HORIZON:
-                    at_contact[row].append(d[contact_step - 1, KEY_WRIST])
+                    wrist_at[row] = d[contact_step - 1, KEY_WRIST]
             if before:
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
-        if scored and 1 <= contact_step <= HORIZON:
-            contact_detail.append((contacts[nxt[0]][1], contact_times[nxt[0]] - newest,
-                                   pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
-                                   *[at_contact[r][-1] for r in ROWS]))
+        if wrist_at:
+            at_contact.append((contacts[nxt[0]][1], contact_times[nxt[0]] - newest,
+                               pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
+                               *[wrist_at[r] for r in ROWS]))
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
         if not scored:
@@ -291,13 +291,13 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     md += write_table(rows_before, cols, out / f"{path.name}_before_contact",
                       f"{path.name}: mean error (m) by horizon, predictions starting {BEFORE_CONTACT_S} s before each "
                       f"of {len(errors_before['VRED']['body'])} contacts (the Table III protocol)")
-    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean(at_contact[row]))
-                     if at_contact[row] else None, "predictions": len(at_contact[row])} for row in ROWS]
+    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c[3 + i] for c in at_contact]))
+                     if at_contact else None, "predictions": len(at_contact)} for i, row in enumerate(ROWS)]
     md += write_table(contact_rows, ["prediction", "right wrist at contact (m)", "predictions"],
                       out / f"{path.name}_at_contact",
                       f"{path.name}: right-wrist error at the moment of the next contact, for predictions whose "
                       "next contact lies within the horizon")
-    detail_rows = _at_contact_by_time(contact_detail)
+    detail_rows = _at_contact_by_time(at_contact)
     md += write_table(detail_rows, list(detail_rows[0]) if detail_rows else ["next contact"],
                       out / f"{path.name}_at_contact_by_time",
                       f"{path.name}: right-wrist error at the moment of the next contact (m), by its kind and the "
@@ -380,7 +380,8 @@ def _at_contact_by_time(samples: list) -> list[dict]:
         if not part:
             continue
         a = np.array(part, dtype=float)
-        # The contact is within the horizon (its step in 1..HORIZON), so the last bin is open.
+        # The contact is within the horizon (its step in 1..HORIZON), so the last bin is open. The
+        # bins hold steps 1-10, 11-20 and 21-30 (upper edges in; ``_time_bins`` has them out).
         for lo, hi in ((-np.inf, 0.5), (0.5, 1.0), (1.0, np.inf)):
             m = (a[:, 0] > lo) & (a[:, 0] <= hi)
             if not m.any():
