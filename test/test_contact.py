@@ -21,16 +21,18 @@ from affordance_predictor.sim.session import simulate_session
 from affordance_predictor.training import TrainConfig, fit
 
 
+def _person_samples(seed: int, folder) -> dict:
+    """The time-to-contact samples of 2 min of one generated person of ``seed``."""
+    scene = load_scene()
+    write_session(folder, simulate_session(scene, sample_people(1, seed)[0], 2.0, seed=seed))
+    body = HumanBody.from_urdf()
+    return contact_samples(SessionView.build(load_session(folder, 1, joint_names=body.joint_names), scene, body))
+
+
 @pytest.fixture(scope="module")
 def samples(tmp_path_factory):
-    scene = load_scene()
     # A person and a seed that no shipped model has seen.
-    session = simulate_session(scene, sample_people(1, 11)[0], 2.0, seed=11)
-    out = tmp_path_factory.mktemp("contact")
-    write_session(out, session)
-    body = HumanBody.from_urdf()
-    view = SessionView.build(load_session(out, 1, joint_names=body.joint_names), scene, body)
-    return contact_samples(view)
+    return _person_samples(11, tmp_path_factory.mktemp("contact"))
 
 
 def test_samples_count_down_to_each_contact(samples):
@@ -51,15 +53,7 @@ def unseen_people(samples, tmp_path_factory):
     A model is judged across people: on one person alone the error swings with how that person
     moves (over five such people the shipped model's MAE within the horizon ranged 0.06-0.22 s,
     the model before it 0.08-0.24 s)."""
-    scene = load_scene()
-    parts = [samples]
-    for seed in (12, 13):
-        session = simulate_session(scene, sample_people(1, seed)[0], 2.0, seed=seed)
-        out = tmp_path_factory.mktemp(f"contact{seed}")
-        write_session(out, session)
-        body = HumanBody.from_urdf()
-        parts.append(contact_samples(SessionView.build(load_session(out, 1, joint_names=body.joint_names), scene,
-                                                       body)))
+    parts = [samples] + [_person_samples(seed, tmp_path_factory.mktemp(f"contact{seed}")) for seed in (12, 13)]
     return {k: np.concatenate([p[k] for p in parts]) for k in samples}
 
 
