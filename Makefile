@@ -44,16 +44,16 @@ data-extra: $(STAMP)
 # Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
 # and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
 # also train on the first eight, the path, time-to-contact and stance models on all sixteen, so
-# that a room and a person they never saw look familiar (`train motion` trains VRED, then those
-# three on the default room alone, which the lines after it replace). The first eight are those
-# of --rooms 8: a room depends on its index only. No test room or person is among them.
+# that a room and a person they never saw look familiar (`train vred` trains VRED alone; `train
+# motion` would train those three on the default room after it). The first eight are those of
+# --rooms 8: a room depends on its index only. No test room or person is among them.
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
 weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
-	$(BIN)/affordance-predictor train motion --data data/default --out models
+	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models

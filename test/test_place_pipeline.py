@@ -59,7 +59,8 @@ def test_evaluate_motion_with_the_shipped_weights(tiny_data):
 
 def test_train_motion_trains_vred_contact_and_stance(tiny_data):
     """``train motion`` trains VRED for ``--epochs`` and then the time-to-contact and stance models
-    for their own epochs; ``train stance`` takes ``--epochs`` for itself."""
+    for their own epochs; ``train stance`` takes ``--epochs`` for itself; ``train vred`` trains
+    VRED alone."""
     data, models = tiny_data / "data", tiny_data / "motion_models"
     assert main(["train", "motion", "--data", str(data), "--out", str(models), "--epochs", "1", "--threads", "1"]) == 0
     from affordance_predictor.motion.contact import CONTACT_EPOCHS
@@ -74,6 +75,9 @@ def test_train_motion_trains_vred_contact_and_stance(tiny_data):
     assert main(["train", "stance", "--data", str(data), "--out", str(again), "--epochs", "2", "--threads", "1"]) == 0
     assert json.loads((again / "stance_training.json").read_text())["epochs"] == 2
     assert not (again / "motion_vred.pt").exists() and not (again / "motion_contact.pt").exists()
+    vred_only = tiny_data / "vred_only"
+    assert main(["train", "vred", "--data", str(data), "--out", str(vred_only), "--epochs", "1", "--threads", "1"]) == 0
+    assert sorted(p.name for p in vred_only.glob("*.pt")) == ["motion_vred.pt", "motion_vred.state.pt"]
 
 
 def _train_twice(train, names, tiny_data, tag):

@@ -1,17 +1,17 @@
-"""``affordance-predictor train place|grasp|motion|contact|stance``: train the models."""
+"""``affordance-predictor train place|grasp|motion|vred|contact|stance|path|heads``: train the models."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-TARGETS = ("place", "grasp", "motion", "contact", "stance", "path", "heads")
+TARGETS = ("place", "grasp", "motion", "vred", "contact", "stance", "path", "heads")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("what", choices=TARGETS,
                    help="which models to train (motion: the VRED model, then the time-to-contact, the stance "
-                        "and the path models; contact, stance, path: only that one (path corrects the VRED "
+                        "and the path models; vred, contact, stance, path: only that one (path corrects the VRED "
                         "of --out, or the shipped one); heads: only the surface and object "
                         "heads, which read the eye gaze when the dataset has it)")
     p.add_argument("--data", type=Path, default=Path("data/default"), help="dataset folder (MoGaze layout)")
@@ -68,12 +68,12 @@ def run(args: argparse.Namespace) -> int:
         from ..motion.stance import STANCE_EPOCHS, train_stance
 
         timings = {}
-        if args.what == "motion":
+        if args.what in ("motion", "vred"):
             from ..motion.pipeline import MOTION_EPOCHS, MOTION_SEED, train_motion
 
             timings = train_motion(args.data, args.out, args.epochs or MOTION_EPOCHS,
                                    MOTION_SEED if args.seed is None else args.seed, args.device, args.resume)
-        own = args.what != "motion"          # --epochs is for the model named, not for the ones after VRED
+        own = args.what not in ("motion", "vred")   # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
             timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
                                          args.device, args.resume, rooms=args.extra_data))
