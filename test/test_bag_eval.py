@@ -36,6 +36,12 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
     assert a["at_contact_by_time"] == b["at_contact_by_time"]
     # The breakdown by kind and time covers every cycle of the at-contact table.
     assert sum(r["cycles"] for r in a["at_contact_by_time"]) == a["at_contact"][0]["predictions"]
+    # ... and its rows average to the at-contact table, row by row.
+    n = a["at_contact"][0]["predictions"]
+    for row in a["at_contact"]:
+        mean = sum(r[f"{row['prediction']} (m)"] * r["cycles"] for r in a["at_contact_by_time"]) / n
+        assert np.isclose(mean, row["right wrist at contact (m)"]), (row, mean)
+    assert all(0.0 <= r["goal of its kind"] <= 1.0 for r in a["at_contact_by_time"])
     for name in ("bag_motion.md", "bag_motion.png", "bag_before_contact.csv", "bag_at_contact.md",
                  "bag_at_contact_by_time.csv",
                  "bag_by_time_to_contact.csv", "bag_by_time_to_contact.png"):

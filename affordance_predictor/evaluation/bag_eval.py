@@ -195,7 +195,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     contact_times = np.array([c[0] for c in contacts])
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
-    at_contact = []              # (kind of the next contact, true time to it, predicted, wrist error of each row)
+    at_contact = []              # (kind of the next contact, true time to it, predicted, whether the cycle's
+    #                              goal was of that kind, wrist error of each row)
     place_err, place_valid, grasp_err = [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
@@ -248,8 +249,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         if wrist_at:
-            at_contact.append((contacts[nxt[0]][1], contact_times[nxt[0]] - newest,
+            kind = contacts[nxt[0]][1]
+            at_contact.append((kind, contact_times[nxt[0]] - newest,
                                pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
+                               float(pred.goal is not None and pred.goal.kind == kind),
                                *[wrist_at[r] for r in ROWS]))
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
@@ -291,7 +294,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     md += write_table(rows_before, cols, out / f"{path.name}_before_contact",
                       f"{path.name}: mean error (m) by horizon, predictions starting {BEFORE_CONTACT_S} s before each "
                       f"of {len(errors_before['VRED']['body'])} contacts (the Table III protocol)")
-    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c[3 + i] for c in at_contact]))
+    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c[4 + i] for c in at_contact]))
                      if at_contact else None, "predictions": len(at_contact)} for i, row in enumerate(ROWS)]
     md += write_table(contact_rows, ["prediction", "right wrist at contact (m)", "predictions"],
                       out / f"{path.name}_at_contact",
@@ -301,7 +304,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     md += write_table(detail_rows, list(detail_rows[0]) if detail_rows else ["next contact"],
                       out / f"{path.name}_at_contact_by_time",
                       f"{path.name}: right-wrist error at the moment of the next contact (m), by its kind and the "
-                      "true time to it, and the time-to-contact model's error there (predicted minus true, s)")
+                      "true time to it; how often the cycle had a goal of that kind, and the time-to-contact model's error "
+                      "there on those cycles (predicted minus true, s)")
     extra = [{"metric": "placeability MSE (m^2, expected point)", "value": float(np.mean(place_err)) if place_err else None,
               "samples": len(place_err)},
              {"metric": "valid-placement rate", "value": float(np.mean(place_valid)) if place_valid else None,
@@ -372,8 +376,10 @@ def _by_time_to_contact(samples: list) -> list[dict]:
 
 def _at_contact_by_time(samples: list) -> list[dict]:
     """Rows per kind of the next contact and bin of the true time to it (within the horizon):
-    the wrist error at the contact of each row, and the time-to-contact model's mean signed
-    and absolute error where it ran."""
+    the wrist error at the contact of each row, the share of cycles whose goal was of the
+    contact's kind, and the time-to-contact model's mean signed and absolute error on those
+    (a cycle that already took the object for put down times the next grasp instead: its time
+    says nothing about the placement)."""
     rows = []
     for kind in (GRASP, PLACE):
         part = [s_[1:] for s_ in samples if s_[0] == kind]
@@ -386,12 +392,13 @@ def _at_contact_by_time(samples: list) -> list[dict]:
             m = (a[:, 0] > lo) & (a[:, 0] <= hi)
             if not m.any():
                 continue
-            ran = m & np.isfinite(a[:, 1])
+            ran = m & np.isfinite(a[:, 1]) & (a[:, 2] > 0)
             row = {"next contact": kind, "time to it (s)": f"{max(lo, 0):g}-{min(hi, HORIZON * STEP_S):g}",
                    "cycles": int(m.sum())}
             for i, name in enumerate(ROWS):
-                row[f"{name} (m)"] = float(a[m, 2 + i].mean())
-            row["ours / VRED"] = float(a[m, 2 + ROWS.index("ours")].mean() / max(a[m, 2 + ROWS.index("VRED")].mean(), 1e-12))
+                row[f"{name} (m)"] = float(a[m, 3 + i].mean())
+            row["ours / VRED"] = float(a[m, 3 + ROWS.index("ours")].mean() / max(a[m, 3 + ROWS.index("VRED")].mean(), 1e-12))
+            row["goal of its kind"] = float(a[m, 2].mean())
             err = a[ran, 1] - a[ran, 0]
             row["time to contact bias (s)"] = float(err.mean()) if ran.any() else None
             row["time to contact MAE (s)"] = float(np.abs(err).mean()) if ran.any() else None
