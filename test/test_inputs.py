@@ -66,9 +66,11 @@ def test_place_inputs_are_the_training_tensors(recorded):
         online = estimator.inputs(view.links[frames], session.objects[s["object"]][frames],
                                   view.poses_at(s["frame"]), s["object"])
         row = {k: v[s["surface"]:s["surface"] + 1] for k, v in online.items()}     # the true surface's row
-        keys = ("hist", "otype", "surface", "surface_idx", "radius", "others")
+        keys = ("hist", "otype", "surface", "surface_idx", "radius", "others", "free")
         expected = {k: v[i:i + 1] for k, v in train.items()}
         _assert_same(expected, row, keys)
+        # The room left on every candidate, as the surface head reads it in training and online.
+        _assert_same({"free": train["free_all"][i]}, online, ("free",))
         assert not online["plane"].any()
         maps = with_maps.inputs(view.links[frames], session.objects[s["object"]][frames],
                                 view.poses_at(s["frame"]), s["object"])

@@ -173,6 +173,43 @@ def test_the_place_point_is_the_valid_spot_nearest_to_the_mean_over_all_surfaces
     assert best == table.index and np.allclose(uv, free_uv)
 
 
+def test_free_share_is_the_room_left_for_the_object(scene):
+    """An empty surface offers its whole inner area (less a rim of the object's radius); every
+    object put on it takes room; a plate needs more room than a cup."""
+    from affordance_predictor.data.history import free_share
+
+    level = scene.surface("big_shelf_3")
+    cup, plate = scene.object("cup 1"), scene.object("plate 1")
+    empty = {n: np.array([9.0, 9.0, 0.0, 0, 0, 0, 1]) for n in (o.body_name for o in scene.objects)}
+    inner = np.prod(np.asarray(level.size) - 2 * cup.footprint.bounding_radius) / np.prod(level.size)
+    assert abs(free_share(scene, level, cup, empty) - inner) < 0.1
+    poses = dict(empty)
+    shares = [free_share(scene, level, cup, poses)]
+    for k, u in enumerate((-0.4, 0.0, 0.4)):
+        poses[f"plate {k + 2}"] = np.array([*level.to_world(np.array([u, 0.0])), 0, 0, 0, 1])
+        shares.append(free_share(scene, level, cup, poses))
+    assert all(b < a for a, b in zip(shares, shares[1:])), shares
+    assert free_share(scene, level, plate, poses) < shares[-1]
+    # The carried object itself takes no room.
+    poses["cup 1"] = np.array([*level.to_world(np.array([0.2, 0.0])), 0, 0, 0, 1])
+    assert free_share(scene, level, cup, poses) == shares[-1]
+
+
+def test_a_surface_head_that_reads_the_room_left_needs_it():
+    import torch
+    from affordance_predictor.affordance.place_model import SurfaceConfig, SurfaceScorer
+
+    torch.manual_seed(0)
+    head = SurfaceScorer(SurfaceConfig(free=True)).eval()
+    hist, otype = torch.randn(2, 10, 6, 3), torch.eye(4)[:2]
+    surfaces = torch.rand(3, 7)
+    with pytest.raises(ValueError, match="free"):
+        head(hist, otype, surfaces)
+    full, empty = head(hist, otype, surfaces, free=torch.zeros(3)), head(hist, otype, surfaces, free=torch.ones(3))
+    assert full.shape == (2, 3) and not torch.equal(full, empty)
+    assert torch.equal(head(hist, otype, surfaces, free=torch.ones(2, 3)), empty)
+
+
 def test_warm_up_leaves_no_trace(scene):
     """The start-up cycle on a synthetic window must not change what the first real cycle gives:
     no warm start, no cached plane features carried over."""

@@ -117,7 +117,7 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
     scorer = load_model(models / "place_surface.pt").eval()
     for r in range(2):
         table = torch.from_numpy(surface_table(load_scene(rooms / f"room_{r:02d}" / "scene.yaml")))
-        logits = scorer(torch.randn(2, 10, 6, 3), torch.eye(4)[:2], table)
+        logits = scorer(torch.randn(2, 10, 6, 3), torch.eye(4)[:2], table, free=torch.rand(2, len(table)))
         assert logits.shape == (2, len(table)) and torch.isfinite(logits).all()
     # The path model reads any room's surfaces, as a set.
     from affordance_predictor.motion.path_model import predict_path

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from ..data import find_sessions, load_session
-from ..data.history import HISTORY_LINKS, MAX_OTHERS, others_table, place_row, surface_table  # noqa: F401
+from ..data.history import HISTORY_LINKS, MAX_OTHERS, free_share, others_table, place_row, surface_table  # noqa: F401
 from ..data.windows import PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
 
-CACHE_VERSION = 6
+CACHE_VERSION = 7
 GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
 
 
@@ -50,13 +50,18 @@ class Arrays:
 def _place_arrays(view: SessionView) -> dict[str, list]:
     scene = view.scene
     out: dict[str, list] = {k: [] for k in ("hist", "otype", "surface", "target", "plane", "others", "radius",
-                                            "tte", "person", "event", "object", "gaze", "gaze_eyes", "gaze_on")}
+                                            "free", "free_all", "tte", "person", "event", "object", "gaze",
+                                            "gaze_eyes", "gaze_on")}
     names = [o.body_name for o in scene.objects]
     for s in place_samples(view):
         # The model's inputs, built as the online cycle builds them (``data.history.place_row``).
-        row = place_row(scene, s["skeleton"], s["carried"], view.poses_at(s["frame"]), s["object"], s["surface"])
+        poses = view.poses_at(s["frame"])
+        row = place_row(scene, s["skeleton"], s["carried"], poses, s["object"], s["surface"])
         for k, v in row.items():
             out[k].append(v)
+        # The room left on every candidate surface, for the surface head (``free_share``).
+        spec = scene.object(s["object"])
+        out["free_all"].append(np.array([free_share(scene, sf, spec, poses) for sf in scene.surfaces], np.float32))
         out["target"].append(s["target_uv"])
         out["tte"].append(s["tte_s"])
         out["person"].append(s["person"])

@@ -77,13 +77,13 @@ def _test_people(arrays, people: str) -> tuple[list, list]:
     return list(train_people), test_people
 
 
-def _gaze_probs(path: Path, test: dict, prob: torch.Tensor, *inputs) -> torch.Tensor | None:
+def _gaze_probs(path: Path, test: dict, prob: torch.Tensor, *inputs, **more) -> torch.Tensor | None:
     """The probabilities of the gaze head at ``path`` (called on ``inputs`` and the gaze of
     ``test``) where a window has gaze, and ``prob``, those of the head without it, elsewhere,
     as the nodes score them; None without that head or without gaze in the data."""
     if not path.is_file() or not bool(test["gaze_on"].any()):
         return None
-    with_gaze = torch.softmax(load_model(path)(*inputs, test["gaze"], test["gaze_on"], test["gaze_eyes"]), -1)
+    with_gaze = torch.softmax(load_model(path)(*inputs, test["gaze"], test["gaze_on"], test["gaze_eyes"], **more), -1)
     return torch.where(test["gaze_on"][:, None] > 0, with_gaze, prob)
 
 
@@ -150,8 +150,9 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
         surfaces = torch.from_numpy(surface_table(scene))
         test = sets["test"]
         with torch.no_grad():
-            prob = torch.softmax(scorer(test["hist"], test["otype"], surfaces), -1)
-            with_gaze = _gaze_probs(models / SURFACE_GAZE_FILE, test, prob, test["hist"], test["otype"], surfaces)
+            prob = torch.softmax(scorer(test["hist"], test["otype"], surfaces, free=test["free_all"]), -1)
+            with_gaze = _gaze_probs(models / SURFACE_GAZE_FILE, test, prob, test["hist"], test["otype"], surfaces,
+                                    free=test["free_all"])
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
         # The levels of one shelf share a footprint: the piece of furniture may be right when the level is not.

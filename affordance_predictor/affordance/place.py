@@ -36,7 +36,7 @@ def variant_config(name: str, n_types: int) -> PlaceConfig:
 def place_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
     """The model inputs (``data.history.place_inputs``, as online) plus the targets."""
     return {**place_inputs(arrays.data, scene), "target": torch.from_numpy(arrays["target"]),
-            "tte": torch.from_numpy(arrays["tte"])}
+            "tte": torch.from_numpy(arrays["tte"]), "free_all": torch.from_numpy(arrays["free_all"])}
 
 
 def valid(uv: torch.Tensor, batch: dict, margin: float = VALID_MARGIN_M) -> torch.Tensor:
@@ -90,10 +90,12 @@ def ae_loss(model: MapAutoencoder, batch: dict):
 
 def candidate_surfaces(tensors: dict, scene: Scene) -> dict:
     """``tensors`` with each window's candidate surfaces: the table of its room, "surfaces"
-    (B, S, 7), and "surface_mask" (B, S), all true (``pad_candidates`` pads rooms to one width)."""
+    (B, S, 7), the room left on each, "surface_free" (B, S, from "free_all"), and
+    "surface_mask" (B, S), all true (``pad_candidates`` pads rooms to one width)."""
     table = torch.from_numpy(surface_table(scene))
     b = len(tensors["surface_idx"])
-    return {**tensors, "surfaces": table[None].expand(b, -1, -1),
+    rest = {k: v for k, v in tensors.items() if k != "free_all"}
+    return {**rest, "surfaces": table[None].expand(b, -1, -1), "surface_free": tensors["free_all"],
             "surface_mask": torch.ones(b, len(table), dtype=torch.bool)}
 
 
@@ -106,6 +108,7 @@ def pad_candidates(parts: list[dict]) -> list[dict]:
         b, s = p["surface_mask"].shape
         if s < width:
             p = {**p, "surfaces": torch.cat([p["surfaces"], p["surfaces"][:, :1].expand(b, width - s, 7)], 1),
+                 "surface_free": torch.cat([p["surface_free"], torch.zeros(b, width - s)], 1),
                  "surface_mask": torch.cat([p["surface_mask"], torch.zeros(b, width - s, dtype=torch.bool)], 1)}
         out.append(p)
     return out
@@ -114,7 +117,7 @@ def pad_candidates(parts: list[dict]) -> list[dict]:
 def surface_loss(model: SurfaceScorer, batch: dict):
     """Cross-entropy of the true surface among each window's own candidates (``candidate_surfaces``)."""
     logits = model(batch["hist"], batch["otype"], batch["surfaces"], batch.get("gaze"), batch.get("gaze_on"),
-                   batch.get("gaze_eyes"), mask=batch["surface_mask"])
+                   batch.get("gaze_eyes"), mask=batch["surface_mask"], free=batch.get("surface_free"))
     loss = F.cross_entropy(logits, batch["surface_idx"])
     return loss, {"ce": float(loss.detach())}
 

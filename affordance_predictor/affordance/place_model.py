@@ -205,6 +205,8 @@ class SurfaceConfig:
     gaze_dropout: float = 0.2
     #: Steps of gaze history it reads (``data.history.GAZE_HISTORY`` // ``STRIDE``).
     gaze_steps: int = 20
+    #: Read the room left on each candidate for the carried object (``data.history.free_share``).
+    free: bool = False
 
 
 #: The logit of a padded candidate: far below any real one, finite so that losses stay finite.
@@ -235,18 +237,20 @@ class SurfaceScorer(nn.Module):
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        extra = gaze_dim(config.gaze_steps) if config.gaze else 0
+        extra = (gaze_dim(config.gaze_steps) if config.gaze else 0) + (1 if config.free else 0)
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
                          config.hidden, config.hidden, 1], config.dropout)
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
-                gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+                gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None,
+                free: torch.Tensor | None = None) -> torch.Tensor:
         """hist_world (B, T, P, 3), otype (B, n), the candidates: one room's surfaces (S, 7) or
         each window's own (B, S, 7) with ``mask`` (B, S) true where a candidate is real (rooms
         differ in their number of surfaces; padded ones get a logit of ``MASKED_LOGIT``), and
         with ``config.gaze`` the gaze (B, G, 3), its presence (B,) and the eyes at the same times
-        (B, G, 3) (None: no gaze) -> logits (B, S)."""
+        (B, G, 3) (None: no gaze); with ``config.free`` the share of each candidate where the
+        carried object fits, (B, S) or (S,) (``data.history.free_share``) -> logits (B, S)."""
         b, s = hist_world.shape[0], surfaces.shape[-2]
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
         surf = surfaces.expand(b, s, 7).reshape(b * s, 7)
@@ -257,5 +261,9 @@ class SurfaceScorer(nn.Module):
             gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
             feats = surface_gaze_features(gaze_eyes, gaze, gaze_on, surfaces, self.training, self.config.gaze_dropout)
             parts.append(feats.reshape(b * s, -1))
+        if self.config.free:
+            if free is None:
+                raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
+            parts.append(free.expand(b, s).reshape(b * s, 1))
         logits = self.net(torch.cat(parts, 1)).view(b, s)
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..scene import GRID, Scene, objects_on, plane_features
+from ..scene import GRID, Scene, objects_on, plane_features, valid_mask
 
 MOCAP_HZ = 120                # frames per second of the recordings and bags
 RATE_HZ = 20.0                # the cycle rate of the nodes and the models' step
@@ -88,6 +88,21 @@ def others_table(scene: Scene, surface, poses, exclude: str | None = None) -> np
 
 
 # ---------------------------------------------------------------------- placeability
+#: Spacing of the grid on which ``free_share`` tries the carried object (m).
+FREE_STEP_M = 0.04
+
+
+def free_share(scene: Scene, surface, spec, poses) -> float:
+    """The share of ``surface`` (the centres of a ``FREE_STEP_M`` grid) where the object ``spec``
+    would fit now, clear of the edges and of the other objects on it: people put things where
+    there is room, so a full shelf level is rarely the target (the surface head reads it)."""
+    su, sv = surface.size
+    u = np.arange(-su / 2 + FREE_STEP_M / 2, su / 2, FREE_STEP_M)
+    v = np.arange(-sv / 2 + FREE_STEP_M / 2, sv / 2, FREE_STEP_M)
+    grid = np.stack(np.meshgrid(u, v), -1).reshape(-1, 2)
+    return float(valid_mask(scene, surface, spec, poses, grid).mean()) if len(grid) else 0.0
+
+
 def place_history(links: np.ndarray, carried: np.ndarray) -> np.ndarray:
     """(20, L, 3) links and (20, >=3) carried-object track -> (20, L + 1, 3) float32 window."""
     return np.concatenate([np.asarray(links, np.float32), np.asarray(carried, np.float32)[:, None, :3]], 1)
@@ -106,7 +121,8 @@ def place_surface_row(scene: Scene, poses: Mapping[str, np.ndarray], obj: str, s
             "plane": (plane_features(scene, surface, poses, exclude=obj) if plane
                       else np.zeros((4, GRID, GRID), np.float32)),
             "others": others_table(scene, surface, poses, exclude=obj),
-            "radius": np.float32(spec.footprint.bounding_radius)}
+            "radius": np.float32(spec.footprint.bounding_radius),
+            "free": np.float32(free_share(scene, surface, spec, poses))}
 
 
 def place_row(scene: Scene, links: np.ndarray, carried: np.ndarray, poses: Mapping[str, np.ndarray], obj: str,
@@ -131,7 +147,8 @@ def place_inputs(rows: Mapping[str, np.ndarray], scene: Scene) -> dict[str, torc
             "surface": surfaces[idx], "surface_idx": idx,
             "plane": torch.as_tensor(np.asarray(rows["plane"], np.float32)),
             "radius": torch.as_tensor(np.asarray(rows["radius"], np.float32)),
-            "others": torch.as_tensor(np.asarray(rows["others"], np.float32))}
+            "others": torch.as_tensor(np.asarray(rows["others"], np.float32)),
+            "free": torch.as_tensor(np.asarray(rows["free"], np.float32))}
 
 
 def stack_rows(rows: list[dict]) -> dict[str, np.ndarray]:

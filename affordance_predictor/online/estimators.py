@@ -55,13 +55,15 @@ def optional_model(models: Path, name: str, kind: str):
     return load_model(path, kind) if path.is_file() else None
 
 
-def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarray | None, *inputs) -> torch.Tensor:
-    """A candidate head's logits on ``inputs``: from ``with_gaze`` (the head that reads the eye
-    gaze) where the window has gaze (40, 3) and there is such a head, else from ``plain``."""
+def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarray | None, *inputs, **more
+                 ) -> torch.Tensor:
+    """A candidate head's logits on ``inputs`` (and keywords ``more``): from ``with_gaze`` (the
+    head that reads the eye gaze) where the window has gaze (40, 3) and there is such a head,
+    else from ``plain``."""
     if gaze is None or with_gaze is None:
-        return plain(*inputs)
+        return plain(*inputs, **more)
     g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
-    return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"])
+    return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"], **more)
 
 
 def _clamped(surface, radius: float, uv: np.ndarray) -> np.ndarray | None:
@@ -219,7 +221,7 @@ class PlaceEstimator:
         a gaze stream."""
         x = self.inputs(links, carried_track, poses, obj)                          # one row per surface
         logits_s = _head_logits(self.scorer, self.gaze_scorer, gaze, gaze_eyes, x["hist"][:1], x["otype"][:1],
-                                x["surface"])
+                                x["surface"], free=x["free"][None])
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
         logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
