@@ -10,6 +10,7 @@ and scored against the bag's own future skeleton.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import matplotlib
 
@@ -32,6 +33,16 @@ from ..scene import fits  # noqa: E402
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours", "oracle goal")
 TTC_ROWS = ("VRED", "ours", "oracle goal")
+
+
+class AtContact(NamedTuple):
+    """One cycle whose next contact lies within the horizon."""
+
+    kind: str                   # of the next contact: GRASP or PLACE
+    time_s: float               # true time to it
+    predicted_s: float          # the time-to-contact model's, NaN where it did not run
+    goal_of_kind: bool          # whether the cycle's goal was of that kind
+    wrist: tuple                # right-wrist error at the contact, per row of ROWS
 #: Bins of the time to the next contact (s) for the error-by-time-to-contact table and plot.
 TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, np.inf)
 HORIZON_STEPS = np.array(HORIZONS_MS) // int(round(STEP_S * 1000)) - 1     # indices into the 30 steps
@@ -195,8 +206,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     contact_times = np.array([c[0] for c in contacts])
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
-    at_contact = []              # (kind of the next contact, true time to it, predicted, whether the cycle's
-    #                              goal was of that kind, wrist error of each row)
+    at_contact: list[AtContact] = []
     place_err, place_valid, grasp_err = [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
@@ -250,10 +260,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         if wrist_at:
             kind = contacts[nxt[0]][1]
-            at_contact.append((kind, contact_times[nxt[0]] - newest,
-                               pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
-                               float(pred.goal is not None and pred.goal.kind == kind),
-                               *[wrist_at[r] for r in ROWS]))
+            at_contact.append(AtContact(kind, contact_times[nxt[0]] - newest,
+                                        pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
+                                        pred.goal is not None and pred.goal.kind == kind,
+                                        tuple(wrist_at[r] for r in ROWS)))
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
         if not scored:
@@ -294,7 +304,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     md += write_table(rows_before, cols, out / f"{path.name}_before_contact",
                       f"{path.name}: mean error (m) by horizon, predictions starting {BEFORE_CONTACT_S} s before each "
                       f"of {len(errors_before['VRED']['body'])} contacts (the Table III protocol)")
-    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c[4 + i] for c in at_contact]))
+    contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c.wrist[i] for c in at_contact]))
                      if at_contact else None, "predictions": len(at_contact)} for i, row in enumerate(ROWS)]
     md += write_table(contact_rows, ["prediction", "right wrist at contact (m)", "predictions"],
                       out / f"{path.name}_at_contact",
@@ -374,7 +384,7 @@ def _by_time_to_contact(samples: list) -> list[dict]:
     return rows
 
 
-def _at_contact_by_time(samples: list) -> list[dict]:
+def _at_contact_by_time(samples: list[AtContact]) -> list[dict]:
     """Rows per kind of the next contact and bin of the true time to it (within the horizon):
     the wrist error at the contact of each row, the share of cycles whose goal was of the
     contact's kind, and the time-to-contact model's mean signed and absolute error on those
@@ -382,24 +392,28 @@ def _at_contact_by_time(samples: list) -> list[dict]:
     says nothing about the placement)."""
     rows = []
     for kind in (GRASP, PLACE):
-        part = [s_[1:] for s_ in samples if s_[0] == kind]
+        part = [s_ for s_ in samples if s_.kind == kind]
         if not part:
             continue
-        a = np.array(part, dtype=float)
+        time_s = np.array([s_.time_s for s_ in part])
+        predicted = np.array([s_.predicted_s for s_ in part], dtype=float)
+        of_kind = np.array([s_.goal_of_kind for s_ in part])
+        wrist = np.array([s_.wrist for s_ in part], dtype=float)            # (n, len(ROWS))
         # The contact is within the horizon (its step in 1..HORIZON), so the last bin is open. The
         # bins hold steps 1-10, 11-20 and 21-30 (upper edges in; ``_time_bins`` has them out).
         for lo, hi in ((-np.inf, 0.5), (0.5, 1.0), (1.0, np.inf)):
-            m = (a[:, 0] > lo) & (a[:, 0] <= hi)
+            m = (time_s > lo) & (time_s <= hi)
             if not m.any():
                 continue
-            ran = m & np.isfinite(a[:, 1]) & (a[:, 2] > 0)
+            ran = m & np.isfinite(predicted) & of_kind
             row = {"next contact": kind, "time to it (s)": f"{max(lo, 0):g}-{min(hi, HORIZON * STEP_S):g}",
                    "cycles": int(m.sum())}
             for i, name in enumerate(ROWS):
-                row[f"{name} (m)"] = float(a[m, 3 + i].mean())
-            row["ours / VRED"] = float(a[m, 3 + ROWS.index("ours")].mean() / max(a[m, 3 + ROWS.index("VRED")].mean(), 1e-12))
-            row["goal of its kind"] = float(a[m, 2].mean())
-            err = a[ran, 1] - a[ran, 0]
+                row[f"{name} (m)"] = float(wrist[m, i].mean())
+            ours, vred = wrist[m, ROWS.index("ours")].mean(), wrist[m, ROWS.index("VRED")].mean()
+            row["ours / VRED"] = float(ours / max(vred, 1e-12))
+            row["goal of its kind"] = float(of_kind[m].mean())
+            err = predicted[ran] - time_s[ran]
             row["time to contact bias (s)"] = float(err.mean()) if ran.any() else None
             row["time to contact MAE (s)"] = float(np.abs(err).mean()) if ran.any() else None
             rows.append(row)
