@@ -25,7 +25,8 @@ setup(
                       "pin", "mcap", "mcap-ros2-support", "rosbags"],
     # The goal solver's C loops (called through ctypes; the package runs without them, slower).
     ext_modules=[Extension(f"{PACKAGE}.motion._kernels", [f"{PACKAGE}/motion/_kernels.c"],
-                           extra_compile_args=["-O3", "-fno-math-errno", "-std=c11"], optional=True)],
+                           depends=[f"{PACKAGE}/motion/_kernels_passes.h"],
+                           extra_compile_args=["-O3", "-fno-math-errno", "-ffp-contract=fast", "-std=c11"], optional=True)],
     zip_safe=False,
     maintainer="affordance_predictor maintainers",
     maintainer_email="maintainers@affordance-predictor.dev",

@@ -1,7 +1,7 @@
 """Goal-optimisation benchmark: the reference L-BFGS against the fast Gauss-Newton path.
 
     python benchmarks/bench_goal.py [--models DIR] [--data DIR] [--cycles 200] [--threads 1] [--stance]
-                                    [--kernels c|torch] [--no-reuse]
+                                    [--kernels c|c32|torch] [--no-reuse]
 
 Both solve the same objective (alpha1 ||delta||^2 + alpha2 ||FK_rWrist(x_T) - p*||^2) through the
 same VRED network (GRU width 256, 30 steps) on the same inputs: 1 s histories from the held-out
@@ -45,8 +45,9 @@ def main() -> None:
                         help="also pull the base to its true position at 1.5 s (the stance term, alpha3)")
     parser.add_argument("--budget-ms", type=float, default=0.0,
                         help="time budget of each fast solve, as the predictor node's solve_budget_ms (0 = none)")
-    parser.add_argument("--kernels", choices=("c", "torch"), default="c",
-                        help="the network's passes in the C loops (motion/_kernels.c, where built) or in TorchScript")
+    parser.add_argument("--kernels", choices=kernels.CHOICES, default="c",
+                        help="the network's passes in the C loops (motion/_kernels.c, where built; c: with float16 "
+                             "weights where the CPU has F16C, c32: float32 weights) or in TorchScript")
     parser.add_argument("--no-reuse", action="store_true",
                         help="warm solves linearise afresh instead of starting from the previous cycle's G")
     parser.add_argument("--controls", choices=CONTROL_PROFILES, default=CONTROLS,
@@ -108,7 +109,7 @@ def main() -> None:
     print(f"{len(ref_t)} cycles ({len(starts)} runs of {run} consecutive 20 Hz cycles), {os.cpu_count()} CPU cores, torch threads {args.threads}, "
           f"VRED hidden {model.config.hidden}, horizon {model.config.horizon}, controls {args.controls}, "
           f"{'wrist goal and stance' if args.stance else 'wrist goal'}, network passes in "
-          f"{'C' if kernels.available() else 'TorchScript'}, "
+          f"{ {'c16': 'C, float16 weights', 'c32': 'C, float32 weights', 'torch': 'TorchScript'}[kernels.precision()]}, "
           f"{'a fresh linearisation each cycle' if args.no_reuse else 'the previous linearisation reused'}")
     print(f"fast path: at most {args.iterations} linearisations, {args.chord_steps} updates each, rtol {args.rtol:g}, "
           f"budget {f'{args.budget_ms:g} ms' if budget else 'none'} (warm solves cut by it: {cuts})")

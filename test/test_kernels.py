@@ -1,4 +1,9 @@
-"""The C loops (motion/_kernels.c) against the TorchScript functions they replace at run time."""
+"""The C loops (motion/_kernels.c) against the TorchScript functions they replace at run time.
+
+Their float32 build is held to the TorchScript functions (the same maths); the float16-weight
+build (the default where the CPU has F16C) to the float32 one, within what storing a weight in
+float16 (2^-11 of itself) may move the result.
+"""
 
 import os
 import subprocess
@@ -13,6 +18,16 @@ from affordance_predictor.resources import weights_dir
 
 pytestmark = pytest.mark.skipif(not kernels.available() and not os.environ.get("AFFORDANCE_REQUIRE_KERNELS"),
                                 reason="the C kernels are not built (no C compiler at install time)")
+
+
+@pytest.fixture(autouse=True)
+def float32(monkeypatch):
+    """Every test here runs the float32 build unless it asks for another (``half_net``)."""
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
+
+
+needs_half = pytest.mark.skipif(not kernels.available() or not kernels._HALF,
+                                reason="no float16 build on this CPU (x86-64 with AVX2, FMA and F16C)")
 
 
 @pytest.fixture(scope="module")
@@ -120,3 +135,82 @@ def shipped_optimizer_inputs(net):
     with torch.no_grad():
         w0 = opt.wrist(net(history))[0]
     return opt, history[0], w0 + torch.tensor([0.15, -0.1, 0.1])
+
+
+@needs_half
+def test_the_float16_build_is_the_default_where_the_cpu_has_it(monkeypatch):
+    monkeypatch.delenv("AFFORDANCE_KERNELS")
+    assert kernels.precision() == "c16"
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
+    assert kernels.precision() == "c32"
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "torch")
+    assert kernels.precision() == "torch"
+
+
+def test_an_unknown_kernels_setting_says_what_to_use(monkeypatch):
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "fast")
+    with pytest.raises(ValueError, match="c32"):
+        kernels.available()
+
+
+@needs_half
+def test_float16_weights_are_stored_in_float16_and_the_output_layer_in_float32(net, monkeypatch):
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c")
+    c = net._kernels()
+    assert c.half
+    assert c.wt_ih.dtype == c.wt_hh.dtype == c.et_hh.dtype == c.w_ih.dtype == torch.float16
+    assert c.wt_out.dtype == c.w_out.dtype == c.b_ih.dtype == torch.float32
+    # The float32 build's weights are kept apart: switching back gives float32 again.
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
+    assert net._kernels().wt_hh.dtype == torch.float32
+
+
+@needs_half
+def test_float16_passes_stay_within_float16_rounding_of_float32(net, monkeypatch):
+    """A weight stored in float16 is off by up to 2^-11 (5e-4) of itself. Through the encoder and
+    30 decoder steps the states may move by a few 1e-4 of their own scale at most, and by 1e-5 on
+    average; the adjoint's gradients by 1e-3 of theirs."""
+    history, delta = _inputs(0, 8)
+    runs = {}
+    for choice in ("c32", "c"):
+        monkeypatch.setenv("AFFORDANCE_KERNELS", choice)
+        with torch.no_grad():
+            h = net.encode(history)
+            states = net.decode(h, history[:, -1], history[:, -1] - history[:, -2], delta, 30)
+            taped, tapes = net.decode_taped(h[:1], history[:1, -1], history[:1, -1] - history[:1, -2], delta[:1], 30)
+            grad = net.adjoint(tapes[0], torch.randn(5, 66, generator=torch.Generator().manual_seed(2)))
+        runs[choice] = (h, states, taped, grad)
+    (h32, s32, t32, g32), (h16, s16, t16, g16) = runs["c32"], runs["c"]
+    assert not torch.equal(s16, s32)                        # the float16 build did run
+    moved = float((s32[:, -1] - history[:, -1]).abs().mean())  # how far 30 steps take a state
+    err = (s16 - s32).abs()
+    assert float(err.mean()) <= 1e-3 * moved
+    assert float(err.max()) <= 1e-2 * moved
+    assert float((h16 - h32).abs().max()) <= 2e-2           # hidden units lie in (-1, 1)
+    assert torch.allclose(t16, s16[:1], atol=1e-6)          # taped and plain unroll: the same build
+    assert float((g16 - g32).abs().max()) <= 5e-3 * float(g32.abs().max())
+
+
+@needs_half
+def test_the_solver_reaches_the_same_goal_with_float16_passes(shipped_optimizer_inputs, monkeypatch):
+    opt, history, goal = shipped_optimizer_inputs
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
+    f32 = opt.solve_fast(history, goal)
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c")
+    f16 = opt.solve_fast(history, goal)
+    assert float((f16.wrist - goal).norm()) <= float((f32.wrist - goal).norm()) + 1e-3
+    assert f16.objective <= 1.05 * f32.objective + 1e-5
+    assert float((f16.future - f32.future).abs().max()) <= 5e-3
+
+
+def test_the_weights_key_covers_every_weight_and_follows_a_change(net):
+    """The kernels are rebuilt when a weight changes; the key they are cached under must see
+    every parameter and buffer of the network."""
+    every = [*net.parameters(), *net.buffers()]
+    key = net._weights_key()
+    assert sorted(k[0] for k in key) == sorted(t.data_ptr() for t in every)
+    before = net._kernels()
+    with torch.no_grad():
+        net.decoder.weight_hh.add_(0.0)            # an in-place write, as an optimiser step makes
+    assert net._weights_key() != key
+    assert net._kernels() is not before

@@ -63,6 +63,15 @@ def _decode_with_normalisation(model, h, pos, vel, delta):
     return torch.stack(out, 1)
 
 
+@pytest.fixture
+def float32_passes(monkeypatch):
+    """The network's passes with every weight in float32 (``AFFORDANCE_KERNELS=c32``): these
+    tests hold the maths of the passes (the folded normalisation, the adjoint) to the plain
+    decoder and to autograd; the float16 build is held to this one in ``test_kernels.py``."""
+    monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
+
+
+@pytest.mark.usefixtures("float32_passes")
 def test_scripted_unroll_matches_the_normalised_decoder(shipped, history):
     model, _ = shipped
     h = model.encode(history[None])
@@ -79,6 +88,7 @@ def test_scripted_unroll_matches_the_normalised_decoder(shipped, history):
         model.decode(h, last, vel, delta, 31)
 
 
+@pytest.mark.usefixtures("float32_passes")
 @pytest.mark.parametrize("steps", [30, 11, 1])
 def test_adjoint_jacobian_matches_autograd(shipped, history, steps):
     """decode_jacobian's hand-written backward pass against autograd through decode."""

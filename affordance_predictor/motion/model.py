@@ -177,14 +177,34 @@ class VRED(nn.Module):
         if not kernels.available():
             return None
         e = self.encoder
-        return self._cached("_c_kernels", (*self.parameters(), *self.buffers()),
-                            lambda: kernels.Kernels(self._folded_frozen(), (e.weight_ih_l0, e.bias_ih_l0,
-                                                                            e.weight_hh_l0, e.bias_hh_l0)))
+        half = kernels.half()
+        return self._cached("_c_kernels16" if half else "_c_kernels", None,
+                            lambda: kernels.Kernels(self._kernel_weights(), (e.weight_ih_l0, e.bias_ih_l0,
+                                                                             e.weight_hh_l0, e.bias_hh_l0), half))
+
+    def _kernel_weights(self):
+        """The decoder as the C loops take it: the input weights and bias as trained, with the
+        input normalisation as a shift and scale of [pos, vel] (not folded into the weights, so
+        that float16 weights act on normalised inputs), the recurrent weights and bias, and the
+        output layer with the velocity scale folded in."""
+        d = self.config.state
+        shift = torch.cat([self.pos_mean, torch.zeros(d)])
+        scale = torch.cat([1.0 / self.pos_std, 1.0 / self.vel_std])
+        return (self.decoder.weight_ih, self.decoder.bias_ih, shift, scale, self.decoder.weight_hh,
+                self.decoder.bias_hh, self.out.weight * self.vel_std[:, None], self.out.bias * self.vel_std)
+
+    def _weights_key(self) -> tuple:
+        """Where every weight and buffer lies and how often it was written: changes whenever one
+        does (an optimiser step, ``load_state_dict``, a new Parameter). Read from the modules'
+        own tables, which costs a fifth of ``parameters()`` (it is asked on every pass)."""
+        return tuple((t.data_ptr(), t._version) for mod in (self, self.encoder, self.decoder, self.out)
+                     for t in (*mod._parameters.values(), *mod._buffers.values()) if t is not None)
 
     def _cached(self, name: str, tensors, build):
         """``build()`` without gradients, kept under ``name`` until one of ``tensors`` changes
-        (the solver's passes run several times a cycle on the same weights)."""
-        key = tuple((t.data_ptr(), t._version) for t in tensors)
+        (the solver's passes run several times a cycle on the same weights); ``tensors`` None
+        means every weight and buffer (``_weights_key``)."""
+        key = self._weights_key() if tensors is None else tuple((t.data_ptr(), t._version) for t in tensors)
         cached = getattr(self, name, None)
         if cached is None or cached[0] != key:
             with torch.no_grad():
