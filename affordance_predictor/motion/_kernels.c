@@ -78,12 +78,13 @@ typedef float v8 __attribute__((vector_size(32), aligned(4)));   /* 8 floats, un
 #define LOAD_F32(p) (*(const v8 *)(p))
 #define LOAD_F16(p) ((v8)_mm256_cvtph_ps(_mm_loadu_si128((const __m128i *)(p))))
 
-/* y_k += sum_j u_k[j] W[j, :] for K rows k (K = 1..4), W packed: the K x 16 outputs of a panel
+/* y_k += sum_j u_k[j] W[j, :] for K rows k (K = 1..6), W packed: the K x 16 outputs of a panel
  * stay in registers while its rows stream past once. Each output is summed in S partial sums
  * (rows j, j + S, j + 2S, ... in the s-th), added at the end of the panel: one sum per output is
  * one chain of dependent multiply-adds, which waits the multiply-add's latency at every row, so
  * with K = 1 (one trajectory) it would run at a quarter of the machine's rate; S K x 2 independent
- * chains (8 for K = 1, 2, 4) keep it busy. SUF names the weight type's build, LOAD reads it,
+ * chains (8 for K = 1, 2, 4; 10 and 12 for K = 5, 6, so that the five rows of a wrist and
+ * stance adjoint read the weights once) keep it busy. SUF names the weight type's build, LOAD reads it,
  * ATTR is that build's target. */
 #define ROWS_AXPY(SUF, WT, LOAD, ATTR, K, S)                                                          \
     static inline __attribute__((always_inline)) ATTR void rows_axpy##SUF##_##K(                      \
@@ -150,13 +151,17 @@ typedef float v8 __attribute__((vector_size(32), aligned(4)));   /* 8 floats, un
     ROWS_AXPY(SUF, WT, LOAD, ATTR, 2, 2)                                                              \
     ROWS_AXPY(SUF, WT, LOAD, ATTR, 3, 1)                                                              \
     ROWS_AXPY(SUF, WT, LOAD, ATTR, 4, 1)                                                              \
+    ROWS_AXPY(SUF, WT, LOAD, ATTR, 5, 1)                                                              \
+    ROWS_AXPY(SUF, WT, LOAD, ATTR, 6, 1)                                                              \
     static inline __attribute__((always_inline)) ATTR void rows_axpy##SUF(                            \
         int m, int rows, int n, const float *u, long us, const WT *w, float *y, long ys) {            \
-        for (int k = 0; k < m; k += 4) {                                                               \
+        for (int k = 0; k < m; k += 6) {                                                               \
             int left = m - k;                                                                          \
             const float *uk = u + k * us;                                                              \
             float *yk = y + k * ys;                                                                    \
-            if (left >= 4) rows_axpy##SUF##_4(rows, n, uk, us, w, yk, ys);                             \
+            if (left >= 6) rows_axpy##SUF##_6(rows, n, uk, us, w, yk, ys);                             \
+            else if (left == 5) rows_axpy##SUF##_5(rows, n, uk, us, w, yk, ys);                        \
+            else if (left == 4) rows_axpy##SUF##_4(rows, n, uk, us, w, yk, ys);                        \
             else if (left == 3) rows_axpy##SUF##_3(rows, n, uk, us, w, yk, ys);                        \
             else if (left == 2) rows_axpy##SUF##_2(rows, n, uk, us, w, yk, ys);                        \
             else rows_axpy##SUF##_1(rows, n, uk, us, w, yk, ys);                                       \
