@@ -35,7 +35,7 @@ data: $(STAMP)
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit
 # (place_surface_gaze.pt re-made and checked; grasp_object_gaze.pt is seeded too, not re-made).
-SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_stance motion_path
+SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path
 # Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
 # models: none of them is a test person.
 data-extra: $(STAMP)
@@ -54,7 +54,7 @@ weights: data data-extra data-rooms
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
-	$(BIN)/affordance-predictor train contact --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
+	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
 	$(BIN)/affordance-predictor train heads --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models

@@ -102,3 +102,94 @@ def test_goal_step_from_the_contact_time():
     assert predictor.goal_step(0.01, "grasp") is None      # the hand is there now
     predictor.configure(GoalConfig(grasp_hold_s=0.0))
     assert predictor.goal_step(0.72, "grasp") == 14
+
+
+def test_a_gated_model_tells_true_goals_from_decoys_and_times_only_true_ones(samples):
+    torch.manual_seed(0)
+    model = ContactTimeNet(ContactConfig(hidden=32, gate=True))
+    data = {k: torch.from_numpy(v) for k, v in samples.items() if k != "event"}
+    fit(model, contact_loss, data, None, TrainConfig(epochs=8, batch_size=128, lr=3e-3), progress=False)
+    model.eval()
+    with torch.no_grad():
+        tau, logit = model.outputs(data["hist"], data["goal"], data["yaw"], data["carrying"])
+    real = torch.isfinite(data["tau"])
+    # The gate ranks a true goal above a decoy more often than chance (0.5, which an untrained
+    # gate or one trained on shuffled labels gives): the share of (true, decoy) pairs in that
+    # order (the ROC area), whatever the threshold. Seconds before a contact nothing in the
+    # history tells the goals apart yet, so a small model on 2 min of one person stays far from 1.
+    order = torch.argsort(logit)
+    ranks = torch.empty_like(order)
+    ranks[order] = torch.arange(len(order))
+    n_true, n_decoy = int(real.sum()), int((~real).sum())
+    auc = (float(ranks[real].sum()) - n_true * (n_true - 1) / 2) / (n_true * n_decoy)
+    assert auc > 0.6, auc
+    # The time is learnt from the true goals alone: a decoy's label (no contact) is not pulled in.
+    near = real & (data["tau"] < 1.5)
+    assert float((tau[near] - data["tau"][near]).abs().mean()) < 0.5
+    # The rows of the validation table say how the gate did.
+    rows = {r["time to contact (s)"]: r for r in contact_errors(model, samples)}
+    judged = (rows["gate: true goals judged the coming contact"]["share"]
+              + rows["gate: decoys judged not the coming contact"]["share"]) / 2
+    assert judged > 0.6, rows                 # balanced accuracy at p = 0.5
+
+
+def test_the_gated_model_sets_the_step_and_the_plain_one_decides(tmp_path, monkeypatch):
+    """With a gated model in the models folder, the plain model still decides whether a goal
+    conditions the prediction; the gated one's time gives the step where it trusts the goal."""
+    import shutil
+    from dataclasses import asdict
+
+    from affordance_predictor.training import save_checkpoint
+
+    from affordance_predictor.online import cycle as cycle_mod
+    from affordance_predictor.online.cycle import Goal
+
+    models = tmp_path / "models"
+    shutil.copytree(weights_dir(), models)
+    torch.manual_seed(0)
+    gate = ContactTimeNet(ContactConfig(hidden=16, gate=True))
+    save_checkpoint(models / "motion_contact_gate.pt", "motion_contact", asdict(gate.config), gate.state_dict())
+    predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
+    assert predictor.contact_gate is not None and predictor.contact_gate.config.gate
+    from affordance_predictor.data.history import WRIST, window_times
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+
+    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
+    window = Window(10.0, 200, q, links, window_times(10.0), poses)
+    goal = Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), window.stamp)
+
+    def run(plain_tau, gated_tau, p):
+        monkeypatch.setattr(predictor, "time_to_contact", lambda *a, **k: plain_tau)
+        monkeypatch.setattr(cycle_mod, "gated_time_to_contact", lambda *a, **k: (gated_tau, p))
+        predictor.reset()
+        return predictor.run(window, goal)
+
+    out = run(0.5, 1.0, 0.9)                 # trusted: the gated time sets the step
+    assert out.used and out.step == predictor.goal_step(1.0, "grasp") and out.time_to_contact_s == 1.0
+    out = run(0.5, 1.0, 0.2)                 # not trusted: the plain time's step
+    assert out.used and out.step == predictor.goal_step(0.5, "grasp") and out.time_to_contact_s == 0.5
+    out = run(2.5, 1.0, 0.9)                 # the plain model says beyond the horizon: no goal
+    assert not out.used and out.step is None
+    assert out.values["goal is the coming contact p"] == "none"
+
+
+def test_the_shipped_gated_model_times_true_goals_better_on_unseen_people(unseen_people):
+    """The gated model learnt the time from true goals only: within the horizon it must time
+    them better than the plain model, which also learnt to read decoys as far away, and its
+    gate must take most true goals near their contact for the coming contact."""
+    from affordance_predictor.motion.contact import GATE_FILE
+
+    samples = unseen_people
+    plain = load_contact(weights_dir() / "motion_contact.pt")
+    gated = load_contact(weights_dir() / GATE_FILE)
+    assert gated.config.gate and not plain.config.gate
+    t = {k: torch.from_numpy(v) for k, v in samples.items() if k != "event"}
+    near = torch.isfinite(t["tau"]) & (t["tau"] < 1.5)
+    with torch.no_grad():
+        tau_p = plain(t["hist"], t["goal"], t["yaw"], t["carrying"])
+        tau_g, logit = gated.outputs(t["hist"], t["goal"], t["yaw"], t["carrying"])
+    mae_plain = float((tau_p[near] - t["tau"][near]).abs().mean())
+    mae_gated = float((tau_g[near] - t["tau"][near]).abs().mean())
+    assert mae_gated < mae_plain, (mae_gated, mae_plain)
+    assert float((torch.sigmoid(logit[near]) >= 0.5).float().mean()) > 0.8

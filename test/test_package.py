@@ -157,3 +157,7 @@ def test_executables_resolve_like_ros2_run(colcon_install):
     site = next((prefix / "lib").glob("python3*/site-packages"))
     assert (site / PACKAGE / "resources" / "human.urdf").is_file()
     assert (site / PACKAGE / "resources" / "default_room.yaml").is_file()
+    # And the solver's C loops were built with it (the extension is optional: a build that
+    # failed, say for a missing header, would leave the package on the slower TorchScript passes).
+    assert list((site / PACKAGE / "motion").glob("_kernels*.so")), "colcon build did not build motion/_kernels"
+

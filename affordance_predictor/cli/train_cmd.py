@@ -19,7 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variants", nargs="+", default=None,
                    help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free "
                         "mlp_penalty_free (default all); "
-                        "grasp: gaussian vmf (default both)")
+                        "grasp: gaussian vmf (default both); "
+                        "contact: plain gate (default plain; gate: the gated model, motion_contact_gate.pt)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
     p.add_argument("--seed", type=int, default=None,
                    help="random seed (default: per model family; VRED's was chosen on validation loss)")
@@ -75,8 +76,13 @@ def run(args: argparse.Namespace) -> int:
                                    MOTION_SEED if args.seed is None else args.seed, args.device, args.resume)
         own = args.what not in ("motion", "vred")   # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
-            timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
-                                         args.device, args.resume, rooms=args.extra_data))
+            kinds = (args.variants or ["plain"]) if args.what == "contact" else ["plain"]
+            unknown = set(kinds) - {"plain", "gate"}
+            if unknown:
+                raise ValueError(f"unknown contact variants {sorted(unknown)}; choose from plain gate")
+            for kind in kinds:
+                timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
+                                             args.device, args.resume, rooms=args.extra_data, gate=kind == "gate"))
         if args.what in ("motion", "stance"):
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume, rooms=args.extra_data))

@@ -40,6 +40,11 @@ AFTER_GRASP_FRAMES = 48   # 0.4 s
 RELEASE_DECOY_FRAMES = 120  # 1 s
 GOAL_JITTER_M = 0.08         # per-axis std of the goal noise during training
 TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 1e6)
+#: Weight of the gated model's is-this-the-coming-contact loss (binary cross-entropy, about 0.7
+#: untrained) against its time loss (smooth L1, tenths of a second).
+GATE_WEIGHT = 0.2
+#: Checkpoint of the gated time-to-contact model (``ContactConfig.gate``).
+GATE_FILE = "motion_contact_gate.pt"
 
 
 def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
@@ -126,10 +131,17 @@ def contact_loss(model: ContactTimeNet, batch: dict):
     goal = batch["goal"]
     if model.training:
         goal = goal + GOAL_JITTER_M * torch.randn_like(goal)
-    pred = model(batch["hist"], goal, batch["yaw"], batch["carrying"])
+    pred, logit = model.outputs(batch["hist"], goal, batch["yaw"], batch["carrying"])
     target = batch["tau"].clamp(max=model.config.cap_s)
-    loss = F.smooth_l1_loss(pred, target, beta=0.1)
-    return loss, {"mae": float((pred - target).abs().mean().detach())}
+    if logit is None:
+        loss = F.smooth_l1_loss(pred, target, beta=0.1)
+        return loss, {"mae": float((pred - target).abs().mean().detach())}
+    # Gated: the time from the true goals alone, and whether a goal is the coming contact.
+    real = torch.isfinite(batch["tau"])
+    time_loss = F.smooth_l1_loss(pred[real], target[real], beta=0.1) if real.any() else pred.sum() * 0.0
+    gate_loss = F.binary_cross_entropy_with_logits(logit, real.float())
+    return time_loss + GATE_WEIGHT * gate_loss, {"mae": float((pred[real] - target[real]).abs().mean().detach()),
+                                                 "gate": float(gate_loss.detach())}
 
 
 @torch.no_grad()
@@ -137,7 +149,8 @@ def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list
     """Mean absolute error (s) of the capped time to contact, by true time to contact."""
     model.eval()
     t = sample_tensors(arrays)
-    pred = model(t["hist"], t["goal"], t["yaw"], t["carrying"]).numpy()
+    pred, logit = model.outputs(t["hist"], t["goal"], t["yaw"], t["carrying"])
+    pred = pred.numpy()
     tau = arrays["tau"]
     capped = np.minimum(tau, model.config.cap_s)
     horizon = 1.5
@@ -154,13 +167,20 @@ def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list
         rows.append({"time to contact (s)": "decoy goal", "samples": int(m.sum()),
                      "MAE (s)": float(np.abs(pred[m] - capped[m]).mean()),
                      "within horizon right": float(np.mean(pred[m] > horizon))})
+    if logit is not None:
+        p = torch.sigmoid(logit).numpy()
+        rows.append({"time to contact (s)": "gate: true goals judged the coming contact",
+                     "samples": int(np.isfinite(tau).sum()), "share": float(np.mean(p[np.isfinite(tau)] >= 0.5))})
+        rows.append({"time to contact (s)": "gate: decoys judged not the coming contact",
+                     "samples": int(m.sum()), "share": float(np.mean(p[m] < 0.5))})
     return rows
 
 
 def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int = 0, device: str = "cpu",
-                  resume: bool = False, log=print, rooms=()) -> dict:
+                  resume: bool = False, log=print, rooms=(), gate: bool = False) -> dict:
     """The time-to-contact model on the training people of ``data`` and on every person of the
-    dataset folders ``rooms`` (other rooms; it reads no scene, only the history seen from the goal)."""
+    dataset folders ``rooms`` (other rooms; it reads no scene, only the history seen from the goal);
+    with ``gate`` the gated one (``GATE_FILE``)."""
     train_people, _ = session_people(data)
     samples = load_contact_samples(data, train_people)
     for k, folder in enumerate(rooms, start=1):
@@ -168,24 +188,25 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     train, val = split_by_event(samples, seed)
     log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
         f"(people {train_people})")
-    cfg = ContactConfig()
+    cfg = ContactConfig(gate=gate)
     torch.manual_seed(seed)
     model = ContactTimeNet(cfg)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "motion_contact.pt"
+    path = out / (GATE_FILE if gate else "motion_contact.pt")
     tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
     result = fit(model, contact_loss, sample_tensors(train), sample_tensors(val), tcfg,
-                 checkpoint=path.with_name("motion_contact.state.pt"), kind="motion_contact",
+                 checkpoint=path.with_name(path.stem + ".state.pt"), kind="motion_contact",
                  model_config=asdict(cfg), resume=resume)
     save_checkpoint(path, "motion_contact", asdict(cfg), model.state_dict(), train_config=asdict(tcfg),
                     best_val=result["best_val"], history=result["history"])
     rows = contact_errors(model, val)
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
-        + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" for r in rows))
-    (out / "contact_training.json").write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs,
+        + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" if "MAE (s)" in r
+                    else f"{r['time to contact (s)']}: {r['share']:.3f}" for r in rows))
+    (out / ("contact_gate_training.json" if gate else "contact_training.json")).write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs,
                                                           "validation": rows}, indent=1))
-    return {"contact": result["seconds"]}
+    return {"contact gate" if gate else "contact": result["seconds"]}
 
 
-__all__ = ["ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step", "load_contact",
-           "time_to_contact", "train_contact"]
+__all__ = ["GATE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
+           "load_contact", "time_to_contact", "train_contact"]

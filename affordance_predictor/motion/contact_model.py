@@ -24,6 +24,10 @@ class ContactConfig:
     hidden: int = 256
     cap_s: float = 3.0
     dropout: float = 0.1
+    #: A second output, the probability that the goal is the coming contact at all (trained
+    #: against the decoy goals); the time is then learnt from the true goals alone, instead of
+    #: reading a wrong goal as far away (``motion_contact_gate.pt``).
+    gate: bool = False
 
 
 def goal_frame(hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
@@ -40,14 +44,22 @@ class ContactTimeNet(nn.Module):
         h = config.hidden
         self.net = nn.Sequential(
             nn.Linear(history_dim(config.steps, config.points) + 2, h), nn.ReLU(), nn.Dropout(config.dropout),
-            nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 1))
+            nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 2 if config.gate else 1))
+
+    def outputs(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Time to contact (B,) in s, in [0, cap_s], and with ``config.gate`` the logit (B,) of
+        the goal being the coming contact (None without)."""
+        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
+        out = self.net(x)
+        tau = torch.sigmoid(out[:, 0]) * self.config.cap_s
+        return tau, (out[:, 1] if self.config.gate else None)
 
     def forward(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
                 ) -> torch.Tensor:
         """hist (B, 10, 5, 3) world positions of the model's history points, goal (B, 3) world,
         yaw (B,) body heading, carrying (B,) 0/1 -> time to contact (B,) in s, in [0, cap_s]."""
-        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
-        return torch.sigmoid(self.net(x)[:, 0]) * self.config.cap_s
+        return self.outputs(hist, goal, yaw, carrying)[0]
 
 
 @torch.no_grad()
@@ -55,6 +67,18 @@ def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, 
     """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
     x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
     return float(model.eval()(x["hist"], x["goal"], x["yaw"], x["carrying"])[0])
+
+
+@torch.no_grad()
+def gated_time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool
+                          ) -> tuple[float, float]:
+    """A gated model's seconds until the wrist reaches ``goal`` (if it is the coming contact) and
+    the probability that it is."""
+    if not model.config.gate:
+        raise ValueError("gated_time_to_contact needs a model trained with a gate (ContactConfig.gate)")
+    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
+    tau, logit = model.eval().outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
+    return float(tau[0]), float(torch.sigmoid(logit[0]))
 
 
 def goal_step(tau_s: float, horizon: int = HORIZON, slack_s: float = 0.5, step_s: float = STEP_S) -> int | None:

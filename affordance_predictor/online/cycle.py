@@ -29,7 +29,7 @@ import torch
 from ..body import HumanBody
 from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
-from ..motion.contact_model import goal_step, time_to_contact
+from ..motion.contact_model import gated_time_to_contact, goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import apply_path, predict_path
@@ -40,6 +40,9 @@ from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEsti
 from .window import Window
 
 PLACE, GRASP = "place", "grasp"
+#: The gated time-to-contact model (``motion.contact.GATE_FILE``) sets the goal step where it
+#: gives the goal at least this probability of being the coming contact.
+GATE_MIN_P = 0.5
 #: torch CPU threads of a node's cycles (its ``threads`` parameter), and of the offline
 #: evaluation: another count changes the floating-point sums, and the predictions with them.
 TORCH_THREADS = 1
@@ -226,6 +229,8 @@ class PredictorOutput:
     prediction: Prediction
     goal: Goal | None           # the goal offered to the cycle
     used: bool                  # whether the prediction is conditioned on it
+    #: The time to contact the goal step came from: the gated model's where it set the step,
+    #: else the plain model's (None without a goal).
     time_to_contact_s: float | None
     step: int | None
     stance: np.ndarray | None   # base x, y (world) at the goal step
@@ -241,11 +246,17 @@ class PredictorCycle:
     the horizon (plus ``contact_slack_s``), or happening now, leaves the network's prediction
     unconditioned. An unconditioned prediction gets its base path (x, y, heading) from the
     path model (``motion.path``), which sees the room and the gaze, where the models folder has
-    one and the cycle has the scene (``path_weight`` says how much of it)."""
+    one and the cycle has the scene (``path_weight`` says how much of it).
+
+    Where the models folder also has the gated time-to-contact model (``motion_contact_gate.pt``),
+    the plain model still decides whether the goal conditions the prediction (a wrong goal reads
+    as far away to it, so the prediction is left alone), and the gated one, whose time was learnt
+    from true goals only, puts the goal on its step when it judges the goal the coming contact."""
 
     def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
         self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
         self.contact = load_model(require(models, "motion_contact.pt"), "motion_contact")
+        self.contact_gate = optional_model(models, "motion_contact_gate.pt", "motion_contact")
         self.body = body
         self.config = config
         self.optimizer = GoalOptimizer(self.vred, body, config)
@@ -277,6 +288,8 @@ class PredictorCycle:
         the warm start is cleared afterwards."""
         goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
         self.time_to_contact(links, q, goal, carrying=False)
+        if self.contact_gate is not None:
+            gated_time_to_contact(self.contact_gate, links, goal, q[-1, 5], False)
         stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
@@ -312,11 +325,18 @@ class PredictorCycle:
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
-        tau, step, stance = None, None, None
+        tau, step, stance, gated = None, None, None, None
         if goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
+            step_tau = tau
             step = self.goal_step(tau, goal.kind)
+            if step is not None and self.contact_gate is not None:
+                # The step from the gated model, where it takes the goal for the coming contact.
+                gated = gated_time_to_contact(self.contact_gate, links, goal.point, q[-1, 5], goal.kind == PLACE)
+                gated_step = self.goal_step(gated[0], goal.kind) if gated[1] >= GATE_MIN_P else None
+                if gated_step is not None:
+                    step, step_tau = gated_step, gated[0]
             if step is not None:
                 # And where will the person stand then?
                 stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
@@ -337,9 +357,12 @@ class PredictorCycle:
         values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
                   "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
+                  "gated time to contact s": "none" if gated is None else round(gated[0], 3),
+                  "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
                   "solves cut by the time budget": self.budget_cuts}
-        return PredictorOutput(pred, goal, used, tau, step, stance, message, values)
+        return PredictorOutput(pred, goal, used, step_tau if goal is not None else None, step, stance, message,
+                               values)
 
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
              stance_world: np.ndarray | None = None, gaze: np.ndarray | None = None,
