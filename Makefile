@@ -34,7 +34,8 @@ data: $(STAMP)
 
 # The shipped VRED (motion_vred.pt) was trained before its initial weights were seeded, so this
 # target makes a different VRED (seed 3); every other shipped model comes out bit for bit
-# (place_surface_gaze.pt re-made and checked; grasp_object_gaze.pt is seeded too, not re-made).
+# (place_surface_gaze.pt and motion_contact_gate.pt re-made and checked; grasp_object_gaze.pt is
+# seeded too, not re-made).
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path
 # Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
 # models: none of them is a test person.
