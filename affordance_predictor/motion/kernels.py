@@ -9,7 +9,8 @@ functions of ``model.py`` instead: the same maths, three to five times slower a 
 
 Precision (``AFFORDANCE_KERNELS``): ``c`` (the default) stores the two GRUs' input and recurrent
 weights in float16 where the CPU converts them in hardware (x86-64 with AVX2, FMA and F16C), and
-computes in float32: a pass is bound by reading the weights, so it takes about half the time.
+computes in float32: a pass is bound by reading the weights, so it takes about three quarters
+of the float32 build's time (the weight reads alone, half).
 The states it gives differ from the float32 network's by about 1e-5 on average and at most
 about 1e-3 (m or rad) after 30 steps, on the held-out people's histories (``test_kernels.py``
 bounds it). ``c32`` keeps every weight
