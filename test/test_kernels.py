@@ -26,7 +26,7 @@ def float32(monkeypatch):
     monkeypatch.setenv("AFFORDANCE_KERNELS", "c32")
 
 
-needs_half = pytest.mark.skipif(not kernels.available() or not kernels._HALF,
+needs_half = pytest.mark.skipif(not kernels.half_available(),
                                 reason="no float16 build on this CPU (x86-64 with AVX2, FMA and F16C)")
 
 

@@ -31,7 +31,8 @@ from ..data.history import WRIST, cue_inputs
 from ..data.windows import SessionView
 from ..training import TrainConfig, fit, save_checkpoint
 from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
-from .contact_model import ContactConfig, ContactTimeNet, goal_frame, goal_step, time_to_contact  # noqa: F401
+from .contact_model import (GATE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
+                            time_to_contact)
 from .data import dataset_people, session_people
 
 SAMPLE_EVERY = 12            # 120 Hz frames between samples (0.1 s)
@@ -43,8 +44,6 @@ TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 1e6)
 #: Weight of the gated model's is-this-the-coming-contact loss (binary cross-entropy, about 0.7
 #: untrained) against its time loss (smooth L1, tenths of a second).
 GATE_WEIGHT = 0.2
-#: Checkpoint of the gated time-to-contact model (``ContactConfig.gate``).
-GATE_FILE = "motion_contact_gate.pt"
 
 
 def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
@@ -203,8 +202,8 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
         + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" if "MAE (s)" in r
                     else f"{r['time to contact (s)']}: {r['share']:.3f}" for r in rows))
-    (out / ("contact_gate_training.json" if gate else "contact_training.json")).write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs,
-                                                          "validation": rows}, indent=1))
+    report = out / ("contact_gate_training.json" if gate else "contact_training.json")
+    report.write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs, "validation": rows}, indent=1))
     return {"contact gate" if gate else "contact": result["seconds"]}
 
 

@@ -17,6 +17,9 @@ from torch import nn
 from ..affordance.frames import history_dim, history_features
 from ..data.history import HORIZON, STEP_S, cue_inputs
 
+#: Checkpoint of the gated time-to-contact model (``ContactConfig.gate``) in a models folder.
+GATE_FILE = "motion_contact_gate.pt"
+
 @dataclass
 class ContactConfig:
     steps: int = 10
@@ -62,11 +65,17 @@ class ContactTimeNet(nn.Module):
         return self.outputs(hist, goal, yaw, carrying)[0]
 
 
+def _one(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool):
+    """The model's outputs (``ContactTimeNet.outputs``) on one window of history links (20, L, 3)
+    and one goal (world)."""
+    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
+    return model.eval().outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
+
+
 @torch.no_grad()
 def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool) -> float:
     """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
-    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
-    return float(model.eval()(x["hist"], x["goal"], x["yaw"], x["carrying"])[0])
+    return float(_one(model, links, goal, yaw, carrying)[0][0])
 
 
 @torch.no_grad()
@@ -76,8 +85,7 @@ def gated_time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.nda
     the probability that it is."""
     if not model.config.gate:
         raise ValueError("gated_time_to_contact needs a model trained with a gate (ContactConfig.gate)")
-    x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
-    tau, logit = model.eval().outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
+    tau, logit = _one(model, links, goal, yaw, carrying)
     return float(tau[0]), float(torch.sigmoid(logit[0]))
 
 

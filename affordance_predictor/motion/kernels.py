@@ -69,10 +69,15 @@ def available() -> bool:
     return library() is not None
 
 
+def half_available() -> bool:
+    """Whether the float16 build is there and this CPU runs it (x86-64 with AVX2, FMA and F16C)."""
+    return library() is not None and _HALF
+
+
 def half() -> bool:
     """Whether the passes store the GRU weights in float16 (``AFFORDANCE_KERNELS=c`` on a CPU
     with F16C)."""
-    return library() is not None and _HALF and _choice() == "c"
+    return half_available() and _choice() == "c"
 
 
 def precision() -> str:
@@ -111,7 +116,7 @@ class Kernels:
         if lib is None:
             raise RuntimeError("the C kernels are not built (reinstall the package with a C compiler) or "
                                "AFFORDANCE_KERNELS=torch is set")
-        if half and not _HALF:
+        if half and not half_available():
             raise RuntimeError("this CPU or build has no float16 passes (x86-64 with AVX2, FMA and F16C); "
                                "use AFFORDANCE_KERNELS=c32")
         self.lib, self.half = lib, half

@@ -29,7 +29,7 @@ import torch
 from ..body import HumanBody
 from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
-from ..motion.contact_model import gated_time_to_contact, goal_step, time_to_contact
+from ..motion.contact_model import GATE_FILE, gated_time_to_contact, goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import apply_path, predict_path
@@ -40,7 +40,7 @@ from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEsti
 from .window import Window
 
 PLACE, GRASP = "place", "grasp"
-#: The gated time-to-contact model (``motion.contact.GATE_FILE``) sets the goal step where it
+#: The gated time-to-contact model (``GATE_FILE``) sets the goal step where it
 #: gives the goal at least this probability of being the coming contact.
 GATE_MIN_P = 0.5
 #: torch CPU threads of a node's cycles (its ``threads`` parameter), and of the offline
@@ -256,7 +256,7 @@ class PredictorCycle:
     def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
         self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
         self.contact = load_model(require(models, "motion_contact.pt"), "motion_contact")
-        self.contact_gate = optional_model(models, "motion_contact_gate.pt", "motion_contact")
+        self.contact_gate = optional_model(models, GATE_FILE, "motion_contact")
         self.body = body
         self.config = config
         self.optimizer = GoalOptimizer(self.vred, body, config)
@@ -325,11 +325,10 @@ class PredictorCycle:
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
-        tau, step, stance, gated = None, None, None, None
+        tau, step_tau, step, stance, gated = None, None, None, None, None
         if goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
-            tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
-            step_tau = tau
+            tau = step_tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
             step = self.goal_step(tau, goal.kind)
             if step is not None and self.contact_gate is not None:
                 # The step from the gated model, where it takes the goal for the coming contact.
@@ -361,8 +360,7 @@ class PredictorCycle:
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
                   "solves cut by the time budget": self.budget_cuts}
-        return PredictorOutput(pred, goal, used, step_tau if goal is not None else None, step, stance, message,
-                               values)
+        return PredictorOutput(pred, goal, used, step_tau, step, stance, message, values)
 
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
              stance_world: np.ndarray | None = None, gaze: np.ndarray | None = None,
