@@ -49,6 +49,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, fields, replace
 
+import numpy as np
 import torch
 
 from ..body import TorchFK
@@ -224,6 +225,10 @@ class GoalOptimizer:
         t = torch.arange(1, self.horizon + 1, dtype=torch.float32)
         # Per-step weight of ||delta_t||^2; "ramp" makes late controls cheap (the mean of 1/w is 1 in both).
         self.weights = torch.ones(self.horizon) if controls == "uniform" else (self.horizon + 1) / (2.0 * t)
+        # The fast path's per-control weights and their inverses, flattened (T*66,), float64.
+        d = model.config.state
+        self._w_full = np.repeat(self.weights.double().numpy(), d)
+        self._w_inv = 1.0 / self._w_full
 
     def _start(self, history: torch.Tensor):
         """Encoder state and last position/velocity of a (H, 66) local history (no grad)."""
@@ -327,15 +332,35 @@ class GoalOptimizer:
             return w
         return torch.cat([w, self._stance_scale * states[:, :2].float()], -1)
 
-    def _evaluate(self, start, deltas: torch.Tensor, goal: torch.Tensor, index: int) -> list[tuple]:
+    # ------------------------------------------------------------------ fast path
+    # The fast path keeps its small linear algebra (controls, G, residuals: a few thousand
+    # numbers) in float64 numpy arrays: at this size a numpy call costs a third of a torch one,
+    # and the solve makes a few hundred of them. Only the network's passes take torch tensors.
+    def _residuals(self, states: np.ndarray, stance: bool) -> np.ndarray:
+        """Pinocchio FK of the right wrist at B states (B, 66) -> (B, 3), with ``stance`` also the
+        scaled base x, y: (B, 5)."""
+        w = self.body.positions(states, "rWrist")[:, 0]
+        return np.concatenate([w, self._stance_scale * states[:, :2]], -1) if stance else w
+
+    def _residual_jacobian(self, state: np.ndarray, stance: bool) -> np.ndarray:
+        """d residual / d state at one state (66,): (3, 66), with ``stance`` (5, 66)."""
+        jac = self.body.jacobians(state[None], "rWrist")[0]
+        if not stance:
+            return jac
+        rows = np.zeros((2, jac.shape[1]))
+        rows[0, 0] = rows[1, 1] = self._stance_scale           # baseTransX, baseTransY
+        return np.concatenate([jac, rows])
+
+    def _evaluate(self, start, deltas: np.ndarray, target: np.ndarray, index: int) -> list[tuple]:
         """Objectives of B candidate controls (B, T, 66), from one batched taped unroll of k
         steps (a batch of two costs little more than one): per candidate (objective, states
-        (k, 66), residual (wrist, and stance), tape). The wrist Jacobian is taken only where a
-        linearisation needs it (``_wrist_and_jacobian``)."""
+        (k, 66) (torch), residual (wrist, and stance), tape). The wrist Jacobian is taken only
+        where a linearisation needs it (``_residual_jacobian``)."""
         h, last, vel = start
-        future, tapes = self.model.decode_taped(h, last, vel, deltas, index + 1)
-        res = self._wrists(future[:, index], goal.shape[0] > 3)
-        objs = self.objective(deltas, res, goal[None])
+        future, tapes = self.model.decode_taped(h, last, vel, torch.from_numpy(deltas.astype(np.float32)), index + 1)
+        res = self._residuals(future[:, index].numpy().astype(np.float64), target.shape[0] > 3)
+        flat = deltas.reshape(deltas.shape[0], -1)
+        objs = self.alpha1 * ((flat * flat) @ self._w_full) + self.alpha2 * ((res - target) ** 2).sum(-1)
         return [(float(objs[i]), future[i], res[i], tapes[i]) for i in range(deltas.shape[0])]
 
     def solve_fast(self, history: torch.Tensor, goal: torch.Tensor, delta0: torch.Tensor | None = None,
@@ -369,29 +394,30 @@ class GoalOptimizer:
         deadline = None if budget_s is None else t0 + budget_s
         cut = False
         stance = self._stance_or_none(stance)
-        target = self._target(goal, stance)     # (3,) or, with a stance, (5,)
+        target = self._target(goal, stance).detach().numpy().astype(np.float64)     # (3,) or, with a stance, (5,)
+        m = target.shape[0]
         atol = self.alpha2 * self.config.tolerance_m ** 2
         index = self._index(step)
         start = self._start(history)
-        d = history.shape[-1]
-        eye = torch.eye(target.shape[0])               # one row per residual coordinate
+        shape = (self.horizon, history.shape[-1])
+        eye = np.eye(m)                                 # one row per residual coordinate
         ratio = self.alpha1 / self.alpha2
-        w_inv = (1.0 / self.weights)[:, None].expand(self.horizon, d).reshape(-1)      # (T*66,)
-        w_full = self.weights[:, None].expand(self.horizon, d).reshape(-1)
+        w_inv, w_full = self._w_inv, self._w_full       # (T*66,)
         # Start from the warm start or from delta = 0, whichever is better (one batched pass).
-        zero = torch.zeros(1, self.horizon, d)
-        starts = zero if delta0 is None else torch.stack([delta0, zero[0]])
+        zero = np.zeros((1, *shape))
+        starts = zero if delta0 is None else np.stack([delta0.detach().numpy().astype(np.float64), zero[0]])
         firsts = self._evaluate(start, starts, target, index)
         pick = min(range(len(firsts)), key=lambda i: firsts[i][0])
-        delta = starts[pick].clone()
+        flat = starts[pick].reshape(-1).copy()
         best_obj, best_future, best_w, best_tape = firsts[pick]
         # The damping's scale: alpha1, the weight it adds to (1 when alpha1 = 0, no regulariser).
         scale = self.alpha1 if self.alpha1 > 0 else 1.0
         evals, done, accepted, mu = 1, 0, False, MU_START * scale
         g, chords, fresh, trusted, stale = None, 0, False, False, False
         reused = False
-        if jacobian0 is not None and pick == 0 and delta0 is not None and jacobian0[1].shape[0] == target.shape[0]:
-            g, reused = align_jacobian(jacobian0[1], jacobian0[0], index, self.horizon), True
+        if jacobian0 is not None and pick == 0 and delta0 is not None and jacobian0[1].shape[0] == m:
+            g = _align(np.asarray(jacobian0[1].detach().numpy(), dtype=np.float64), jacobian0[0], index, self.horizon)
+            reused = True
         last_g = g
         while True:
             if best_obj <= atol:
@@ -402,8 +428,9 @@ class GoalOptimizer:
             if g is None:
                 # G = dw/d delta = J_fk(x_k) dx_k/d delta: the adjoint pass of the taped
                 # unroll at the best controls, seeded by the rows of the wrist (and stance) Jacobian.
-                jac = self._wrist_and_jacobian(best_future[index], target.shape[0] > 3)[1]
-                g = self.model.adjoint(best_tape, jac).reshape(target.shape[0], -1)  # (m, T*66)
+                jac = self._residual_jacobian(best_future[index].numpy().astype(np.float64), m > 3)
+                g = self.model.adjoint(best_tape, torch.from_numpy(jac.astype(np.float32)))
+                g = g.numpy().reshape(m, -1).astype(np.float64)                     # (m, T*66)
                 evals += 1
                 done += 1
                 chords, fresh, reused, last_g = 0, True, False, g
@@ -413,17 +440,18 @@ class GoalOptimizer:
             # an m x m system (m = 3, or 5 with a stance). mu = 0 is the Gauss-Newton step. Two dampings, mu and a larger one.
             gw = g * w_inv
             ggt = gw @ g.T
-            flat = delta.reshape(-1)
             gd = g @ flat
+            left = target - best_w
             mus = (mu, max(mu * MU_UP * MU_UP, MU_MIN * scale))
             trials, predicted = [], []
-            for m in mus:
-                c = self.alpha1 + m
-                lam = torch.linalg.solve(c / self.alpha2 * eye + ggt, c / self.alpha2 * (target - best_w) + ratio * gd)
-                trial = flat * (1.0 - self.alpha1 / c) + (self.alpha2 / c) * (gw.T @ lam)
-                predicted.append(best_obj - (self.alpha1 * float((trial * trial * w_full).sum())
-                                             + self.alpha2 * float(((target - best_w - g @ (trial - flat)) ** 2).sum())))
-                trials.append(trial.reshape(self.horizon, d))
+            for mu_ in mus:
+                c = self.alpha1 + mu_
+                lam = np.linalg.solve(c / self.alpha2 * eye + ggt, c / self.alpha2 * left + ratio * gd)
+                trial = flat * (1.0 - self.alpha1 / c) + (self.alpha2 / c) * (lam @ gw)
+                miss = left - g @ (trial - flat)
+                predicted.append(best_obj - (self.alpha1 * float((trial * trial) @ w_full)
+                                             + self.alpha2 * float(miss @ miss)))
+                trials.append(trial)
             if fresh or trusted:
                 # The model at an exact linearisation, or a chord model whose last update did what
                 # it predicted, says how much is left to gain: stop once that is under ``rtol``
@@ -436,7 +464,7 @@ class GoalOptimizer:
                 # linearise again at the best controls.
                 stale, g = False, None
                 continue
-            results = self._evaluate(start, torch.stack(trials), target, index)
+            results = self._evaluate(start, np.stack(trials).reshape(2, *shape), target, index)
             evals += 1
             pick = min(range(2), key=lambda i: results[i][0])
             obj, fut, w, tape = results[pick]
@@ -453,14 +481,14 @@ class GoalOptimizer:
             # Damping from the ratio of the actual to the predicted decrease (Nielsen's rule).
             rho = (best_obj - obj) / predicted[pick] if predicted[pick] > 0 else 1.0
             mu = mus[pick] * max(MU_DOWN, 1.0 - (2.0 * rho - 1.0) ** 3)
-            step_ = (trials[pick] - delta).reshape(-1)
+            step_ = trials[pick] - flat
             if broyden:
                 # Newton-chord: G is reused for the next step, corrected by a Broyden rank-one
                 # update so that it agrees with the wrist motion this step produced.
                 ss = float(step_ @ step_)
                 if ss > 0.0:
-                    g = g + torch.outer(w - best_w - g @ step_, step_) / ss
-            delta, best_obj, best_future, best_w, best_tape = trials[pick], obj, fut, w, tape
+                    g = g + np.outer((w - best_w - g @ step_) / ss, step_)
+            flat, best_obj, best_future, best_w, best_tape = trials[pick], obj, fut, w, tape
             accepted = True
             chords += 1
             last_g = g
@@ -483,11 +511,22 @@ class GoalOptimizer:
                 return GoalResult(cold.delta, cold.future, cold.objective, cold.wrist, done + cold.iterations,
                                   evals + cold.evaluations, time.perf_counter() - t0, cold.cut, cold.jacobian,
                                   cold.index)
+        delta = torch.from_numpy(flat.reshape(shape).astype(np.float32))
         if best_future.shape[0] < self.horizon:
             with torch.no_grad():
                 best_future = self.rollout(start, delta[None])[0]
-        return GoalResult(delta, best_future, best_obj, best_w[:3], done, evals, time.perf_counter() - t0, cut,
-                          last_g, index)
+        return GoalResult(delta, best_future, best_obj, torch.from_numpy(best_w[:3]).float(), done, evals,
+                          time.perf_counter() - t0, cut, None if last_g is None else torch.from_numpy(last_g), index)
+
+
+def _align(g: np.ndarray, index_from: int, index_to: int, horizon: int) -> np.ndarray:
+    """``align_jacobian`` of a numpy G (m, T*66)."""
+    m = g.shape[0]
+    g = g.reshape(m, horizon, -1)
+    t = np.clip(np.arange(horizon) + (index_from - index_to), 0, horizon - 1)
+    out = g[:, t]                                   # a copy (fancy indexing)
+    out[:, index_to + 1:] = 0.0
+    return out.reshape(m, -1)
 
 
 def align_jacobian(g: torch.Tensor, index_from: int, index_to: int, horizon: int) -> torch.Tensor:
@@ -495,9 +534,4 @@ def align_jacobian(g: torch.Tensor, index_from: int, index_to: int, horizon: int
     column of a control ``l`` steps before the goal step is the earlier one's at the same lag
     ``l`` (the earliest control's where the earlier goal had no control that far back), and
     controls after the goal step get zeros."""
-    m = g.shape[0]
-    g = g.reshape(m, horizon, -1)
-    t = torch.arange(horizon)
-    out = g[:, (t + (index_from - index_to)).clamp(0, horizon - 1)]
-    out[:, index_to + 1:] = 0.0
-    return out.reshape(m, -1)
+    return torch.from_numpy(_align(g.detach().numpy(), index_from, index_to, horizon))

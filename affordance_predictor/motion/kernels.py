@@ -90,6 +90,9 @@ def _p(t: torch.Tensor) -> int:
 
 
 def _f32(t: torch.Tensor) -> torch.Tensor:
+    """``t`` as the C loops read it: float32, contiguous (the tensor itself where it is already)."""
+    if t.dtype == torch.float32 and t.is_contiguous():
+        return t
     return t.detach().to(torch.float32).contiguous()
 
 

@@ -255,7 +255,7 @@ class VRED(nn.Module):
         c = self._kernels()
         if c is not None:
             states, tape = c.unroll(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps, True)
-            return states, [tape[i] for i in range(b)]
+            return states, list(tape.unbind(0))
         states, xs, hs = _unroll_taped(h.expand(b, -1), last.expand(b, -1), last_vel.expand(b, -1), delta, steps,
                                        *self._folded_frozen())
         return states, [(xs[i], hs[i]) for i in range(b)]
