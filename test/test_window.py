@@ -147,3 +147,27 @@ def test_hostile_poses_raise_input_errors_only(position, quaternion, stamp, name
 
 
 _BODY = HumanBody.from_urdf()
+
+
+def test_the_window_fk_reuses_samples_and_follows_the_body_scale(body):
+    """``Kinematics`` keeps recent samples' FK: every window's links equal Pinocchio's on its
+    own samples, consecutive windows compute little more than their new samples, and a new
+    scale is not answered from the old one's results."""
+    from affordance_predictor.data.history import HISTORY_LINKS
+    from affordance_predictor.online.window import Kinematics
+
+    kin = Kinematics(HumanBody.from_urdf())
+    rng = np.random.default_rng(3)
+    stream = body.neutral() + 0.005 * np.cumsum(rng.normal(size=(400, body.nq)), 0)
+    computed = []
+    original = kin.body.positions
+    kin.body.positions = lambda q, links: computed.append(len(q)) or original(q, links)
+    end = 114
+    for shift in [6, 5, 7, 6] * 10:          # 120 Hz samples, 20 Hz windows of 20, the tick's phase moving
+        q = stream[end - 114:end + 1:6]
+        assert np.allclose(kin.links(q), original(q, HISTORY_LINKS), atol=1e-12)
+        end += shift
+    assert computed[0] == 20 and np.mean(computed[8:]) <= 2.0, computed
+    kin.set_scale({"rElbowTransZ": kin.body.scale["rElbowTransZ"] - 0.05})
+    assert np.allclose(kin.links(q), original(q, HISTORY_LINKS), atol=1e-12)
+    assert not np.allclose(kin.links(q), body.positions(q, HISTORY_LINKS))

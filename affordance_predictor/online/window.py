@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Iterator
 
@@ -30,6 +31,8 @@ from .inputs import InputError, SkeletonValidator, TimedBuffer, validate_gaze, v
 JUMP_AHEAD_S = 1.0
 CONFIRM_S = 0.25
 MAX_GAP_S = 0.2               # between two samples of a new timeline
+#: Samples whose FK ``Kinematics`` keeps, per link set: the 2 s gaze window's 40 in 6 phases.
+FK_MEMO = 256
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:
@@ -58,8 +61,9 @@ class TickRule:
 
 def apply_scale(body: HumanBody, scale: dict[str, float]) -> bool:
     """Give ``body`` the segment lengths of ``scale`` (known names only); True if it changed."""
-    known = {k: v for k, v in scale.items() if k in body.scale}
-    if known and any(abs(body.scale[k] - v) > 1e-6 for k, v in known.items()):
+    current = body.scale            # a copy: read it once
+    known = {k: v for k, v in scale.items() if k in current}
+    if known and any(abs(current[k] - v) > 1e-6 for k, v in known.items()):
         body.set_scale(known)
         return True
     return False
@@ -72,6 +76,8 @@ class Kinematics:
         self.body = body
         self._cache: tuple[float, np.ndarray] | None = None
         self._eyes: tuple[float, np.ndarray] | None = None
+        #: Per link set, the FK of recent samples by the sample's bytes (``_positions``).
+        self._rows: dict[tuple, OrderedDict[bytes, np.ndarray]] = {}
         # Nodes of one process share this object from several threads; Pinocchio's data is not
         # thread-safe.
         self._lock = threading.Lock()
@@ -80,28 +86,55 @@ class Kinematics:
         with self._lock:
             if apply_scale(self.body, scale):
                 self._cache = self._eyes = None
+                self._rows = {}
 
     def clear(self) -> None:
         """Forget the last computation (a new timeline)."""
         with self._lock:
             self._cache = self._eyes = None
+            self._rows = {}
 
     def eyes(self, q: np.ndarray, key: float | None = None) -> np.ndarray:
         """(T, 66) -> (T, 3) positions of the eyes (the gaze's origin); cached by ``key`` too."""
         with self._lock:
             if key is not None and self._eyes is not None and self._eyes[0] == key:
                 return self._eyes[1]
-            out = self.body.positions(q, ["eyes"])[:, 0]
+            out = self._positions(q, ("eyes",))[:, 0]
             if key is not None:
                 self._eyes = (key, out)
             return out
+
+    def _positions(self, q: np.ndarray, links: tuple[str, ...]) -> np.ndarray:
+        """``body.positions(q, links)``, with FK only for samples not among the last
+        ``FK_MEMO`` it was computed for (FK is a function of the sample alone, for a given body
+        scale). Consecutive windows share most samples: at 120 Hz, one 20 Hz window is the one
+        before it shifted by 5 to 7 samples, so some earlier window holds each of its samples."""
+        q = np.ascontiguousarray(q, dtype=float)
+        keys = [row.tobytes() for row in q]
+        memo = self._rows.setdefault(links, OrderedDict())
+        out = np.empty((len(q), len(links), 3))
+        todo = []
+        for i, k in enumerate(keys):
+            row = memo.get(k)
+            if row is None:
+                todo.append(i)
+            else:
+                out[i] = row
+                memo.move_to_end(k)
+        if todo:
+            out[todo] = self.body.positions(q[todo], links)
+            for i in todo:
+                memo[keys[i]] = out[i].copy()
+            while len(memo) > FK_MEMO:
+                memo.popitem(last=False)
+        return out
 
     def links(self, q_window: np.ndarray, key: float | None = None) -> np.ndarray:
         """(T, 66) -> (T, L, 3); ``key`` (the newest stamp) lets nodes share one computation."""
         with self._lock:
             if key is not None and self._cache is not None and self._cache[0] == key:
                 return self._cache[1]
-            out = self.body.positions(q_window, HISTORY_LINKS)
+            out = self._positions(q_window, HISTORY_LINKS)
             if key is not None:
                 self._cache = (key, out)
             return out
