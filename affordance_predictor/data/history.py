@@ -239,7 +239,8 @@ def cue_inputs(links: np.ndarray, goal: np.ndarray, yaw: np.ndarray, carrying: n
            "goal": torch.from_numpy(goal), "yaw": torch.from_numpy(yaw),
            "carrying": torch.as_tensor(np.asarray(carrying, np.float32))}
     if scene is not None:
-        out["footprint"] = torch.from_numpy(footprint_features(scene, goal, yaw))
+        # The vectorised form of ``footprint_features`` (the same numbers, test_rooms).
+        out["footprint"] = torch.from_numpy(room_footprint_features(footprint_tables([scene]), 0, goal, yaw))
     return out
 
 

@@ -18,6 +18,7 @@ from torch import nn
 
 from ..affordance.frames import gaze_gate
 from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
+from ..models import inference
 from ..scene.model import Scene
 
 SURFACE_FEATURES = 8
@@ -96,4 +97,4 @@ def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_loca
     stream."""
     x = path_inputs(hist_local[None], vred_local[None], np.asarray(ref)[None], scene,
                     None if gaze is None else gaze[None], None if gaze_eyes is None else gaze_eyes[None])
-    return run_path(model.eval(), x)[0].numpy().astype(float)
+    return run_path(inference(model), x)[0].numpy().astype(float)

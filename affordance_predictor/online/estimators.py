@@ -136,14 +136,17 @@ def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.nda
 
 def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
     """The object held in the right hand: off every surface and close to the wrist."""
-    best, best_d = None, CARRY_RADIUS_M
+    near = []
     for name, pose in poses.items():
-        if scene.surface_of(pose, z_tol=0.03) is not None:
-            continue
         d = float(np.linalg.norm(pose[:3] - wrist))
-        if d < best_d:
-            best, best_d = name, d
-    return best
+        if d < CARRY_RADIUS_M:
+            near.append((d, name))
+    # The nearest first (equal distances in the poses' order): only objects near the hand are
+    # looked up on the surfaces.
+    for _, name in sorted(near, key=lambda e: e[0]):
+        if scene.surface_of(poses[name], z_tol=0.03) is None:
+            return name
+    return None
 
 
 def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
