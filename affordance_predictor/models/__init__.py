@@ -76,14 +76,6 @@ def load_model(path: str | Path, kind: str | None = None) -> nn.Module:
     return model
 
 
-def inference(model: nn.Module) -> nn.Module:
-    """``model`` in eval mode: switched only where it is training (``eval()`` walks every
-    submodule, a cost the runtime's one-window calls pay on every cycle otherwise)."""
-    if model.training:
-        model.eval()
-    return model
-
-
 def load_vred(path: str | Path) -> nn.Module:
     return load_model(path, "motion_vred")
 

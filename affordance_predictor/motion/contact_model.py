@@ -16,7 +16,6 @@ from torch import nn
 
 from ..affordance.frames import history_dim, history_features
 from ..data.history import HORIZON, STEP_S, cue_inputs
-from ..models import inference
 
 #: Checkpoint of the gated time-to-contact model (``ContactConfig.gate``) in a models folder.
 GATE_FILE = "motion_contact_gate.pt"
@@ -70,7 +69,9 @@ def _one(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float,
     """The model's outputs (``ContactTimeNet.outputs``) on one window of history links (20, L, 3)
     and one goal (world)."""
     x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
-    return inference(model).outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
+    if model.training:              # eval() walks every submodule: only where needed
+        model.eval()
+    return model.outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
 
 
 @torch.no_grad()

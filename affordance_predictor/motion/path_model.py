@@ -18,7 +18,6 @@ from torch import nn
 
 from ..affordance.frames import gaze_gate
 from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
-from ..models import inference
 from ..scene.model import Scene
 
 SURFACE_FEATURES = 8
@@ -97,4 +96,6 @@ def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_loca
     stream."""
     x = path_inputs(hist_local[None], vred_local[None], np.asarray(ref)[None], scene,
                     None if gaze is None else gaze[None], None if gaze_eyes is None else gaze_eyes[None])
-    return run_path(inference(model), x)[0].numpy().astype(float)
+    if model.training:              # eval() walks every submodule: only where needed
+        model.eval()
+    return run_path(model, x)[0].numpy().astype(float)

@@ -11,7 +11,6 @@ from torch import nn
 
 from ..affordance.frames import history_dim, history_features
 from ..data.history import FOOTPRINT_DIM, cue_inputs
-from ..models import inference
 from ..scene.model import Scene
 from .contact_model import goal_frame
 
@@ -48,6 +47,8 @@ def predict_stance(model: StanceNet, scene: Scene, links: np.ndarray, goal: np.n
     """Base x, y (world) at contact, from a (20, L, 3) window of history links and a world goal."""
     x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]),
                    scene)
-    out = inference(model)(x["hist"], x["goal"], x["yaw"], x["carrying"], x["footprint"])
+    if model.training:              # eval() walks every submodule: only where needed
+        model.eval()
+    out = model(x["hist"], x["goal"], x["yaw"], x["carrying"], x["footprint"])
     return out[0].numpy().astype(float)
 
