@@ -300,3 +300,32 @@ def test_surface_head_scores_each_windows_own_candidates():
             assert (both[k, len(room):] < -1e3).all()
     probs = torch.softmax(both, -1)
     assert torch.allclose(probs.sum(-1), torch.ones(3)) and (probs[~mask] < 1e-30).all()
+
+
+def test_surface_head_reads_the_task_context_and_serves_it_unknown():
+    from affordance_predictor.affordance.place_model import context_features
+
+    surfaces = torch.zeros(2, 3, 7)
+    surfaces[:, 0, 6] = 1.0                                   # candidate 0 is the table
+    f = context_features(torch.tensor([[0, 2], [-1, 1]]), surfaces, 2)
+    assert f.shape == (2, 3, 6)
+    # Window 0: picked up from the table, the last placement on candidate 2.
+    assert f[0, :, 0].tolist() == [1, 0, 0] and f[0, :, 1].tolist() == [1, 1, 1] and f[0, :, 2].tolist() == [1, 1, 1]
+    assert f[0, :, 3].tolist() == [0, 0, 1] and f[0, :, 4].tolist() == [1, 1, 1] and f[0, :, 5].tolist() == [0, 0, 0]
+    # Window 1: where it came from is not known (all zero), the last placement on a shelf.
+    assert f[1, :, :3].abs().sum() == 0 and f[1, :, 3].tolist() == [0, 1, 0] and f[1, :, 5].tolist() == [0, 0, 0]
+    assert torch.equal(context_features(None, surfaces[0], 2), torch.zeros(2, 3, 6))
+    torch.manual_seed(0)
+    scorer = SurfaceScorer(SurfaceConfig(context=True, dropout=0.0)).eval()
+    hist, otype, table = torch.randn(2, 10, 6, 3), torch.eye(4)[:2], torch.rand(3, 7)
+    context = torch.tensor([[0, 2], [1, 0]])
+    known = scorer(hist, otype, table, context=context)
+    unknown = scorer(hist, otype, table)
+    assert known.shape == unknown.shape == (2, 3) and not torch.allclose(known, unknown)
+    assert torch.equal(unknown, scorer(hist, otype, table, context=torch.full((2, 2), -1)))
+    # Training hides the context of a share of the windows (all of them at a share of 1).
+    scorer.train()
+    scorer.config.context_dropout = 1.0
+    assert torch.equal(scorer(hist, otype, table, context=context), unknown)
+    scorer.config.context_dropout = 0.0
+    assert torch.equal(scorer(hist, otype, table, context=context), known)

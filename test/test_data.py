@@ -239,3 +239,38 @@ def test_a_gaze_file_without_goggles_is_a_clear_error(written, tmp_path):
         del f["bodies"][next(n for n in f["bodies"] if n.startswith("goggles "))]
     with pytest.raises(DatasetError, match="no 'goggles <id>' body"):
         load_session(tmp_path, 1)
+
+
+def test_place_samples_carry_the_task_context_the_online_cycle_tracks(written):
+    """Each placement window says where its object came from and where the placement before
+    went; ``TaskContext`` fed the session's object poses tick by tick, as the place cycle is,
+    tells the same at every window of a carry (what the surface head trains on is what it
+    reads online)."""
+    from affordance_predictor.online.cycle import TaskContext
+
+    out, scene, session = written
+    view = SessionView.build(load_session(out, 1), scene)
+    places = place_samples(view)
+    events = [e for e in view.events() if e.kind == "place"]
+    dest = {e.frame: scene.surface_of(session.objects[e.obj][min(e.frame + 1, session.frames - 1)], z_tol=0.05)
+            for e in events}
+    for s in places:
+        event = next(e for e in events if e.frame == s["event_frame"])
+        source = scene.surface_of(session.objects[s["object"]][event.segment[0] - 1], z_tol=0.05)
+        assert s["came_from"] == source.index
+        before = [e for e in events if e.frame < event.frame]
+        assert s["last_placed"] == (dest[before[-1].frame].index if before else -1)
+    assert any(s["last_placed"] >= 0 for s in places) and any(s["last_placed"] == -1 for s in places)
+    # Online, at 20 Hz, with the place cycle's carried object: the context of every window that
+    # starts after the carry's grasp (-1 where the session had not shown it yet).
+    from affordance_predictor.data.history import STEP, WRIST
+    from affordance_predictor.online.estimators import carried_object
+
+    context, checked = TaskContext(scene), 0
+    for frame in range(0, session.frames, STEP):
+        poses = view.poses_at(frame)
+        context.update(frame / MOCAP_HZ, poses, carried_object(scene, poses, view.links[frame, WRIST]))
+        for s in (p for p in places if frame <= p["frame"] < frame + STEP):
+            assert context.of(s["object"]) == (s["came_from"], s["last_placed"]), (frame, s["object"])
+            checked += 1
+    assert checked == len(places)

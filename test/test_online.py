@@ -332,3 +332,39 @@ def test_the_affordance_cycles_of_a_sample_wait_for_its_prediction():
     assert board.wait_predicted(2.0, 0.0)
     board.clear()                                                                  # a new timeline
     assert not board.wait_predicted(2.0, 0.05)
+
+
+def test_task_context_follows_pick_ups_and_placements():
+    from affordance_predictor.online.cycle import TaskContext
+    from affordance_predictor.scene import load_scene
+
+    scene = load_scene()
+    table = next(s for s in scene.surfaces if s.kind == "table")
+    shelf = next(s for s in scene.surfaces if s.kind != "table")
+    on = lambda surface, u: np.array([*surface.to_world(np.array([[u, 0.0]]))[0][:2], surface.height, 0, 0, 0, 1])
+    up = np.array([0, 0, 0.3, 0, 0, 0, 0])
+    context, clock = TaskContext(scene), iter(np.arange(0.0, 100.0, 0.05))
+
+    def ticks(poses, carried=None, n=1):
+        for _ in range(n):
+            context.update(next(clock), poses, carried)
+
+    assert context.of("cup") == (-1, -1)
+    poses = {"cup": on(shelf, 0.0), "plate": on(table, 0.0)}
+    ticks(poses, n=10)
+    assert context.of("cup") == (-1, -1)                 # standing takes STILL_S = 0.5 s
+    ticks(poses)
+    assert context.of("cup") == (shelf.index, -1) and context.of("plate") == (table.index, -1)
+    # The cup is carried (in the air), held still for 0.3 s where it could stand on the table,
+    # and put down.
+    ticks({**poses, "cup": poses["cup"] + up}, "cup", 5)
+    ticks({**poses, "cup": on(table, -0.2)}, n=6)
+    assert context.of("cup") == (shelf.index, -1)
+    poses["cup"] = on(table, 0.3)
+    ticks(poses, n=11)
+    assert context.of("cup") == (table.index, table.index)
+    # Tracking noise is no placement; time going back forgets everything.
+    ticks({**poses, "plate": poses["plate"] + [0.008, 0, 0, 0, 0, 0, 0]}, n=11)
+    assert context.last_placed == table.index and context.of("plate") == (table.index, table.index)
+    context.update(0.0, poses, "cup")
+    assert context.of("cup") == (-1, -1) and context.of("plate") == (-1, -1)

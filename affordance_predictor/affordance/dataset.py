@@ -20,7 +20,7 @@ from ..data.history import HISTORY_LINKS, MAX_OTHERS, free_share, others_table, 
 from ..data.windows import PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
 
-CACHE_VERSION = 7
+CACHE_VERSION = 8
 GRASP_TIMES_S = (0.5, 0.75, 1.0, 1.25, 1.5)
 
 
@@ -51,7 +51,7 @@ def _place_arrays(view: SessionView) -> dict[str, list]:
     scene = view.scene
     out: dict[str, list] = {k: [] for k in ("hist", "otype", "surface", "target", "plane", "others", "radius",
                                             "free", "free_all", "tte", "person", "event", "object", "gaze",
-                                            "gaze_eyes", "gaze_on")}
+                                            "gaze_eyes", "gaze_on", "came_from", "last_placed")}
     names = [o.body_name for o in scene.objects]
     for s in place_samples(view):
         # The model's inputs, built as the online cycle builds them (``data.history.place_row``).
@@ -67,7 +67,7 @@ def _place_arrays(view: SessionView) -> dict[str, list]:
         out["person"].append(s["person"])
         out["event"].append(s["event_frame"])
         out["object"].append(names.index(s["object"]))
-        for k in ("gaze", "gaze_eyes", "gaze_on"):
+        for k in ("gaze", "gaze_eyes", "gaze_on", "came_from", "last_placed"):
             out[k].append(s[k])
     return out
 
@@ -124,7 +124,8 @@ def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = Tr
         for k, v in part.items():
             merged.setdefault(k, []).extend(v)
     arrays = {k: np.asarray(v, dtype=np.float32 if k not in ("otype", "surface", "person", "event", "object",
-                                                              "target_object", "object_surface") else np.int64)
+                                                              "target_object", "object_surface", "came_from",
+                                                              "last_placed") else np.int64)
               for k, v in merged.items()}
     cache.parent.mkdir(exist_ok=True)
     np.savez(cache, **arrays)

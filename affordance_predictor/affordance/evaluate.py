@@ -150,9 +150,10 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
         surfaces = torch.from_numpy(surface_table(scene))
         test = sets["test"]
         with torch.no_grad():
-            prob = torch.softmax(scorer(test["hist"], test["otype"], surfaces, free=test["free_all"]), -1)
+            prob = torch.softmax(scorer(test["hist"], test["otype"], surfaces, free=test["free_all"],
+                                        context=test["context"]), -1)
             with_gaze = _gaze_probs(models / SURFACE_GAZE_FILE, test, prob, test["hist"], test["otype"], surfaces,
-                                    free=test["free_all"])
+                                    free=test["free_all"], context=test["context"])
         pred = prob.argmax(-1)
         correct = pred == test["surface_idx"]
         # The levels of one shelf share a footprint: the piece of furniture may be right when the level is not.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -36,7 +37,8 @@ def variant_config(name: str, n_types: int) -> PlaceConfig:
 def place_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
     """The model inputs (``data.history.place_inputs``, as online) plus the targets."""
     return {**place_inputs(arrays.data, scene), "target": torch.from_numpy(arrays["target"]),
-            "tte": torch.from_numpy(arrays["tte"]), "free_all": torch.from_numpy(arrays["free_all"])}
+            "tte": torch.from_numpy(arrays["tte"]), "free_all": torch.from_numpy(arrays["free_all"]),
+            "context": torch.from_numpy(np.stack([arrays["came_from"], arrays["last_placed"]], 1).astype(np.int64))}
 
 
 def valid(uv: torch.Tensor, batch: dict, margin: float = VALID_MARGIN_M) -> torch.Tensor:
@@ -117,7 +119,8 @@ def pad_candidates(parts: list[dict]) -> list[dict]:
 def surface_loss(model: SurfaceScorer, batch: dict):
     """Cross-entropy of the true surface among each window's own candidates (``candidate_surfaces``)."""
     logits = model(batch["hist"], batch["otype"], batch["surfaces"], batch.get("gaze"), batch.get("gaze_on"),
-                   batch.get("gaze_eyes"), mask=batch["surface_mask"], free=batch.get("surface_free"))
+                   batch.get("gaze_eyes"), mask=batch["surface_mask"], free=batch.get("surface_free"),
+                   context=batch.get("context"))
     loss = F.cross_entropy(logits, batch["surface_idx"])
     return loss, {"ce": float(loss.detach())}
 

@@ -207,6 +207,11 @@ class SurfaceConfig:
     gaze_steps: int = 20
     #: Read the room left on each candidate for the carried object (``data.history.free_share``).
     free: bool = False
+    #: Read where the carried object was picked up and where the last object was put down
+    #: (``context_features``); either may be unknown (-1), as at the start of a stream.
+    context: bool = False
+    #: Share of training windows for which each of the two is hidden (so unknown is served too).
+    context_dropout: float = 0.15
 
 
 #: The logit of a padded candidate: far below any real one, finite so that losses stay finite.
@@ -231,26 +236,51 @@ def surface_cues(local: torch.Tensor, surface: torch.Tensor) -> torch.Tensor:
     return torch.cat([head_dir, to_surface / dist, dist, last[:, WRIST, 2:3], last[:, CARRIED, 2:3]], -1)
 
 
+N_CONTEXT = 6
+
+
+def context_features(context: torch.Tensor | None, surfaces: torch.Tensor, b: int) -> torch.Tensor:
+    """Per-candidate cues of the task so far -> (B, S, 6): for the surface the carried object
+    was picked up from and for the surface of the last placement (``context`` (B, 2) surface
+    indices into each window's candidates, -1 or None: not known), whether the candidate is
+    that surface, whether it is known, and whether it is a table. Setting a table moves things
+    from storage to the table and clearing it back, so the two say a lot about the destination
+    before the walk shows it."""
+    surfaces = surfaces.expand(b, *surfaces.shape[-2:])
+    s = surfaces.shape[1]
+    if context is None:
+        context = torch.full((b, 2), -1, dtype=torch.int64)
+    idx = context.clamp_min(0)
+    known = (context >= 0).float()                                                   # (B, 2)
+    is_table = surfaces[..., 6].gather(1, idx) * known                               # (B, 2)
+    hit = (torch.arange(s)[None, :, None] == context[:, None, :]).float()            # (B, S, 2)
+    return torch.stack([hit[..., 0], known[:, None, 0].expand(b, s), is_table[:, None, 0].expand(b, s),
+                        hit[..., 1], known[:, None, 1].expand(b, s), is_table[:, None, 1].expand(b, s)], -1)
+
+
 class SurfaceScorer(nn.Module):
     """A logit per candidate surface from the history seen in that surface's frame."""
 
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        extra = (gaze_dim(config.gaze_steps) if config.gaze else 0) + (1 if config.free else 0)
+        extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0) + (1 if config.free else 0)
+                 + (N_CONTEXT if config.context else 0))
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
                          config.hidden, config.hidden, 1], config.dropout)
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
                 gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None,
-                free: torch.Tensor | None = None) -> torch.Tensor:
+                free: torch.Tensor | None = None, context: torch.Tensor | None = None) -> torch.Tensor:
         """hist_world (B, T, P, 3), otype (B, n), the candidates: one room's surfaces (S, 7) or
         each window's own (B, S, 7) with ``mask`` (B, S) true where a candidate is real (rooms
         differ in their number of surfaces; padded ones get a logit of ``MASKED_LOGIT``), and
         with ``config.gaze`` the gaze (B, G, 3), its presence (B,) and the eyes at the same times
         (B, G, 3) (None: no gaze); with ``config.free`` the share of each candidate where the
-        carried object fits, (B, S) or (S,) (``data.history.free_share``) -> logits (B, S)."""
+        carried object fits, (B, S) or (S,) (``data.history.free_share``); with ``config.context``
+        the surface the carried object came from and that of the last placement, (B, 2) indices
+        (-1 or None: not known; ``context_features``) -> logits (B, S)."""
         b, s = hist_world.shape[0], surfaces.shape[-2]
         hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
         surf = surfaces.expand(b, s, 7).reshape(b * s, 7)
@@ -265,5 +295,10 @@ class SurfaceScorer(nn.Module):
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
             parts.append(free.expand(b, s).reshape(b * s, 1))
+        if self.config.context:
+            if context is not None and self.training and self.config.context_dropout > 0:
+                hide = torch.rand(context.shape) < self.config.context_dropout
+                context = context.masked_fill(hide, -1)
+            parts.append(context_features(context, surfaces, b).reshape(b * s, N_CONTEXT))
         logits = self.net(torch.cat(parts, 1)).view(b, s)
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)

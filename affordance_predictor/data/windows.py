@@ -87,13 +87,17 @@ def place_samples(view: SessionView, times_s=PLACE_TRAIN_TIMES_S) -> list[dict]:
     """One sample per placement and time before it, while the object is being carried."""
     scene, session = view.scene, view.session
     samples = []
+    last_placed = -1        # the surface of the placement before (any object), -1: none yet
     for event in view.events():
         if event.kind != "place" or event.obj not in session.objects:
             continue
         final = session.objects[event.obj][min(event.frame + 1, session.frames - 1)]
         surface = scene.surface_of(final, z_tol=0.05)
+        before, last_placed = last_placed, (-1 if surface is None else surface.index)
         if surface is None:
             continue
+        # Where the object stood before this carry (``place_context``).
+        source = scene.surface_of(session.objects[event.obj][max(event.segment[0] - 1, 0)], z_tol=0.05)
         spec = scene.object(event.obj)
         uv = surface.to_surface(final[:2])
         for t in times_s:
@@ -104,6 +108,7 @@ def place_samples(view: SessionView, times_s=PLACE_TRAIN_TIMES_S) -> list[dict]:
             samples.append({
                 "person": session.person, "event_frame": event.frame, "frame": end, "tte_s": float(t),
                 "object": event.obj, "object_type": spec.type, "surface": surface.index,
+                "came_from": -1 if source is None else source.index, "last_placed": before,
                 "target_uv": uv.astype(np.float32),
                 "skeleton": view.links[frames].astype(np.float32),                      # (20, L, 3)
                 "carried": session.objects[event.obj][frames, :3].astype(np.float32),   # (20, 3)

@@ -66,8 +66,59 @@ class AffordanceOutput:
     goal: Goal | None = None
 
 
+class TaskContext:
+    """What the object tracks tell of the task so far: the surface each object last stood on
+    and the surface of the last placement (any object). ``update`` reads one tick's poses (the
+    carried object left out). An object stands on a surface when it is on it and has stayed
+    within ``STILL_M`` of one spot for ``STILL_S`` (one held still at the height of a shelf
+    level while the person turns away is not put down there); one found standing more than
+    ``MOVED_M`` from where it last stood was put down. Time going back (a looped bag) forgets
+    everything."""
+
+    STILL_M = 0.01
+    STILL_S = 0.5
+    MOVED_M = 0.05
+    Z_TOL_M = 0.05
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.reset()
+
+    def reset(self) -> None:
+        self.rest: dict[str, tuple[np.ndarray, int]] = {}
+        self.anchor: dict[str, tuple[np.ndarray, float]] = {}     # where and since when still
+        self.last_placed = -1
+        self.stamp = -np.inf
+
+    def update(self, stamp: float, poses: dict[str, np.ndarray], carried: str | None) -> None:
+        if stamp < self.stamp:
+            self.reset()
+        self.stamp = stamp
+        for name, pose in poses.items():
+            p = np.array(pose[:3], dtype=np.float64)
+            anchor = self.anchor.get(name)
+            if name == carried or anchor is None or np.linalg.norm(p - anchor[0]) >= self.STILL_M:
+                self.anchor[name] = (p, stamp)
+                continue
+            if stamp - anchor[1] < self.STILL_S - 1e-9:
+                continue
+            surface = self.scene.surface_of(p, z_tol=self.Z_TOL_M)
+            if surface is None:
+                continue
+            rest = self.rest.get(name)
+            if rest is not None and np.linalg.norm(rest[0] - p) > self.MOVED_M:
+                self.last_placed = surface.index
+            self.rest[name] = (p, surface.index)
+
+    def of(self, obj: str) -> tuple[int, int]:
+        """(surface ``obj`` was picked up from, surface of the last placement); -1: not known."""
+        came = self.rest.get(obj)
+        return (-1 if came is None else came[1]), self.last_placed
+
+
 class PlaceCycle:
-    """While an object is carried: where it will be put down (``PlaceEstimator``)."""
+    """While an object is carried: where it will be put down (``PlaceEstimator``), from the
+    window and the task so far (``TaskContext``)."""
 
     kind = PLACE
 
@@ -75,18 +126,23 @@ class PlaceCycle:
         self.scene = scene
         self.estimator = (PlaceEstimator(scene, models, model_name, point) if model_name
                           else PlaceEstimator(scene, models, point=point))
+        self.context = TaskContext(scene)
 
     def run(self, window: Window) -> AffordanceOutput:
         obj = carried_object(self.scene, window.poses, window.links[-1, WRIST])
+        self.context.update(window.stamp, window.poses, obj)
         if obj is None:
             return AffordanceOutput(0, "hand empty: no placement to predict")
         track = window.track(obj)
         if track is None:
             return AffordanceOutput(1, f"no pose history for {obj}", obj)
-        est = self.estimator.estimate(window.links, track, window.poses, obj, window.gaze, window.gaze_eyes)
+        came, last = self.context.of(obj)
+        est = self.estimator.estimate(window.links, track, window.poses, obj, window.gaze, window.gaze_eyes,
+                                      (came, last))
         surface = self.scene.surfaces[est.surface]
-        return AffordanceOutput(0, f"carrying {obj}: most likely {surface.name} "
-                                   f"(p={est.surface_probs[est.surface]:.2f})", obj, est,
+        name = lambda i: "?" if i < 0 else self.scene.surfaces[i].name
+        return AffordanceOutput(0, f"carrying {obj} (from {name(came)}, last put down on {name(last)}): most likely "
+                                   f"{surface.name} (p={est.surface_probs[est.surface]:.2f})", obj, est,
                                 Goal(PLACE, est.goal, window.stamp))
 
 

@@ -219,12 +219,15 @@ class PlaceEstimator:
 
     @torch.no_grad()
     def estimate(self, links: np.ndarray, carried_track: np.ndarray, poses: dict[str, np.ndarray], obj: str,
-                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> PlaceEstimate:
+                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None,
+                 context: tuple[int, int] = (-1, -1)) -> PlaceEstimate:
         """The estimate; ``gaze`` and ``gaze_eyes`` (40, 3), the window's eye gaze, when there is
-        a gaze stream."""
+        a gaze stream; ``context``: the surface the object was picked up from and that of the
+        last placement (indices, -1: not known; ``online.cycle.TaskContext``)."""
         x = self.inputs(links, carried_track, poses, obj)                          # one row per surface
         logits_s = _head_logits(self.scorer, self.gaze_scorer, gaze, gaze_eyes, x["hist"][:1], x["otype"][:1],
-                                x["surface"], free=x["free"][None])
+                                x["surface"], free=x["free"][None],
+                                context=torch.tensor([context], dtype=torch.int64))
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
         logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
