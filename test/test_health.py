@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from affordance_predictor.online.health import ERROR, OK, WARN, Health, parse_series
 
 
@@ -64,3 +66,21 @@ def test_a_note_is_said_once_and_is_not_a_cycle():
     level, message, values = _report(h)
     assert level == WARN and "waiting for 1 s" in message and values["cycles in the last period"] == 0
     assert _report(h)[0] == OK
+
+
+def test_freed_heap_goes_back_at_most_once_a_period(monkeypatch):
+    from affordance_predictor.online import health
+
+    monkeypatch.delenv("AP_NO_HEAP_TRIM", raising=False)
+    monkeypatch.setitem(health._heap, "last", -np.inf)
+    calls = []
+    monkeypatch.setitem(health._heap, "libc", lambda pad: calls.append(pad) or 1)
+    assert health.release_free_heap(100.0) and calls == [0]
+    assert not health.release_free_heap(105.0) and calls == [0]       # within the period: not again
+    assert health.release_free_heap(100.0 + health.HEAP_TRIM_PERIOD_S) and calls == [0, 0]
+    monkeypatch.setenv("AP_NO_HEAP_TRIM", "1")
+    assert not health.release_free_heap(1000.0) and calls == [0, 0]
+    # Without the C library's malloc_trim (not glibc) it does nothing, and says so.
+    monkeypatch.delenv("AP_NO_HEAP_TRIM")
+    monkeypatch.setitem(health._heap, "libc", False)
+    assert not health.release_free_heap(2000.0)

@@ -86,7 +86,8 @@ class TaskContext:
 
     def reset(self) -> None:
         self.rest: dict[str, tuple[np.ndarray, int]] = {}
-        self.anchor: dict[str, tuple[np.ndarray, float]] = {}     # where and since when still
+        #: Per object: where and since when it is still, and whether that spell was looked up.
+        self.anchor: dict[str, list] = {}
         self.last_placed = -1
         self.stamp = -np.inf
 
@@ -97,11 +98,12 @@ class TaskContext:
         for name, pose in poses.items():
             p = np.array(pose[:3], dtype=np.float64)
             anchor = self.anchor.get(name)
-            if name == carried or anchor is None or np.linalg.norm(p - anchor[0]) >= self.STILL_M:
-                self.anchor[name] = (p, stamp)
+            if name == carried or anchor is None or float(np.sum((p - anchor[0]) ** 2)) >= self.STILL_M ** 2:
+                self.anchor[name] = [p, stamp, False]
                 continue
-            if stamp - anchor[1] < self.STILL_S - 1e-9:
-                continue
+            if anchor[2] or stamp - anchor[1] < self.STILL_S - 1e-9:
+                continue                      # looked up already in this spell, or not still long enough
+            anchor[2] = True
             surface = self.scene.surface_of(p, z_tol=self.Z_TOL_M)
             if surface is None:
                 continue

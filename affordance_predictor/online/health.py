@@ -17,7 +17,10 @@ on, the per-cycle series of the period (for benchmarks), and the latest cycle's 
 
 from __future__ import annotations
 
+import ctypes
+import os
 import re
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -130,3 +133,32 @@ class Health:
 def parse_series(text: str) -> list[float]:
     """A series value ("1.0 2.5 ...") back into numbers (benchmarks, tests)."""
     return [float(v) for v in text.split()] if text else []
+
+
+#: How often a process gives freed heap pages back to the system (s; ``release_free_heap``).
+HEAP_TRIM_PERIOD_S = 10.0
+_heap = {"last": -np.inf, "libc": None}
+_heap_lock = threading.Lock()
+
+
+def release_free_heap(now_s: float, period_s: float = HEAP_TRIM_PERIOD_S) -> bool:
+    """Hand the pages of freed heap memory back to the system (glibc's ``malloc_trim``), at
+    most once per ``period_s`` for the whole process, whichever node asks; whether it ran. A
+    cycle frees as much as it allocates, but the arenas of the many threads of an executor keep
+    the holes between live blocks resident, so without this a node's resident memory creeps up
+    by a few MB in its first minute. Where there is no glibc it does nothing."""
+    if os.environ.get("AP_NO_HEAP_TRIM"):
+        return False
+    with _heap_lock:
+        if now_s - _heap["last"] < period_s:
+            return False
+        _heap["last"] = now_s
+        if _heap["libc"] is None:
+            try:
+                _heap["libc"] = ctypes.CDLL(None).malloc_trim      # the process's own C library
+            except (OSError, AttributeError):
+                _heap["libc"] = False
+        if not _heap["libc"]:
+            return False
+        _heap["libc"](0)
+        return True

@@ -26,7 +26,7 @@ from ..data.history import RATE_HZ
 from ..motion.goal import GoalConfig
 from ..online.cycle import TORCH_THREADS
 from ..online.estimators import POINT_ESTIMATES
-from ..online.health import Health
+from ..online.health import Health, release_free_heap
 from ..online.inputs import InputError, TimedBuffer
 from ..online.window import MocapBuffers, Window, apply_scale, stamp_seconds
 from ..resources import weights_dir
@@ -268,6 +268,7 @@ class MocapNode(Node):
         arr.status = [status]
         self.diag_pub.publish(arr)
         self.after_health(values)
+        release_free_heap(time.monotonic())
 
     def after_health(self, values: dict) -> None:
         """Called after each status (nodes extend this, e.g. to clear stale markers)."""
