@@ -71,16 +71,19 @@ def test_a_note_is_said_once_and_is_not_a_cycle():
 def test_freed_heap_goes_back_at_most_once_a_period(monkeypatch):
     from affordance_predictor.online import health
 
-    monkeypatch.delenv("AP_NO_HEAP_TRIM", raising=False)
+    monkeypatch.delenv("AFFORDANCE_HEAP_TRIM_S", raising=False)
     monkeypatch.setitem(health._heap, "last", -np.inf)
     calls = []
     monkeypatch.setitem(health._heap, "libc", lambda pad: calls.append(pad) or 1)
     assert health.release_free_heap(100.0) and calls == [0]
     assert not health.release_free_heap(105.0) and calls == [0]       # within the period: not again
     assert health.release_free_heap(100.0 + health.HEAP_TRIM_PERIOD_S) and calls == [0, 0]
-    monkeypatch.setenv("AP_NO_HEAP_TRIM", "1")
+    monkeypatch.setenv("AFFORDANCE_HEAP_TRIM_S", "0")                  # off
     assert not health.release_free_heap(1000.0) and calls == [0, 0]
+    monkeypatch.setenv("AFFORDANCE_HEAP_TRIM_S", "60")
+    assert health.release_free_heap(1050.0) and not health.release_free_heap(1109.0)
+    assert health.release_free_heap(1110.0) and calls == [0, 0, 0, 0]
     # Without the C library's malloc_trim (not glibc) it does nothing, and says so.
-    monkeypatch.delenv("AP_NO_HEAP_TRIM")
+    monkeypatch.delenv("AFFORDANCE_HEAP_TRIM_S")
     monkeypatch.setitem(health._heap, "libc", False)
     assert not health.release_free_heap(2000.0)

@@ -135,19 +135,25 @@ def parse_series(text: str) -> list[float]:
     return [float(v) for v in text.split()] if text else []
 
 
-#: How often a process gives freed heap pages back to the system (s; ``release_free_heap``).
+#: How often a process gives freed heap pages back to the system (s; ``release_free_heap``);
+#: the environment variable ``AFFORDANCE_HEAP_TRIM_S`` sets another period, 0 turns it off.
 HEAP_TRIM_PERIOD_S = 10.0
 _heap = {"last": -np.inf, "libc": None}
 _heap_lock = threading.Lock()
 
 
-def release_free_heap(now_s: float, period_s: float = HEAP_TRIM_PERIOD_S) -> bool:
+def release_free_heap(now_s: float, period_s: float | None = None) -> bool:
     """Hand the pages of freed heap memory back to the system (glibc's ``malloc_trim``), at
     most once per ``period_s`` for the whole process, whichever node asks; whether it ran. A
     cycle frees as much as it allocates, but the arenas of the many threads of an executor keep
     the holes between live blocks resident, so without this a node's resident memory creeps up
     by a few MB in its first minute. Where there is no glibc it does nothing."""
-    if os.environ.get("AP_NO_HEAP_TRIM"):
+    if period_s is None:
+        try:
+            period_s = float(os.environ.get("AFFORDANCE_HEAP_TRIM_S", HEAP_TRIM_PERIOD_S))
+        except ValueError:
+            period_s = HEAP_TRIM_PERIOD_S
+    if not period_s > 0:
         return False
     with _heap_lock:
         if now_s - _heap["last"] < period_s:
