@@ -137,7 +137,7 @@ def test_fast_path_wrist_gradient_matches_finite_differences(shipped, history):
     start = opt._start(history)
     delta = torch.zeros(3, 30, 66, requires_grad=True)
     future = opt.rollout(start, delta)
-    _, jac = opt._wrist_and_jacobian(future[0, -1])
+    jac = torch.from_numpy(opt._residual_jacobian(future[0, -1].detach().double().numpy(), False)).float()
     (grad,) = torch.autograd.grad((future[:, -1] * jac).sum(), delta)
     g = grad.reshape(3, -1)
     rng = np.random.default_rng(0)
@@ -145,8 +145,10 @@ def test_fast_path_wrist_gradient_matches_finite_differences(shipped, history):
         e = torch.zeros(30 * 66)
         e[idx] = 1e-3
         with torch.no_grad():
-            wp = opt._wrist_and_jacobian(opt.rollout(start, e.view(1, 30, 66))[0, -1])[0]
-            wm = opt._wrist_and_jacobian(opt.rollout(start, -e.view(1, 30, 66))[0, -1])[0]
+            wp = torch.from_numpy(opt._residuals(opt.rollout(start, e.view(1, 30, 66))[:, -1].double().numpy(),
+                                                 False)[0]).float()
+            wm = torch.from_numpy(opt._residuals(opt.rollout(start, -e.view(1, 30, 66))[:, -1].double().numpy(),
+                                                 False)[0]).float()
         fd = (wp - wm) / 2e-3
         assert torch.allclose(g[:, idx], fd, rtol=0.05, atol=2e-3), (idx, g[:, idx], fd)
 
@@ -250,13 +252,13 @@ def test_tolerance_stops_once_little_is_left_to_gain(shipped, history, reach):
 def test_align_jacobian_reads_columns_at_equal_lags():
     from affordance_predictor.motion.goal import align_jacobian
 
-    g = torch.arange(30.0)[None, :, None].expand(3, 30, 66).reshape(3, -1)     # column t holds t
+    g = np.broadcast_to(np.arange(30.0)[None, :, None], (3, 30, 66)).reshape(3, -1)     # column t holds t
     later = align_jacobian(g, 29, 25, 30).reshape(3, 30, 66)
-    assert torch.equal(later[0, :26, 0], torch.arange(4.0, 30.0))           # same lag: t + 4
-    assert torch.equal(later[:, 26:], torch.zeros(3, 4, 66))               # after the goal step
+    assert np.array_equal(later[0, :26, 0], np.arange(4.0, 30.0))          # same lag: t + 4
+    assert np.array_equal(later[:, 26:], np.zeros((3, 4, 66)))            # after the goal step
     earlier = align_jacobian(g, 10, 20, 30).reshape(3, 30, 66)
     assert float(earlier[0, 20, 0]) == 10.0 and float(earlier[0, 0, 0]) == 0.0    # longer lags: the earliest
-    assert torch.equal(earlier[:, 21:], torch.zeros(3, 9, 66))
+    assert np.array_equal(earlier[:, 21:], np.zeros((3, 9, 66)))
 
 
 def test_a_fitting_previous_linearisation_saves_the_adjoint_pass(reach, history):

@@ -96,7 +96,7 @@ def place_samples(view: SessionView, times_s=PLACE_TRAIN_TIMES_S) -> list[dict]:
         before, last_placed = last_placed, (-1 if surface is None else surface.index)
         if surface is None:
             continue
-        # Where the object stood before this carry (``place_context``).
+        # Where the object stood before this carry (online: ``online.cycle.TaskContext``).
         source = scene.surface_of(session.objects[event.obj][max(event.segment[0] - 1, 0)], z_tol=0.05)
         spec = scene.object(event.obj)
         uv = surface.to_surface(final[:2])

@@ -313,26 +313,6 @@ class GoalOptimizer:
                           time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ fast path
-    def _wrist_and_jacobian(self, state: torch.Tensor, stance: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
-        """Pinocchio FK and translational Jacobian of the right wrist at one state (66,): (3,),
-        (3, 66); with ``stance`` also the scaled base x, y and their (constant) rows: (5,), (5, 66)."""
-        w = self._wrists(state[None], stance)[0]
-        jac = torch.from_numpy(self.body.jacobians(state.detach().double().numpy()[None], "rWrist")[0]).float()
-        if not stance:
-            return w, jac
-        rows = torch.zeros(2, jac.shape[1])
-        rows[0, 0] = rows[1, 1] = self._stance_scale           # baseTransX, baseTransY
-        return w, torch.cat([jac, rows])
-
-    def _wrists(self, states: torch.Tensor, stance: bool = False) -> torch.Tensor:
-        """Pinocchio FK of the right wrist at B states (B, 66): (B, 3), with ``stance`` also the
-        scaled base x, y: (B, 5)."""
-        w = torch.from_numpy(self.body.positions(states.detach().double().numpy(), ["rWrist"])[:, 0]).float()
-        if not stance:
-            return w
-        return torch.cat([w, self._stance_scale * states[:, :2].float()], -1)
-
-    # ------------------------------------------------------------------ fast path
     # The fast path keeps its small linear algebra (controls, G, residuals: a few thousand
     # numbers) in float64 numpy arrays: at this size a numpy call costs a third of a torch one,
     # and the solve makes a few hundred of them. Only the network's passes take torch tensors.
@@ -416,7 +396,8 @@ class GoalOptimizer:
         g, chords, fresh, trusted, stale = None, 0, False, False, False
         reused = False
         if jacobian0 is not None and pick == 0 and delta0 is not None and jacobian0[1].shape[0] == m:
-            g = _align(np.asarray(jacobian0[1].detach().numpy(), dtype=np.float64), jacobian0[0], index, self.horizon)
+            g = align_jacobian(np.asarray(jacobian0[1].detach().numpy(), dtype=np.float64), jacobian0[0], index,
+                                   self.horizon)
             reused = True
         last_g = g
         while True:
@@ -519,19 +500,14 @@ class GoalOptimizer:
                           time.perf_counter() - t0, cut, None if last_g is None else torch.from_numpy(last_g), index)
 
 
-def _align(g: np.ndarray, index_from: int, index_to: int, horizon: int) -> np.ndarray:
-    """``align_jacobian`` of a numpy G (m, T*66)."""
+def align_jacobian(g: np.ndarray, index_from: int, index_to: int, horizon: int) -> np.ndarray:
+    """G (m, T*66) of a goal at step index ``index_from`` read for one at ``index_to``: the
+    column of a control ``l`` steps before the goal step is the earlier one's at the same lag
+    ``l`` (the earliest control's where the earlier goal had no control that far back), and
+    controls after the goal step get zeros."""
     m = g.shape[0]
     g = g.reshape(m, horizon, -1)
     t = np.clip(np.arange(horizon) + (index_from - index_to), 0, horizon - 1)
     out = g[:, t]                                   # a copy (fancy indexing)
     out[:, index_to + 1:] = 0.0
     return out.reshape(m, -1)
-
-
-def align_jacobian(g: torch.Tensor, index_from: int, index_to: int, horizon: int) -> torch.Tensor:
-    """G (m, T*66) of a goal at step index ``index_from`` read for one at ``index_to``: the
-    column of a control ``l`` steps before the goal step is the earlier one's at the same lag
-    ``l`` (the earliest control's where the earlier goal had no control that far back), and
-    controls after the goal step get zeros."""
-    return torch.from_numpy(_align(g.detach().numpy(), index_from, index_to, horizon))
