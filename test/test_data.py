@@ -269,7 +269,8 @@ def test_place_samples_carry_the_task_context_the_online_cycle_tracks(written):
     context, checked = TaskContext(scene), 0
     for frame in range(0, session.frames, STEP):
         poses = view.poses_at(frame)
-        context.update(frame / MOCAP_HZ, poses, carried_object(scene, poses, view.links[frame, WRIST]))
+        track = lambda name: session.objects[name][max(frame - 19 * STEP, 0):frame + 1:STEP]
+        context.update(frame / MOCAP_HZ, poses, carried_object(scene, poses, view.links[frame, WRIST], track))
         for s in (p for p in places if frame <= p["frame"] < frame + STEP):
             assert context.of(s["object"]) == (s["came_from"], s["last_placed"]), (frame, s["object"])
             checked += 1

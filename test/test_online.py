@@ -94,6 +94,24 @@ def test_carried_object(scene):
     lifted["cup 1"] = cup
     assert carried_object(scene, lifted, cup[:3] + np.array([0.08, 0.0, 0.05])) == "cup 1"
     assert carried_object(scene, lifted, cup[:3] + np.array([1.0, 0.0, 0.0])) is None
+    # Lifted and slid onto the table at its height (a track of the last second at 20 Hz), the
+    # cup is in the hand while it moves; standing still, just put down, or only starting to
+    # slide off the table, it is not, whatever the hand does.
+    on_table, wrist = poses["cup 1"], poses["cup 1"][:3] + np.array([0.08, 0.0, 0.05])
+    slide = np.repeat(on_table[None], 20, 0)
+    slide[:, 0] += np.linspace(-0.20, 0.0, 20)
+    slide[:8, 2] += 0.1
+    stopped, sliding_off = slide.copy(), slide.copy()
+    stopped[-2:] = on_table
+    sliding_off[:, 2] = on_table[2]
+    track = lambda positions: (lambda name: positions if name == "cup 1" else None)
+    assert carried_object(scene, poses, wrist, track(slide)) == "cup 1"
+    assert carried_object(scene, poses, wrist, track(stopped)) is None
+    assert carried_object(scene, poses, wrist, track(sliding_off)) is None
+    assert carried_object(scene, poses, wrist) is None
+    jitter = np.repeat(on_table[None], 20, 0)
+    jitter[:, :3] += np.random.default_rng(0).normal(0.0, 0.0008, (20, 3))
+    assert carried_object(scene, poses, wrist, lambda name: jitter) is None
 
 
 def _free_points(scene, surface, spec, poses, nu: int, nv: int) -> np.ndarray:

@@ -131,7 +131,7 @@ class PlaceCycle:
         self.context = TaskContext(scene)
 
     def run(self, window: Window) -> AffordanceOutput:
-        obj = carried_object(self.scene, window.poses, window.links[-1, WRIST])
+        obj = carried_object(self.scene, window.poses, window.links[-1, WRIST], window.track)
         self.context.update(window.stamp, window.poses, obj)
         if obj is None:
             return AffordanceOutput(0, "hand empty: no placement to predict")
@@ -160,7 +160,7 @@ class GraspCycle:
     def run(self, window: Window) -> AffordanceOutput:
         if not window.poses:
             return AffordanceOutput(1, "no object poses yet")
-        held = carried_object(self.scene, window.poses, window.links[-1, WRIST])
+        held = carried_object(self.scene, window.poses, window.links[-1, WRIST], window.track)
         if held is not None:
             return AffordanceOutput(0, "hand busy: no grasp to predict", held)
         est = self.estimator.estimate(window.links, window.poses, window.gaze, window.gaze_eyes)

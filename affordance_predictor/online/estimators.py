@@ -7,6 +7,7 @@ the builders of ``data.history``, the ones training uses.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,6 +24,14 @@ from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres, valid_mask
 
 CARRY_RADIUS_M = 0.35
+#: How far above a surface an object counts as standing on it, for the carried object.
+CARRY_Z_TOL_M = 0.03
+#: A track moves when it moved more than ``MOVING_M`` over its last ``MOVING_STEPS`` steps (20 Hz)
+#: and more than ``STOPPING_M`` over the last one (the generated object tracks jitter by 0.8 mm,
+#: sigma; an object put down is still at the next tick; 5 mm is the evaluation's rest, too).
+MOVING_M = 0.01
+MOVING_STEPS = 5
+STOPPING_M = 0.005
 #: A standing object that moved less than this, and turned less than ``TURNED_RAD``, since the
 #: placeability rows were made leaves them as they are (the generated object tracks jitter by
 #: 0.8 mm, sigma).
@@ -134,8 +143,14 @@ def nearest_spot(scene: Scene, obj: str, xy: np.ndarray, poses: dict[str, np.nda
     return best, uv
 
 
-def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray) -> str | None:
-    """The object held in the right hand: off every surface and close to the wrist."""
+def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray,
+                   track: Callable[[str], np.ndarray | None] | None = None) -> str | None:
+    """The object held in the right hand: close to the wrist, and off every surface; or, where
+    ``track`` gives an object's recent poses ((N, >=3) at 20 Hz, oldest first; ``Window.track``),
+    at a surface's height but moving (``_moving``) after it was off every surface within the
+    track: slid onto a shelf level, a carried object stays within a board's height for up to a
+    second before it stands. A standing object the hand reaches past, has just let go of, or
+    starts to slide off its level is not held (yet): it has not left the surface."""
     near = []
     for name, pose in poses.items():
         d = float(np.linalg.norm(pose[:3] - wrist))
@@ -144,9 +159,23 @@ def carried_object(scene: Scene, poses: dict[str, np.ndarray], wrist: np.ndarray
     # The nearest first (equal distances in the poses' order): only objects near the hand are
     # looked up on the surfaces.
     for _, name in sorted(near, key=lambda e: e[0]):
-        if scene.surface_of(poses[name], z_tol=0.03) is None:
+        if scene.surface_of(poses[name], z_tol=CARRY_Z_TOL_M) is None:
+            return name
+        positions = None if track is None else track(name)
+        if _moving(positions) and any(scene.surface_of(p, z_tol=CARRY_Z_TOL_M) is None for p in positions[::2]):
             return name
     return None
+
+
+def _moving(positions: np.ndarray | None) -> bool:
+    """Whether a track is moving: more than ``MOVING_M`` from its newest point over its last
+    ``MOVING_STEPS`` steps, and more than ``STOPPING_M`` over its last one. False without a
+    track."""
+    if positions is None:
+        return False
+    recent = np.asarray(positions, dtype=np.float64)[-MOVING_STEPS - 1:, :3]
+    d2 = np.sum((recent - recent[-1]) ** 2, axis=1)
+    return float(d2.max()) > MOVING_M ** 2 and float(d2[-2]) > STOPPING_M ** 2
 
 
 def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
