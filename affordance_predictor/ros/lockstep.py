@@ -228,7 +228,13 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
     node = rclpy.create_node(node_name)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    # Spun until a flag says stop, and joined before the executor is shut down: shutting an
+    # executor down while another thread sits in its spin() can leave that thread spinning at
+    # full speed (seen once after a replay: 15 min of CPU, the process never ended).
+    from .run import _spin_until
+
+    stop = threading.Event()
+    spinner = threading.Thread(target=_spin_until, args=(executor, stop), daemon=True)
     spinner.start()
     try:
         player = LockstepPlayer(node, bag, topics, answer_timeout_s=answer_timeout_s)
@@ -244,6 +250,8 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
             f"({result.stale} on an older sample), {result.unanswered} unanswered, {result.seconds:.1f} s")
         return result
     finally:
+        stop.set()
+        spinner.join(timeout=5.0)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
