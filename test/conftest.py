@@ -56,6 +56,26 @@ def ros_domain(domain_id: str):
             os.environ["ROS_DOMAIN_ID"] = saved
 
 
+@contextmanager
+def spinning(executor):
+    """``executor`` spun in a thread of its own (``spin_once`` until a flag says stop); the
+    thread is joined and the executor shut down afterwards. Shutting an executor down while
+    another thread sits in its ``spin()`` can leave that thread spinning at full speed."""
+    import threading
+
+    from affordance_predictor.ros.run import _spin_until
+
+    flag = threading.Event()
+    thread = threading.Thread(target=_spin_until, args=(executor, flag), daemon=True)
+    thread.start()
+    try:
+        yield thread
+    finally:
+        flag.set()
+        thread.join(timeout=5.0)
+        executor.shutdown()
+
+
 def stop(proc, timeout: float = 20.0) -> int:
     """SIGINT a node or player process and wait for it; killed if it is still running then (a
     wait that times out still raises). Its exit code."""

@@ -18,7 +18,7 @@ from affordance_predictor.bags import BagError, read_bag_messages, record_bag
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
 from affordance_predictor.sim.session import simulate_session
-from conftest import ros_domain
+from conftest import ros_domain, spinning
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "bags").glob("p*_*"))
@@ -153,8 +153,6 @@ def test_replay_interrupted_while_starting(recorded, monkeypatch):
 def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded):
     """A listener (plain rclpy) hears /clock once per mocap frame, in order, and the skeleton
     on the topic it was remapped to."""
-    import threading
-
     import rclpy
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
     from rosgraph_msgs.msg import Clock
@@ -172,17 +170,16 @@ def test_replay_publishes_clock_once_per_bag_time_and_honours_remapping(recorded
                                  qos_profile_sensor_data)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        threading.Thread(target=executor.spin, daemon=True).start()
-        time.sleep(1.0)
-        exe = os.path.join(os.path.dirname(sys.executable), "replay")
-        # (--delay: the player's publishers are new, and discovering this listener takes a while,
-        # over 1 s on a loaded machine)
-        proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "3.0", "--ros-args", "-r",
-                               "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
-                              timeout=120)
-        assert proc.returncode == 0, proc.stderr
-        time.sleep(0.5)
-        executor.shutdown()
+        with spinning(executor):
+            time.sleep(1.0)
+            exe = os.path.join(os.path.dirname(sys.executable), "replay")
+            # (--delay: the player's publishers are new, and discovering this listener takes a while,
+            # over 1 s on a loaded machine)
+            proc = subprocess.run([exe, str(out), "--rate", "2", "--clock", "--delay", "3.0", "--ros-args", "-r",
+                                   "/mocap/skeleton:=/other/skeleton"], env=env, capture_output=True, text=True,
+                                  timeout=120)
+            assert proc.returncode == 0, proc.stderr
+            time.sleep(0.5)
     assert len(clocks) >= 0.9 * len(times) and len(clocks) <= len(times), (len(clocks), len(times))
     assert all(b > a for a, b in zip(clocks, clocks[1:])), "one /clock per bag time, in order"
     assert set(clocks) <= set(times)

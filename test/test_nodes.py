@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from affordance_predictor.ros.common import RELIABLE_QOS, SENSOR_QOS, s_to_stamp  # noqa: E402
-from conftest import ros_domain, stop  # noqa: E402
+from conftest import ros_domain, spinning, stop  # noqa: E402
 from affordance_predictor.ros.messages import cloud_to_arrays  # noqa: E402
 from affordance_predictor.scene import load_scene  # noqa: E402
 from affordance_predictor.sim.person import sample_people  # noqa: E402
@@ -102,14 +102,12 @@ def graph():
     probe = Probe(scene, context)
     executor = MultiThreadedExecutor(num_threads=2, context=context)
     executor.add_node(probe)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    deadline = time.time() + 60
-    while probe.count("/diagnostics") < 3 and time.time() < deadline:   # the suite is up
-        time.sleep(0.2)
-    yield {"scene": scene, "session": session, "suite": suite, "probe": probe}
-    stop(suite)
-    executor.shutdown()
+    with spinning(executor):
+        deadline = time.time() + 60
+        while probe.count("/diagnostics") < 3 and time.time() < deadline:   # the suite is up
+            time.sleep(0.2)
+        yield {"scene": scene, "session": session, "suite": suite, "probe": probe}
+        stop(suite)
     probe.destroy_node()
     rclpy.try_shutdown(context=context)
 
@@ -456,19 +454,18 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
             probe = Probe(scene, context, views=False)
             executor = MultiThreadedExecutor(num_threads=2, context=context)
             executor.add_node(probe)
-            threading.Thread(target=executor.spin, daemon=True).start()
-            deadline = time.time() + 60
-            while probe.count("/diagnostics") < 1 and time.time() < deadline:     # the node is up
-                time.sleep(0.2)
-            stream({"session": session, "probe": probe}, 0, 3.0)
-            time.sleep(0.5)
-            assert probe.count("/predicted_motion") > 20
-            with probe.lock:
-                last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status
-                        if st_.name == "predictor_node"][-1]
-            assert last.level == bytes([1]) and "no goal source" in last.message, last
-            assert "/affordance/place/goal" in last.message and "/affordance/grasp/goal" in last.message
-            executor.shutdown()
+            with spinning(executor):
+                deadline = time.time() + 60
+                while probe.count("/diagnostics") < 1 and time.time() < deadline:     # the node is up
+                    time.sleep(0.2)
+                stream({"session": session, "probe": probe}, 0, 3.0)
+                time.sleep(0.5)
+                assert probe.count("/predicted_motion") > 20
+                with probe.lock:
+                    last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status
+                            if st_.name == "predictor_node"][-1]
+                assert last.level == bytes([1]) and "no goal source" in last.message, last
+                assert "/affordance/place/goal" in last.message and "/affordance/grasp/goal" in last.message
             probe.destroy_node()
     finally:
         assert stop(node_proc) == 0
