@@ -102,6 +102,10 @@ predictor_node:
     # that no goal conditions (0 = the network's own path; needs a motion_path.pt and the scene)
     # [live]
     path_weight: 1.0
+    # share of the path model's correction of the base applied after the goal step of a
+    # conditioned prediction, where the goal no longer holds the body (0 = the solved path; needs a
+    # motion_path.pt and the scene) [live]
+    path_after_goal: 1.0
     # a grasp goal goes this much after the expected contact: the hand holds the object before it
     # moves it (0.25 s, the median on the generated training people), so the wrist stays at the
     # object until the object moves [live]

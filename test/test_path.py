@@ -10,13 +10,13 @@ import torch
 
 from affordance_predictor.body import HumanBody
 from affordance_predictor.data import load_session, write_session
-from affordance_predictor.data.history import HISTORY, PATH_STEPS, STEP, surface_table
+from affordance_predictor.data.history import HISTORY, PATH_BASE, PATH_STEPS, STEP, surface_table
 from affordance_predictor.data.windows import SessionView
 from affordance_predictor.models import load_model
 from affordance_predictor.motion.frames import reference, to_local, to_world
 from affordance_predictor.motion.goal import DEFAULTS
 from affordance_predictor.motion.path import _tensors, path_errors, path_samples
-from affordance_predictor.motion.path_model import apply_path, path_profile, run_path
+from affordance_predictor.motion.path_model import apply_path, apply_path_after, path_profile, predict_path, run_path
 from affordance_predictor.online.cycle import PredictorCycle
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
@@ -52,7 +52,8 @@ def test_profile_spreads_the_corrections_over_the_horizon():
 
 def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a_goal(unseen):
     """The predictor cycle's unconditioned prediction is VRED with the model's correction of the
-    training tensors of the same window; with a goal, or with path_weight 0, it is untouched."""
+    training tensors of the same window; with path_weight 0 it is untouched. With a goal, the
+    solve alone decides up to the goal step, and the model corrects the base after it."""
     scene, view, samples = unseen
     models = weights_dir()
     cycle = PredictorCycle(HumanBody.from_urdf(), models, DEFAULTS, scene)
@@ -80,6 +81,25 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     plain.reset()
     assert not conditioned.path
     np.testing.assert_allclose(conditioned.future, plain.step(q_window, goal, 30).future, atol=1e-6, rtol=0)
+    # A goal on step 12: the solve up to it, and after it the model's correction of the solved
+    # prediction, growing from zero at the goal step; only the base moves.
+    cycle.reset()
+    plain.reset()
+    early = cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes)
+    solved = plain.step(q_window, goal, 12).future
+    solved_local = to_local(solved[None], ref)[0]
+    correction = predict_path(cycle.path_model, scene, to_local(q_window[None], ref)[0], solved_local, ref[0],
+                              gaze, eyes)
+    expected = to_world(apply_path_after(solved_local, correction, 12)[None], ref)[0]
+    assert early.path
+    np.testing.assert_allclose(early.future, expected, atol=1e-5, rtol=0)
+    np.testing.assert_array_equal(early.future[:12], solved[:12])
+    assert np.abs(early.future[-1, :2] - solved[-1, :2]).max() > 1e-3
+    others = [j for j in range(solved.shape[1]) if j not in PATH_BASE]
+    np.testing.assert_array_equal(early.future[:, others], solved[:, others])
+    cycle.configure(DEFAULTS.replace(path_after_goal=0.0))
+    cycle.reset()
+    assert not cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).path
     cycle.configure(DEFAULTS.replace(path_weight=0.0))
     off = cycle.step(q_window, None, gaze=gaze, gaze_eyes=eyes)
     assert not off.path and np.array_equal(off.future, vred)

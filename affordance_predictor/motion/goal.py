@@ -106,6 +106,10 @@ class GoalConfig:
     path_weight: float = _setting(1.0, "share of the path model's correction of the base (x, y, heading) applied to "
                                        "a prediction that no goal conditions (0 = the network's own path; needs a "
                                        "motion_path.pt and the scene)", low=0.0, high=1.0)
+    path_after_goal: float = _setting(1.0, "share of the path model's correction of the base applied after the "
+                                           "goal step of a conditioned prediction, where the goal no longer holds "
+                                           "the body (0 = the solved path; needs a motion_path.pt and the scene)",
+                                      low=0.0, high=1.0)
     grasp_hold_s: float = _setting(0.25, "a grasp goal goes this much after the expected contact: the hand holds the "
                                          "object before it moves it (0.25 s, the median on the generated training "
                                          "people), so the wrist stays at the object until the object moves",

@@ -88,6 +88,16 @@ def apply_path(future_local: np.ndarray, correction: np.ndarray) -> np.ndarray:
     return out
 
 
+def apply_path_after(future_local: np.ndarray, correction: np.ndarray, step: int) -> np.ndarray:
+    """``apply_path`` from horizon step ``step`` (1..T) on: the base of steps 1..``step`` stays,
+    and the correction grows from there as the path profile does (``correction`` (3, 3), read
+    from the prediction itself)."""
+    out = np.array(future_local, copy=True)
+    profile = path_profile(len(out))
+    out[step:, PATH_BASE] += (profile[step:] - profile[step - 1]) @ np.asarray(correction, dtype=out.dtype)
+    return out
+
+
 @torch.no_grad()
 def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
                  gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> np.ndarray:

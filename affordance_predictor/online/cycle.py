@@ -32,7 +32,7 @@ from ..models import load_model, require
 from ..motion.contact_model import GATE_FILE, gated_time_to_contact, goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
-from ..motion.path_model import apply_path, predict_path
+from ..motion.path_model import apply_path, apply_path_after, predict_path
 from ..motion.stance_model import predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
@@ -277,7 +277,7 @@ class Prediction:
     iterations: int
     seconds: float
     cut: bool = False           # the optimiser's time budget ended its updates early
-    path: bool = False          # the base path is the path model's (``motion.path``)
+    path: bool = False          # the base path is the path model's (``motion.path``; after the goal step, if conditioned)
 
 
 @dataclass
@@ -304,7 +304,8 @@ class PredictorCycle:
     the horizon (plus ``contact_slack_s``), or happening now, leaves the network's prediction
     unconditioned. An unconditioned prediction gets its base path (x, y, heading) from the
     path model (``motion.path``), which sees the room and the gaze, where the models folder has
-    one and the cycle has the scene (``path_weight`` says how much of it).
+    one and the cycle has the scene (``path_weight`` says how much of it); a conditioned one gets
+    the same correction after its goal step (``path_after_goal``).
 
     Where the models folder also has the gated time-to-contact model (``motion_contact_gate.pt``),
     the plain model still decides whether the goal conditions the prediction (a wrong goal reads
@@ -457,5 +458,12 @@ class PredictorCycle:
         self._delta = res.delta
         # The last linearisation, for the next cycle's first update (no adjoint pass where it fits).
         self._jacobian = None if res.jacobian is None else (res.index, res.jacobian)
-        return Prediction(to_world(res.future.numpy()[None], ref)[0], True, step, res.objective, res.iterations,
-                          res.seconds, res.cut)
+        future = res.future.numpy()
+        path = self.path_model is not None and self.config.path_after_goal > 0 and step < len(future)
+        if path:
+            # After the goal step nothing holds the body: the path model corrects the base from
+            # there on, reading the solved prediction (the warm start keeps the solver's own).
+            correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
+            future = apply_path_after(future, self.config.path_after_goal * correction, step)
+        return Prediction(to_world(future[None], ref)[0], True, step, res.objective, res.iterations,
+                          res.seconds, res.cut, path=path)
