@@ -63,10 +63,10 @@ def spinning(executor):
     another thread sits in its ``spin()`` can leave that thread spinning at full speed."""
     import threading
 
-    from affordance_predictor.ros.run import _spin_until
+    from affordance_predictor.ros.run import spin_until
 
     flag = threading.Event()
-    thread = threading.Thread(target=_spin_until, args=(executor, flag), daemon=True)
+    thread = threading.Thread(target=spin_until, args=(executor, flag), daemon=True)
     thread.start()
     try:
         yield thread

@@ -16,7 +16,7 @@ from affordance_predictor.models import load_model
 from affordance_predictor.motion.frames import reference, to_local, to_world
 from affordance_predictor.motion.goal import DEFAULTS
 from affordance_predictor.motion.path import _tensors, path_errors, path_samples
-from affordance_predictor.motion.path_model import apply_path, apply_path_after, path_profile, predict_path, run_path
+from affordance_predictor.motion.path_model import apply_path, path_profile, predict_path, run_path
 from affordance_predictor.online.cycle import PredictorCycle
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
@@ -90,7 +90,7 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     solved_local = to_local(solved[None], ref)[0]
     correction = predict_path(cycle.path_model, scene, to_local(q_window[None], ref)[0], solved_local, ref[0],
                               gaze, eyes)
-    expected = to_world(apply_path_after(solved_local, correction, 12)[None], ref)[0]
+    expected = to_world(apply_path(solved_local, correction, after=12)[None], ref)[0]
     assert early.path
     np.testing.assert_allclose(early.future, expected, atol=1e-5, rtol=0)
     np.testing.assert_array_equal(early.future[:12], solved[:12])

@@ -81,20 +81,15 @@ def path_profile(horizon: int) -> np.ndarray:
     return out
 
 
-def apply_path(future_local: np.ndarray, correction: np.ndarray) -> np.ndarray:
-    """A local prediction (T, 66) with its base x, y, yaw corrected by ``correction`` (3, 3)."""
-    out = np.array(future_local, copy=True)
-    out[:, PATH_BASE] += path_profile(len(out)) @ np.asarray(correction, dtype=out.dtype)
-    return out
-
-
-def apply_path_after(future_local: np.ndarray, correction: np.ndarray, step: int) -> np.ndarray:
-    """``apply_path`` from horizon step ``step`` (1..T) on: the base of steps 1..``step`` stays,
-    and the correction grows from there as the path profile does (``correction`` (3, 3), read
-    from the prediction itself)."""
+def apply_path(future_local: np.ndarray, correction: np.ndarray, after: int = 0) -> np.ndarray:
+    """A local prediction (T, 66) with its base x, y, yaw corrected by ``correction`` (3, 3); with
+    ``after`` (a horizon step, 1..T) only from that step on: the base of steps 1..``after``
+    stays, and the correction grows from there as the path profile does."""
     out = np.array(future_local, copy=True)
     profile = path_profile(len(out))
-    out[step:, PATH_BASE] += (profile[step:] - profile[step - 1]) @ np.asarray(correction, dtype=out.dtype)
+    if after:
+        profile = profile[after:] - profile[after - 1]
+    out[after:, PATH_BASE] += profile @ np.asarray(correction, dtype=out.dtype)
     return out
 
 

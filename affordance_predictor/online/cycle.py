@@ -32,7 +32,7 @@ from ..models import load_model, require
 from ..motion.contact_model import GATE_FILE, gated_time_to_contact, goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
-from ..motion.path_model import apply_path, apply_path_after, predict_path
+from ..motion.path_model import apply_path, predict_path
 from ..motion.stance_model import predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
@@ -464,6 +464,6 @@ class PredictorCycle:
             # After the goal step nothing holds the body: the path model corrects the base from
             # there on, reading the solved prediction (the warm start keeps the solver's own).
             correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
-            future = apply_path_after(future, self.config.path_after_goal * correction, step)
+            future = apply_path(future, self.config.path_after_goal * correction, after=step)
         return Prediction(to_world(future[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds, res.cut, path=path)

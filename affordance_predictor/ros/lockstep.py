@@ -231,10 +231,10 @@ def run_live(bag: Path, models: Path | None = None, scene: Path | None = None, u
     # Spun until a flag says stop, and joined before the executor is shut down: shutting an
     # executor down while another thread sits in its spin() can leave that thread spinning at
     # full speed (seen once after a replay: 15 min of CPU, the process never ended).
-    from .run import _spin_until
+    from .run import spin_until
 
     stop = threading.Event()
-    spinner = threading.Thread(target=_spin_until, args=(executor, stop), daemon=True)
+    spinner = threading.Thread(target=spin_until, args=(executor, stop), daemon=True)
     spinner.start()
     try:
         player = LockstepPlayer(node, bag, topics, answer_timeout_s=answer_timeout_s)

@@ -86,7 +86,7 @@ def run_nodes(node_classes, args=None) -> int:
         inputs_executor = _inputs_executor()
         inputs_executor.add_node(input_node)
         inputs_stop = threading.Event()
-        inputs_thread = threading.Thread(target=_spin_until, args=(inputs_executor, inputs_stop), daemon=True)
+        inputs_thread = threading.Thread(target=spin_until, args=(inputs_executor, inputs_stop), daemon=True)
         inputs_thread.start()
         if os.environ.get("AFFORDANCE_EXECUTORS", "per-node") == "per-node":
             threads = []
@@ -135,7 +135,10 @@ def _inputs_executor():
     return SingleThreadedExecutor()
 
 
-def _spin_until(executor, stop: threading.Event) -> None:
+def spin_until(executor, stop: threading.Event) -> None:
+    """Spin ``executor`` until ``stop`` is set (join the thread before shutting the executor
+    down: shut down while another thread sits in its ``spin()``, it may leave that thread
+    spinning at full speed)."""
     try:
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
