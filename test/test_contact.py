@@ -193,3 +193,98 @@ def test_the_shipped_gated_model_times_true_goals_better_on_unseen_people(unseen
     mae_gated = float((tau_g[near] - t["tau"][near]).abs().mean())
     assert mae_gated < mae_plain, (mae_gated, mae_plain)
     assert float((torch.sigmoid(logit[near]) >= 0.5).float().mean()) > 0.8
+
+
+def test_the_gaze_model_reads_where_the_eyes_look_relative_to_the_goal(tmp_path):
+    """The gaze variant's samples carry each sample's gaze window, the one the online cycle
+    builds; its input is the gaze's angle to the goal, so a gaze on the goal and one away from
+    it give different times, and a window without gaze (gaze_on 0) reads as no gaze at all."""
+    from affordance_predictor.data.history import gaze_inputs
+    from affordance_predictor.motion.contact import SAMPLE_EVERY
+    from affordance_predictor.motion.contact_model import GAZE_STEPS, gaze_to_goal
+
+    scene = load_scene()
+    write_session(tmp_path, simulate_session(scene, sample_people(1, 21)[0], 1.0, seed=21))
+    body = HumanBody.from_urdf()
+    view = SessionView.build(load_session(tmp_path, 1, joint_names=body.joint_names), scene, body)
+    plain, with_gaze = contact_samples(view), contact_samples(view, gaze=True)
+    for k in plain:
+        assert np.array_equal(plain[k], with_gaze[k]), k           # the same samples, gaze added
+    assert with_gaze["gaze"].shape == (len(plain["tau"]), GAZE_STEPS, 3)
+    # The first sample is the first frame with a full window; its gaze is that frame's window.
+    f = next(f for f in range(0, view.events()[0].frame, SAMPLE_EVERY) if view.window_frames(f) is not None)
+    g = gaze_inputs(*(a[None] for a in view.gaze_window(f)[:2]), None, 1)
+    assert np.allclose(with_gaze["gaze"][0], g["gaze"][0]) and np.allclose(with_gaze["gaze_eyes"][0], g["gaze_eyes"][0])
+    assert with_gaze["gaze_on"].mean() > 0.9                       # a generated session has gaze throughout
+
+    eyes = torch.zeros(1, GAZE_STEPS, 3)
+    goal = torch.tensor([[1.0, 0.0, 0.0]])
+    at = torch.tensor([[1.0, 0.0, 0.0]]).expand(1, GAZE_STEPS, 3)
+    away = torch.tensor([[-1.0, 0.0, 0.0]]).expand(1, GAZE_STEPS, 3)
+    aside = torch.tensor([[0.0, 1.0, 0.0]]).expand(1, GAZE_STEPS, 3)
+    assert torch.allclose(gaze_to_goal(at, eyes, goal), torch.zeros(1, GAZE_STEPS), atol=1e-3)
+    assert torch.allclose(gaze_to_goal(away, eyes, goal), torch.ones(1, GAZE_STEPS))
+    assert torch.allclose(gaze_to_goal(aside, eyes, goal), torch.full((1, GAZE_STEPS), 0.5))
+
+    torch.manual_seed(0)
+    model = ContactTimeNet(ContactConfig(hidden=16, gate=True, gaze=True)).eval()
+    t = {k: torch.from_numpy(v[:1]) for k, v in with_gaze.items() if k != "event"}
+    args = (t["hist"], t["goal"], t["yaw"], t["carrying"])
+    eyes = t["gaze_eyes"]
+    towards = t["goal"][:, None, :] - eyes
+    towards = towards / towards.norm(dim=-1, keepdim=True)
+    with torch.no_grad():
+        on_goal = model.outputs(*args, towards, eyes, torch.ones(1))
+        off_goal = model.outputs(*args, -towards, eyes, torch.ones(1))
+        none = model.outputs(*args)
+        masked = model.outputs(*args, towards, eyes, torch.zeros(1))
+    assert not torch.allclose(on_goal[0], off_goal[0]) and not torch.allclose(on_goal[1], off_goal[1])
+    assert torch.equal(none[0], masked[0]) and torch.equal(none[1], masked[1])
+    # Training on the gaze samples runs through the same loss (goals jittered, gaze from the batch).
+    data = {k: torch.from_numpy(v) for k, v in with_gaze.items() if k != "event"}
+    result = fit(model, contact_loss, data, None, TrainConfig(epochs=2, batch_size=128, lr=3e-3), progress=False)
+    assert np.isfinite(result["history"][-1]["train_loss"])
+
+
+def test_a_window_with_gaze_is_timed_by_the_gaze_model(tmp_path, monkeypatch):
+    """With both gated models in the folder, a window with eye gaze gets its step from the one
+    that reads the gaze, and the gaze it is given is the window's; a window without gaze from
+    the other. Diagnostics say which."""
+    import shutil
+    from dataclasses import asdict, replace
+
+    from affordance_predictor.data.history import GAZE_HISTORY, WRIST, window_times
+    from affordance_predictor.motion.contact import GATE_FILE, GATE_GAZE_FILE
+    from affordance_predictor.online import cycle as cycle_mod
+    from affordance_predictor.online.cycle import Goal
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+    from affordance_predictor.training import save_checkpoint
+
+    models = tmp_path / "models"
+    shutil.copytree(weights_dir(), models)
+    torch.manual_seed(0)
+    for name, gaze in ((GATE_FILE, False), (GATE_GAZE_FILE, True)):
+        m = ContactTimeNet(ContactConfig(hidden=16, gate=True, gaze=gaze))
+        save_checkpoint(models / name, "motion_contact", asdict(m.config), m.state_dict())
+    predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
+    assert predictor.contact_gate_gaze.config.gaze and not predictor.contact_gate.config.gaze
+    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
+    plain = Window(10.0, 200, q, links, window_times(10.0), poses)
+    gazing = replace(plain, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
+                     gaze_eyes=np.zeros((GAZE_HISTORY, 3)))
+    goal = Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), plain.stamp)
+    seen = []
+
+    def gated(model, *args):
+        seen.append((model, args[4:]))
+        return 0.8, 0.9
+    monkeypatch.setattr(predictor, "time_to_contact", lambda *a, **k: 0.5)
+    monkeypatch.setattr(cycle_mod, "gated_time_to_contact", gated)
+    out = predictor.run(gazing, goal)
+    assert seen[-1][0] is predictor.contact_gate_gaze and seen[-1][1][0] is gazing.gaze
+    assert out.values["gated time to contact model"] == "with gaze" and out.step == predictor.goal_step(0.8, "grasp")
+    predictor.reset()
+    out = predictor.run(plain, goal)
+    assert seen[-1][0] is predictor.contact_gate and seen[-1][1] == (None, None)
+    assert out.values["gated time to contact model"] == "without gaze"

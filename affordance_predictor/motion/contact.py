@@ -13,7 +13,9 @@ Training samples are every 0.1 s of each phase of the training people: from the 
 placement (or the session start) to a grasp with the hand empty, and from the grasp to the
 placement while carrying. The label is the time to that contact, capped at ``cap_s``; the
 goal is the wrist at contact, jittered during training by about the affordance models'
-error so the regressor tolerates predicted goals.
+error so the regressor tolerates predicted goals. The gaze variant's samples also carry the
+gaze window of each sample (``SessionView.gaze_window``), so its angle to the goal is taken
+from the jittered goal as well.
 """
 
 from __future__ import annotations
@@ -27,11 +29,11 @@ import torch
 import torch.nn.functional as F
 
 from ..data import find_sessions, load_session
-from ..data.history import WRIST, cue_inputs
+from ..data.history import WRIST, cue_inputs, gaze_inputs
 from ..data.windows import SessionView
 from ..training import TrainConfig, fit, save_checkpoint
 from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
-from .contact_model import (GATE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
+from .contact_model import (GATE_FILE, GATE_GAZE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
                             time_to_contact)
 from .data import dataset_people, session_people
 
@@ -46,8 +48,10 @@ TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 1e6)
 GATE_WEIGHT = 0.2
 
 
-def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0) -> dict[str, np.ndarray]:
-    """Every ``every`` frames of each phase: history, goal (wrist at contact), heading, label.
+def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0, gaze: bool = False
+                    ) -> dict[str, np.ndarray]:
+    """Every ``every`` frames of each phase: history, goal (wrist at contact), heading, label;
+    with ``gaze`` also the gaze window (``gaze_inputs``: gaze, gaze_eyes, gaze_on).
 
     Each sample also gets a *decoy*: the same history with the goal moved to another object
     (as the affordance models would place it), labelled "no contact" (the cap), so that a
@@ -55,7 +59,7 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0)
     session = view.session
     rng = np.random.default_rng(seed + 1000 * session.person)
     names = list(session.objects)
-    hist, goal, yaw, carrying, tau, event_id = [], [], [], [], [], []
+    hist, goal, yaw, carrying, tau, event_id, gaze_rows = [], [], [], [], [], [], []
     start, released = 0, None
     for k, event in enumerate(view.events()):
         contact = event.frame
@@ -74,6 +78,8 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0)
                 # Just after a placement the released object is right at the hand, and the hand
                 # moves away from it: a goal there is not a coming contact either.
                 decoys.append(session.objects[released][f, :3] + offset)
+            if gaze:
+                gaze_rows += [view.gaze_window(int(f))] * (1 + len(decoys))
             for g, label in ((wrist_c, max(contact - f, 0) / 120.0), *((d, np.inf) for d in decoys)):
                 hist.append(view.links[win])
                 goal.append(g)
@@ -86,6 +92,9 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0)
     if not hist:
         return {}
     x = cue_inputs(np.asarray(hist), np.asarray(goal), np.asarray(yaw), np.asarray(carrying))
+    if gaze:
+        directions, eyes, on = zip(*gaze_rows)
+        x.update(gaze_inputs(np.stack(directions), np.stack(eyes), np.asarray(on, np.float32), len(gaze_rows)))
     return {**{k: v.numpy() for k, v in x.items()}, "tau": np.asarray(tau, np.float32),
             "event": np.asarray(event_id, np.int64)}
 
@@ -103,8 +112,8 @@ def training_views(data: Path, people):
             yield person, view, scene
 
 
-def load_contact_samples(data: Path, people) -> dict[int, dict[str, np.ndarray]]:
-    return {person: contact_samples(view) for person, view, _ in training_views(data, people)}
+def load_contact_samples(data: Path, people, gaze: bool = False) -> dict[int, dict[str, np.ndarray]]:
+    return {person: contact_samples(view, gaze=gaze) for person, view, _ in training_views(data, people)}
 
 
 def split_by_event(per_person: dict[int, dict[str, np.ndarray]], seed: int
@@ -130,7 +139,7 @@ def contact_loss(model: ContactTimeNet, batch: dict):
     goal = batch["goal"]
     if model.training:
         goal = goal + GOAL_JITTER_M * torch.randn_like(goal)
-    pred, logit = model.outputs(batch["hist"], goal, batch["yaw"], batch["carrying"])
+    pred, logit = model.outputs(batch["hist"], goal, batch["yaw"], batch["carrying"], *_gaze(model, batch))
     target = batch["tau"].clamp(max=model.config.cap_s)
     if logit is None:
         loss = F.smooth_l1_loss(pred, target, beta=0.1)
@@ -143,12 +152,17 @@ def contact_loss(model: ContactTimeNet, batch: dict):
                                                  "gate": float(gate_loss.detach())}
 
 
+def _gaze(model: ContactTimeNet, batch: dict) -> tuple:
+    """The gaze arguments of ``ContactTimeNet.outputs`` from a batch (none for a model without)."""
+    return (batch["gaze"], batch["gaze_eyes"], batch["gaze_on"]) if model.config.gaze else ()
+
+
 @torch.no_grad()
 def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list[dict]:
     """Mean absolute error (s) of the capped time to contact, by true time to contact."""
     model.eval()
     t = sample_tensors(arrays)
-    pred, logit = model.outputs(t["hist"], t["goal"], t["yaw"], t["carrying"])
+    pred, logit = model.outputs(t["hist"], t["goal"], t["yaw"], t["carrying"], *_gaze(model, t))
     pred = pred.numpy()
     tau = arrays["tau"]
     capped = np.minimum(tau, model.config.cap_s)
@@ -176,22 +190,25 @@ def contact_errors(model: ContactTimeNet, arrays: dict[str, np.ndarray]) -> list
 
 
 def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int = 0, device: str = "cpu",
-                  resume: bool = False, log=print, rooms=(), gate: bool = False) -> dict:
+                  resume: bool = False, log=print, rooms=(), gate: bool = False, gaze: bool = False) -> dict:
     """The time-to-contact model on the training people of ``data`` and on every person of the
     dataset folders ``rooms`` (other rooms; it reads no scene, only the history seen from the goal);
-    with ``gate`` the gated one (``GATE_FILE``)."""
+    with ``gate`` the gated one (``GATE_FILE``), with ``gaze`` too the gated one that reads the
+    eye gaze (``GATE_GAZE_FILE``)."""
+    gate = gate or gaze
     train_people, _ = session_people(data)
-    samples = load_contact_samples(data, train_people)
+    samples = load_contact_samples(data, train_people, gaze)
     for k, folder in enumerate(rooms, start=1):
-        samples.update({1000 * k + p: a for p, a in load_contact_samples(Path(folder), dataset_people(Path(folder))).items()})
+        samples.update({1000 * k + p: a for p, a in
+                        load_contact_samples(Path(folder), dataset_people(Path(folder)), gaze).items()})
     train, val = split_by_event(samples, seed)
     log(f"time to contact: {len(train['tau'])} training / {len(val['tau'])} validation samples "
         f"(people {train_people})")
-    cfg = ContactConfig(gate=gate)
+    cfg = ContactConfig(gate=gate, gaze=gaze)
     torch.manual_seed(seed)
     model = ContactTimeNet(cfg)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / (GATE_FILE if gate else "motion_contact.pt")
+    path = out / (GATE_GAZE_FILE if gaze else GATE_FILE if gate else "motion_contact.pt")
     tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
     result = fit(model, contact_loss, sample_tensors(train), sample_tensors(val), tcfg,
                  checkpoint=path.with_name(path.stem + ".state.pt"), kind="motion_contact",
@@ -202,10 +219,11 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
         + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" if "MAE (s)" in r
                     else f"{r['time to contact (s)']}: {r['share']:.3f}" for r in rows))
-    report = out / ("contact_gate_training.json" if gate else "contact_training.json")
+    report = out / ("contact_gate_gaze_training.json" if gaze else "contact_gate_training.json" if gate
+                    else "contact_training.json")
     report.write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs, "validation": rows}, indent=1))
-    return {"contact gate" if gate else "contact": result["seconds"]}
+    return {"contact gate gaze" if gaze else "contact gate" if gate else "contact": result["seconds"]}
 
 
-__all__ = ["GATE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
+__all__ = ["GATE_FILE", "GATE_GAZE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
            "load_contact", "time_to_contact", "train_contact"]

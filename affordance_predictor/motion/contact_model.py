@@ -4,6 +4,10 @@ The affordance models say *where* the wrist will be at the next grasp or placeme
 *when*. ``ContactTimeNet`` regresses the time until the right wrist reaches a goal from the
 1 s history seen from the goal in the person's heading frame, plus whether an object is
 carried and the goal height; ``goal_step`` turns it into the horizon step the goal goes on.
+The gaze variant (``ContactConfig.gaze``) also reads, over the last 2 s, the angle between the
+eye gaze and the line from the eyes to the goal: the eyes land on a contact landmark before the
+hand sets off and stay on it for the last 0.6-1.0 s before the contact (Land, Mennie & Rusted
+1999; Land & Hayhoe 2001), so how long they have been there tells how close the contact is.
 """
 
 from __future__ import annotations
@@ -15,10 +19,14 @@ import torch
 from torch import nn
 
 from ..affordance.frames import history_dim, history_features
-from ..data.history import HORIZON, STEP_S, cue_inputs
+from ..data.history import GAZE_HISTORY, HORIZON, STEP_S, STRIDE, cue_inputs, gaze_inputs
 
 #: Checkpoint of the gated time-to-contact model (``ContactConfig.gate``) in a models folder.
 GATE_FILE = "motion_contact_gate.pt"
+#: The gated model that also reads the eye gaze (``ContactConfig.gaze``), for windows with gaze.
+GATE_GAZE_FILE = "motion_contact_gate_gaze.pt"
+#: Gaze steps the gaze variant reads (every ``STRIDE``-th of the ``GAZE_HISTORY`` window).
+GAZE_STEPS = GAZE_HISTORY // STRIDE
 
 @dataclass
 class ContactConfig:
@@ -31,6 +39,17 @@ class ContactConfig:
     #: against the decoy goals); the time is then learnt from the true goals alone, instead of
     #: reading a wrong goal as far away (``motion_contact_gate.pt``).
     gate: bool = False
+    #: Also read the gaze's angle to the goal over the gaze window (``gaze_to_goal``).
+    gaze: bool = False
+
+
+def gaze_to_goal(gaze: torch.Tensor, eyes: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    """Gaze directions (B, S, 3, unit, world), the eyes at the same steps (B, S, 3) and goals
+    (B, 3) -> the angle between each gaze direction and the line from the eyes to the goal,
+    in units of pi (B, S): 0 looking right at it, 1 looking away."""
+    to = goal[:, None, :] - eyes
+    to = to / to.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    return torch.arccos((to * gaze).sum(-1).clamp(-1.0, 1.0)) / np.pi
 
 
 def goal_frame(hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
@@ -46,14 +65,27 @@ class ContactTimeNet(nn.Module):
         self.config = config
         h = config.hidden
         self.net = nn.Sequential(
-            nn.Linear(history_dim(config.steps, config.points) + 2, h), nn.ReLU(), nn.Dropout(config.dropout),
+            nn.Linear(history_dim(config.steps, config.points) + 2 + (GAZE_STEPS + 1 if config.gaze else 0), h),
+            nn.ReLU(), nn.Dropout(config.dropout),
             nn.Linear(h, h), nn.ReLU(), nn.Dropout(config.dropout), nn.Linear(h, 2 if config.gate else 1))
 
-    def outputs(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor
-                ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    def outputs(self, hist: torch.Tensor, goal: torch.Tensor, yaw: torch.Tensor, carrying: torch.Tensor,
+                gaze: torch.Tensor | None = None, gaze_eyes: torch.Tensor | None = None,
+                gaze_on: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
         """Time to contact (B,) in s, in [0, cap_s], and with ``config.gate`` the logit (B,) of
-        the goal being the coming contact (None without)."""
-        x = torch.cat([history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]], 1)
+        the goal being the coming contact (None without). A gaze model also takes the gaze
+        window (``gaze_inputs``: gaze, gaze_eyes (B, 20, 3), gaze_on (B,)); without one (or
+        where gaze_on is 0) it reads as no gaze."""
+        parts = [history_features(goal_frame(hist, goal, yaw)), carrying[:, None], goal[:, 2:3]]
+        if self.config.gaze:
+            b = len(goal)
+            if gaze is None:
+                angle, on = goal.new_zeros(b, GAZE_STEPS), goal.new_zeros(b)
+            else:
+                on = torch.ones(b) if gaze_on is None else gaze_on
+                angle = gaze_to_goal(gaze, gaze_eyes, goal) * on[:, None]
+            parts += [angle, on[:, None]]
+        x = torch.cat(parts, 1)
         out = self.net(x)
         tau = torch.sigmoid(out[:, 0]) * self.config.cap_s
         return tau, (out[:, 1] if self.config.gate else None)
@@ -65,13 +97,17 @@ class ContactTimeNet(nn.Module):
         return self.outputs(hist, goal, yaw, carrying)[0]
 
 
-def _one(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool):
+def _one(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool,
+         gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None):
     """The model's outputs (``ContactTimeNet.outputs``) on one window of history links (20, L, 3)
-    and one goal (world)."""
+    and one goal (world), with the window's gaze (40, 3) and eyes (40, 3) where there are."""
     x = cue_inputs(np.asarray(links)[None], np.asarray(goal)[None], np.array([yaw]), np.array([float(carrying)]))
     if model.training:              # eval() walks every submodule: only where needed
         model.eval()
-    return model.outputs(x["hist"], x["goal"], x["yaw"], x["carrying"])
+    g = {}
+    if model.config.gaze and gaze is not None:
+        g = gaze_inputs(np.asarray(gaze)[None], np.asarray(gaze_eyes)[None], None, 1)
+    return model.outputs(x["hist"], x["goal"], x["yaw"], x["carrying"], **g)
 
 
 @torch.no_grad()
@@ -81,13 +117,14 @@ def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, 
 
 
 @torch.no_grad()
-def gated_time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool
+def gated_time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool,
+                          gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None
                           ) -> tuple[float, float]:
     """A gated model's seconds until the wrist reaches ``goal`` (if it is the coming contact) and
-    the probability that it is."""
+    the probability that it is; a gaze model reads ``gaze`` and ``gaze_eyes`` (40, 3) too."""
     if not model.config.gate:
         raise ValueError("gated_time_to_contact needs a model trained with a gate (ContactConfig.gate)")
-    tau, logit = _one(model, links, goal, yaw, carrying)
+    tau, logit = _one(model, links, goal, yaw, carrying, gaze, gaze_eyes)
     return float(tau[0]), float(torch.sigmoid(logit[0]))
 
 

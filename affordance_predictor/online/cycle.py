@@ -29,7 +29,7 @@ import torch
 from ..body import HumanBody
 from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
-from ..motion.contact_model import GATE_FILE, gated_time_to_contact, goal_step, time_to_contact
+from ..motion.contact_model import GATE_FILE, GATE_GAZE_FILE, gated_time_to_contact, goal_step, time_to_contact
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import apply_path, predict_path
@@ -310,12 +310,15 @@ class PredictorCycle:
     Where the models folder also has the gated time-to-contact model (``motion_contact_gate.pt``),
     the plain model still decides whether the goal conditions the prediction (a wrong goal reads
     as far away to it, so the prediction is left alone), and the gated one, whose time was learnt
-    from true goals only, puts the goal on its step when it judges the goal the coming contact."""
+    from true goals only, puts the goal on its step when it judges the goal the coming contact.
+    On a window with eye gaze, the gated model that reads the gaze (``motion_contact_gate_gaze.pt``)
+    takes its place where the folder has one."""
 
     def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
         self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
         self.contact = load_model(require(models, "motion_contact.pt"), "motion_contact")
         self.contact_gate = optional_model(models, GATE_FILE, "motion_contact")
+        self.contact_gate_gaze = optional_model(models, GATE_GAZE_FILE, "motion_contact")
         self.body = body
         self.config = config
         self.optimizer = GoalOptimizer(self.vred, body, config)
@@ -349,6 +352,10 @@ class PredictorCycle:
         self.time_to_contact(links, q, goal, carrying=False)
         if self.contact_gate is not None:
             gated_time_to_contact(self.contact_gate, links, goal, q[-1, 5], False)
+        if self.contact_gate_gaze is not None:
+            eyes = np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0)
+            gated_time_to_contact(self.contact_gate_gaze, links, goal, q[-1, 5], False,
+                                  np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)), eyes)
         stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
@@ -384,14 +391,19 @@ class PredictorCycle:
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
-        tau, step_tau, step, stance, gated = None, None, None, None, None
+        tau, step_tau, step, stance, gated, gate_name = None, None, None, None, None, "none"
         if goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = step_tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
             step = self.goal_step(tau, goal.kind)
-            if step is not None and self.contact_gate is not None:
+            gate = self.contact_gate
+            gaze = (window.gaze, window.gaze_eyes) if window.gaze is not None else (None, None)
+            if gaze[0] is not None and self.contact_gate_gaze is not None:
+                gate = self.contact_gate_gaze
+            if step is not None and gate is not None:
                 # The step from the gated model, where it takes the goal for the coming contact.
-                gated = gated_time_to_contact(self.contact_gate, links, goal.point, q[-1, 5], goal.kind == PLACE)
+                gate_name = "with gaze" if gate is self.contact_gate_gaze else "without gaze"
+                gated = gated_time_to_contact(gate, links, goal.point, q[-1, 5], goal.kind == PLACE, *gaze)
                 gated_step = self.goal_step(gated[0], goal.kind) if gated[1] >= GATE_MIN_P else None
                 if gated_step is not None:
                     step, step_tau = gated_step, gated[0]
@@ -416,6 +428,7 @@ class PredictorCycle:
                   "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
                   "gated time to contact s": "none" if gated is None else round(gated[0], 3),
+                  "gated time to contact model": gate_name,
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
                   "solves cut by the time budget": self.budget_cuts}
