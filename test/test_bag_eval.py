@@ -50,6 +50,50 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
     assert preds and len(preds[0].points) == 30 and len(preds[0].joint_names) == 66
 
 
+def test_attribution_rows_replace_one_estimate_and_leave_the_suite_alone(bag, tmp_path):
+    """--attribution adds two rows to the wrist-at-contact tables, from two more predictor cycles
+    (one given the true time to the next contact, one the true wrist there as its goal); the
+    suite's own rows are the same as without them, and the rows by kind and time average to
+    the table's, row by row."""
+    from affordance_predictor.evaluation.bag_eval import ATTRIBUTION_ROWS
+
+    scene, path, _ = bag
+    a = evaluate_bag(path, scene, weights_dir(), tmp_path / "a", stride=4, log=lambda *_: None)
+    b = evaluate_bag(path, scene, weights_dir(), tmp_path / "b", stride=4, log=lambda *_: None, attribution=True)
+    assert b["rows"] == a["rows"] and b["at_contact"][:len(a["at_contact"])] == a["at_contact"]
+    extra = {r["prediction"]: r for r in b["at_contact"][len(a["at_contact"]):]}
+    assert list(extra) == list(ATTRIBUTION_ROWS)
+    n = a["at_contact"][0]["predictions"]
+    assert n > 0
+    for name, row in extra.items():
+        assert np.isfinite(row["right wrist at contact (m)"]) and row["predictions"] == n
+        mean = sum(r[f"{name} (m)"] * r["cycles"] for r in b["at_contact_by_time"]) / n
+        assert np.isclose(mean, row["right wrist at contact (m)"]), (name, mean)
+
+
+def test_a_given_time_to_contact_sets_the_goal_step():
+    """``PredictorCycle.run(contact_s=...)``: the step comes from the given time, not the models."""
+    from affordance_predictor.data.history import WRIST, window_times
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.online.cycle import Goal, PredictorCycle
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+
+    scene, body = load_scene(), HumanBody.from_urdf()
+    predictor = PredictorCycle(body, weights_dir(), GoalConfig(), scene)
+    q, links, poses = warm_up_window(scene, body)
+    window = Window(10.0, 200, q, links, window_times(10.0), poses)
+    goal = Goal("place", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), window.stamp)
+    for given in (0.4, 1.2):
+        predictor.reset()
+        out = predictor.run(window, goal, contact_s=given)
+        assert out.used and out.step == predictor.goal_step(given, "place") and out.time_to_contact_s == given
+        assert out.values["gated time to contact model"] == "given"
+    predictor.reset()
+    out = predictor.run(window, goal, contact_s=2.5)          # beyond the horizon and its slack
+    assert not out.used
+
+
 def test_too_short_bag(tmp_path):
     scene = load_scene()
     session = simulate_session(scene, sample_people(1, 5)[0], 0.1, seed=5)

@@ -25,7 +25,8 @@ from ..bags.io import GAZE_TOPIC, SKELETON_TOPIC, BagError, read_bag_messages  #
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody  # noqa: E402
 from ..data.history import HORIZON, STEP_S  # noqa: E402
 from ..motion.goal import DEFAULTS, GoalConfig  # noqa: E402
-from ..online.cycle import GRASP, PLACE, TORCH_THREADS, GoalBoard, GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
+from ..online.cycle import (GRASP, PLACE, TORCH_THREADS, Goal, GoalBoard, GraspCycle, PlaceCycle,  # noqa: E402
+                            PredictorCycle)
 from ..online.inputs import InputError, nearest_indices as _nearest  # noqa: E402
 from ..online.window import MocapBuffers, lockstep_order, stamp_seconds  # noqa: E402
 from ..scene import fits  # noqa: E402
@@ -33,6 +34,10 @@ from ..scene import fits  # noqa: E402
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ROWS = ("zero velocity", "VRED", "ours", "oracle goal")
 TTC_ROWS = ("VRED", "ours", "oracle goal")
+#: The attribution rows (``evaluate_bag(attribution=True)``): the suite's cycle with one of its two
+#: estimates replaced by the truth, wherever its goal is of the next contact's kind: the time to
+#: that contact (the goal step on the contact's step), or the goal point (the wrist there).
+ATTRIBUTION_ROWS = ("ours, true time to contact", "ours, true goal point")
 
 
 class AtContact(NamedTuple):
@@ -43,6 +48,7 @@ class AtContact(NamedTuple):
     predicted_s: float          # the time-to-contact model's, NaN where it did not run
     goal_of_kind: bool          # whether the cycle's goal was of that kind
     wrist: tuple                # right-wrist error at the contact, per row of ROWS
+    attributed: tuple = ()      # with ``attribution``: the same for each row of ATTRIBUTION_ROWS
 #: Bins of the time to the next contact (s) for the error-by-time-to-contact table and plot.
 TTC_BINS_S = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, np.inf)
 HORIZON_STEPS = np.array(HORIZONS_MS) // int(round(STEP_S * 1000)) - 1     # indices into the 30 steps
@@ -188,10 +194,13 @@ class OnlineSuite:
 
 
 def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, config: GoalConfig = DEFAULTS,
-                 log=print, use_gaze: bool = True) -> dict:
+                 log=print, use_gaze: bool = True, attribution: bool = False) -> dict:
     """Scores three ways: every ``stride``-th cycle; the cycles 1.5 s before each contact (the
     Table III protocol); and the right wrist at the moment of contact, for every scored cycle
-    whose next contact lies within the horizon."""
+    whose next contact lies within the horizon. With ``attribution`` the wrist at contact also
+    for ``ATTRIBUTION_ROWS``: two more predictor cycles, each with its own warm start, run on
+    every tick with the suite's goal and the true time to the next contact or the true wrist
+    there (what each estimate costs)."""
     from tqdm import tqdm
 
     torch.set_num_threads(TORCH_THREADS)          # as the nodes: the same sums, the same predictions
@@ -204,6 +213,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     t, q = bag["t"], bag["q"]
     contacts = bag_contacts(bag, scene)
     contact_times = np.array([c[0] for c in contacts])
+    attributed = ([PredictorCycle(suite.body, models, config, scene) for _ in ATTRIBUTION_ROWS]
+                  if attribution else [])
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact: list[AtContact] = []
@@ -225,6 +236,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         newest = window.stamp
         if newest + HORIZON * STEP_S > t[-1] + 1e-6:
             break                                        # no future left to score against
+        attributed_futures = [a.prediction.future for a in _attributed(attributed, window, pred.goal, contacts,
+                                                                       contact_times, body, t, q, config)]
         k += 1
         conditioned += pred.used
         outputs.append((newest, pred.prediction.future))
@@ -255,6 +268,11 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
                 if 1 <= contact_step <= HORIZON:
                     wrist_at[row] = d[contact_step - 1, KEY_WRIST]
+        wrist_attributed = ()
+        if wrist_at and attributed_futures:
+            wrist_attributed = tuple(
+                float(np.linalg.norm(body.positions(f[contact_step - 1:contact_step], ["rWrist"])[0, 0]
+                                     - tk[contact_step - 1, KEY_WRIST])) for f in attributed_futures)
             if before:
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
@@ -263,7 +281,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             at_contact.append(AtContact(kind, contact_times[nxt[0]] - newest,
                                         pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
                                         pred.goal is not None and pred.goal.kind == kind,
-                                        tuple(wrist_at[r] for r in ROWS)))
+                                        tuple(wrist_at[r] for r in ROWS), wrist_attributed))
         vred_outputs[newest] = preds["VRED"]
         oracle_outputs[newest] = preds["oracle goal"]
         if not scored:
@@ -306,6 +324,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                       f"of {len(errors_before['VRED']['body'])} contacts (the Table III protocol)")
     contact_rows = [{"prediction": row, "right wrist at contact (m)": float(np.mean([c.wrist[i] for c in at_contact]))
                      if at_contact else None, "predictions": len(at_contact)} for i, row in enumerate(ROWS)]
+    if attribution:
+        contact_rows += [{"prediction": row, "right wrist at contact (m)":
+                          float(np.mean([c.attributed[i] for c in at_contact])) if at_contact else None,
+                          "predictions": len(at_contact)} for i, row in enumerate(ATTRIBUTION_ROWS)]
     md += write_table(contact_rows, ["prediction", "right wrist at contact (m)", "predictions"],
                       out / f"{path.name}_at_contact",
                       f"{path.name}: right-wrist error at the moment of the next contact, for predictions whose "
@@ -410,6 +432,10 @@ def _at_contact_by_time(samples: list[AtContact]) -> list[dict]:
                    "cycles": int(m.sum())}
             for i, name in enumerate(ROWS):
                 row[f"{name} (m)"] = float(wrist[m, i].mean())
+            if part[0].attributed:
+                attributed = np.array([s_.attributed for s_ in part], dtype=float)
+                for i, name in enumerate(ATTRIBUTION_ROWS):
+                    row[f"{name} (m)"] = float(attributed[m, i].mean())
             ours, vred = wrist[m, ROWS.index("ours")].mean(), wrist[m, ROWS.index("VRED")].mean()
             row["ours / VRED"] = float(ours / max(vred, 1e-12))
             row["goal of its kind"] = float(of_kind[m].mean())
@@ -457,6 +483,25 @@ def _motion_rows(errors: dict) -> list[dict]:
                          **{f"{ms} ms": float(arr[:, i].mean()) if len(arr) else None
                             for i, ms in enumerate(HORIZONS_MS)}})
     return rows
+
+
+def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.ndarray, body, t, q,
+                config: GoalConfig) -> list:
+    """The attribution cycles (``ATTRIBUTION_ROWS``) on one tick: where the suite's goal is of the
+    next contact's kind, the first gets the true time to that contact (a grasp's less
+    ``grasp_hold_s``, which the goal step adds back) and the second the true wrist there as its
+    goal point; elsewhere both run as the suite's predictor does."""
+    if not cycles:
+        return []
+    nxt = np.nonzero(contact_times > window.stamp)[0]
+    if goal is None or not len(nxt) or contacts[nxt[0]][1] != goal.kind:
+        return [c.run(window, goal) for c in cycles]
+    when = contact_times[nxt[0]]
+    timed, pointed = cycles
+    contact_s = when - window.stamp - (config.grasp_hold_s if goal.kind == GRASP else 0.0)
+    wrist = body.positions(q[_nearest(t, np.array([when]))], ["rWrist"])[0, 0]
+    return [timed.run(window, goal, contact_s=contact_s),
+            pointed.run(window, Goal(goal.kind, wrist, goal.stamp))]
 
 
 def _next_grasp(bag, scene, newest, body, t, q):

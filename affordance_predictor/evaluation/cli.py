@@ -27,6 +27,9 @@ def main(argv=None) -> int:
     p.add_argument("--stride", type=int, default=2, help="score every STRIDE-th 50 ms tick (all ticks run)")
     p.add_argument("--no-gaze", action="store_true",
                    help="offline: leave the bag's /mocap/gaze out (as for a stream without eye gaze)")
+    p.add_argument("--attribution", action="store_true",
+                   help="offline: also the wrist at the next contact with the true time to it, and with the true "
+                        "goal point, in place of the estimates (what each costs; two more solves a tick)")
     p.add_argument("--live", action="store_true",
                    help="also replay each bag in lock-step through the running suite and score its answers")
     p.add_argument("--use-running", action="store_true",
@@ -54,7 +57,7 @@ def main(argv=None) -> int:
     try:
         for bag in args.bags:
             offline = evaluate_bag(bag, scene, args.models or weights_dir(), args.out, stride=args.stride,
-                                   config=config, use_gaze=not args.no_gaze)
+                                   config=config, use_gaze=not args.no_gaze, attribution=args.attribution)
             if args.live:
                 from ..ros.lockstep import run_live
 

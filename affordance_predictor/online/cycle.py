@@ -386,13 +386,21 @@ class PredictorCycle:
             return step
         return min(self.optimizer.horizon, int(round((tau_s + self.config.grasp_hold_s) / STEP_S)))
 
-    def run(self, window: Window, goal: Goal | None) -> PredictorOutput:
-        """The cycle on one window with the goal the board gave (or None)."""
+    def run(self, window: Window, goal: Goal | None, contact_s: float | None = None) -> PredictorOutput:
+        """The cycle on one window with the goal the board gave (or None). ``contact_s``: a time
+        to contact to use instead of the models' (the bag evaluation's attribution rows: what the
+        estimated time costs)."""
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
         tau, step_tau, step, stance, gated, gate_name = None, None, None, None, None, "none"
-        if goal is not None:
+        if goal is not None and contact_s is not None:
+            tau = step_tau = float(contact_s)
+            step = self.goal_step(tau, goal.kind)
+            gate_name = "given"
+            if step is not None:
+                stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
+        elif goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = step_tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
             step = self.goal_step(tau, goal.kind)
