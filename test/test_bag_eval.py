@@ -61,6 +61,8 @@ def test_attribution_rows_replace_one_estimate_and_leave_the_suite_alone(bag, tm
     a = evaluate_bag(path, scene, weights_dir(), tmp_path / "a", stride=4, log=lambda *_: None)
     b = evaluate_bag(path, scene, weights_dir(), tmp_path / "b", stride=4, log=lambda *_: None, attribution=True)
     assert b["rows"] == a["rows"] and b["at_contact"][:len(a["at_contact"])] == a["at_contact"]
+    assert b["before_contact"] == a["before_contact"] and b["at_contact_by_time"][0]["ours (m)"] == (
+        a["at_contact_by_time"][0]["ours (m)"])
     extra = {r["prediction"]: r for r in b["at_contact"][len(a["at_contact"]):]}
     assert list(extra) == list(ATTRIBUTION_ROWS)
     n = a["at_contact"][0]["predictions"]

@@ -268,14 +268,14 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
                 if 1 <= contact_step <= HORIZON:
                     wrist_at[row] = d[contact_step - 1, KEY_WRIST]
+            if before:
+                errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         wrist_attributed = ()
         if wrist_at and attributed_futures:
             wrist_attributed = tuple(
                 float(np.linalg.norm(body.positions(f[contact_step - 1:contact_step], ["rWrist"])[0, 0]
                                      - tk[contact_step - 1, KEY_WRIST])) for f in attributed_futures)
-            if before:
-                errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
-                errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         if wrist_at:
             kind = contacts[nxt[0]][1]
             at_contact.append(AtContact(kind, contact_times[nxt[0]] - newest,
