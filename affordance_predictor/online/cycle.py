@@ -398,26 +398,23 @@ class PredictorCycle:
             tau = step_tau = float(contact_s)
             step = self.goal_step(tau, goal.kind)
             gate_name = "given"
-            if step is not None:
-                stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
         elif goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
             tau = step_tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
             step = self.goal_step(tau, goal.kind)
-            gate = self.contact_gate
-            gaze = (window.gaze, window.gaze_eyes) if window.gaze is not None else (None, None)
-            if gaze[0] is not None and self.contact_gate_gaze is not None:
-                gate = self.contact_gate_gaze
+            use_gaze = window.gaze is not None and self.contact_gate_gaze is not None
+            gate = self.contact_gate_gaze if use_gaze else self.contact_gate
             if step is not None and gate is not None:
                 # The step from the gated model, where it takes the goal for the coming contact.
-                gate_name = "with gaze" if gate is self.contact_gate_gaze else "without gaze"
-                gated = gated_time_to_contact(gate, links, goal.point, q[-1, 5], goal.kind == PLACE, *gaze)
+                gate_name = "with gaze" if use_gaze else "without gaze"
+                gated = gated_time_to_contact(gate, links, goal.point, q[-1, 5], goal.kind == PLACE,
+                                              window.gaze, window.gaze_eyes)
                 gated_step = self.goal_step(gated[0], goal.kind) if gated[1] >= GATE_MIN_P else None
                 if gated_step is not None:
                     step, step_tau = gated_step, gated[0]
-            if step is not None:
-                # And where will the person stand then?
-                stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
+        if step is not None:
+            # And where will the person stand then?
+            stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
         used = step is not None
         pred = self.step(q, goal.point if used else None, step, stance, window.gaze, window.gaze_eyes)
         self.budget_cuts += pred.cut
