@@ -288,3 +288,49 @@ def test_a_window_with_gaze_is_timed_by_the_gaze_model(tmp_path, monkeypatch):
     out = predictor.run(plain, goal)
     assert seen[-1][0] is predictor.contact_gate and seen[-1][1] == (None, None)
     assert out.values["gated time to contact model"] == "without gaze"
+
+
+def test_a_window_with_gaze_is_decided_by_the_plain_gaze_model(tmp_path, monkeypatch):
+    """With the plain model that reads the gaze in the folder, a window with eye gaze gets its
+    decision (the plain time) from it, with the window's gaze; a window without gaze from the
+    plain model. Diagnostics say which; without the file the plain model decides both."""
+    import shutil
+    from dataclasses import asdict, replace
+
+    from affordance_predictor.data.history import GAZE_HISTORY, WRIST, window_times
+    from affordance_predictor.motion.contact_model import PLAIN_GAZE_FILE
+    from affordance_predictor.online import cycle as cycle_mod
+    from affordance_predictor.online.cycle import Goal
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+    from affordance_predictor.training import save_checkpoint
+
+    models = tmp_path / "models"
+    shutil.copytree(weights_dir(), models)
+    (models / PLAIN_GAZE_FILE).unlink(missing_ok=True)
+    without = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
+    torch.manual_seed(0)
+    m = ContactTimeNet(ContactConfig(hidden=16, gaze=True))
+    save_checkpoint(models / PLAIN_GAZE_FILE, "motion_contact", asdict(m.config), m.state_dict())
+    predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
+    assert without.contact_gaze is None and predictor.contact_gaze.config.gaze
+    assert not predictor.contact_gaze.config.gate
+    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
+    plain = Window(10.0, 200, q, links, window_times(10.0), poses)
+    gazing = replace(plain, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
+                     gaze_eyes=np.zeros((GAZE_HISTORY, 3)))
+    goal = Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), plain.stamp)
+    seen = []
+
+    def timed(model, links_, goal_, yaw, carrying, gaze=None, gaze_eyes=None):
+        seen.append((model, gaze))
+        return 0.6
+    monkeypatch.setattr(cycle_mod, "time_to_contact", timed)
+    out = predictor.run(gazing, goal)
+    assert seen[-1][0] is predictor.contact_gaze and seen[-1][1] is gazing.gaze
+    assert out.values["time to contact model"] == "with gaze" and out.values["time to contact s"] == 0.6
+    predictor.reset()
+    out = predictor.run(plain, goal)
+    assert seen[-1] == (predictor.contact, None) and out.values["time to contact model"] == "without gaze"
+    out = without.run(gazing, goal)
+    assert seen[-1][0] is without.contact and out.values["time to contact model"] == "without gaze"

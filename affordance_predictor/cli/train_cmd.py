@@ -20,8 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free "
                         "mlp_penalty_free (default all); "
                         "grasp: gaussian vmf (default both); "
-                        "contact: plain gate gate_gaze (default plain; gate: the gated model, motion_contact_gate.pt; "
-                        "gate_gaze: the gated model that reads the eye gaze, motion_contact_gate_gaze.pt)")
+                        "contact: plain gate plain_gaze gate_gaze (default plain; gate: the gated model, "
+                        "motion_contact_gate.pt; plain_gaze: the plain model that reads the eye gaze, "
+                        "motion_contact_gaze.pt; gate_gaze: the gated model that reads it, motion_contact_gate_gaze.pt)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
     p.add_argument("--seed", type=int, default=None,
                    help="random seed (default: per model family; VRED's was chosen on validation loss)")
@@ -78,13 +79,13 @@ def run(args: argparse.Namespace) -> int:
         own = args.what not in ("motion", "vred")   # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
             kinds = (args.variants or ["plain"]) if args.what == "contact" else ["plain"]
-            unknown = set(kinds) - {"plain", "gate", "gate_gaze"}
+            unknown = set(kinds) - {"plain", "gate", "plain_gaze", "gate_gaze"}
             if unknown:
-                raise ValueError(f"unknown contact variants {sorted(unknown)}; choose from plain gate gate_gaze")
+                raise ValueError(f"unknown contact variants {sorted(unknown)}; choose from plain gate plain_gaze gate_gaze")
             for kind in kinds:
                 timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
-                                             args.device, args.resume, rooms=args.extra_data, gate=kind == "gate",
-                                             gaze=kind == "gate_gaze"))
+                                             args.device, args.resume, rooms=args.extra_data,
+                                             gate=kind in ("gate", "gate_gaze"), gaze=kind.endswith("_gaze")))
         if args.what in ("motion", "stance"):
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume, rooms=args.extra_data))

@@ -33,7 +33,7 @@ from ..data.history import WRIST, cue_inputs, gaze_inputs
 from ..data.windows import SessionView
 from ..training import TrainConfig, fit, save_checkpoint
 from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
-from .contact_model import (GATE_FILE, GATE_GAZE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
+from .contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
                             time_to_contact)
 from .data import dataset_people, session_people
 
@@ -193,9 +193,8 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
                   resume: bool = False, log=print, rooms=(), gate: bool = False, gaze: bool = False) -> dict:
     """The time-to-contact model on the training people of ``data`` and on every person of the
     dataset folders ``rooms`` (other rooms; it reads no scene, only the history seen from the goal);
-    with ``gate`` the gated one (``GATE_FILE``), with ``gaze`` too the gated one that reads the
-    eye gaze (``GATE_GAZE_FILE``)."""
-    gate = gate or gaze
+    with ``gate`` the gated one (``GATE_FILE``); with ``gaze`` the one that also reads the eye
+    gaze (``PLAIN_GAZE_FILE``, with ``gate`` ``GATE_GAZE_FILE``)."""
     train_people, _ = session_people(data)
     samples = load_contact_samples(data, train_people, gaze)
     for k, folder in enumerate(rooms, start=1):
@@ -208,7 +207,8 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     torch.manual_seed(seed)
     model = ContactTimeNet(cfg)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / (GATE_GAZE_FILE if gaze else GATE_FILE if gate else "motion_contact.pt")
+    path = out / {(False, False): "motion_contact.pt", (True, False): GATE_FILE,
+                  (False, True): PLAIN_GAZE_FILE, (True, True): GATE_GAZE_FILE}[(gate, gaze)]
     tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
     result = fit(model, contact_loss, sample_tensors(train), sample_tensors(val), tcfg,
                  checkpoint=path.with_name(path.stem + ".state.pt"), kind="motion_contact",
@@ -219,11 +219,10 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; "
         + ", ".join(f"{r['time to contact (s)']} s: MAE {r['MAE (s)']:.2f}" if "MAE (s)" in r
                     else f"{r['time to contact (s)']}: {r['share']:.3f}" for r in rows))
-    report = out / ("contact_gate_gaze_training.json" if gaze else "contact_gate_training.json" if gate
-                    else "contact_training.json")
+    report = out / ("contact" + ("_gate" if gate else "") + ("_gaze" if gaze else "") + "_training.json")
     report.write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs, "validation": rows}, indent=1))
-    return {"contact gate gaze" if gaze else "contact gate" if gate else "contact": result["seconds"]}
+    return {"contact" + (" gate" if gate else "") + (" gaze" if gaze else ""): result["seconds"]}
 
 
-__all__ = ["GATE_FILE", "GATE_GAZE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
+__all__ = ["GATE_FILE", "GATE_GAZE_FILE", "PLAIN_GAZE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
            "load_contact", "time_to_contact", "train_contact"]

@@ -25,6 +25,8 @@ from ..data.history import GAZE_HISTORY, HORIZON, STEP_S, STRIDE, cue_inputs, ga
 GATE_FILE = "motion_contact_gate.pt"
 #: The gated model that also reads the eye gaze (``ContactConfig.gaze``), for windows with gaze.
 GATE_GAZE_FILE = "motion_contact_gate_gaze.pt"
+#: The plain model that also reads the eye gaze, for windows with gaze.
+PLAIN_GAZE_FILE = "motion_contact_gaze.pt"
 #: Gaze steps the gaze variant reads (every ``STRIDE``-th of the ``GAZE_HISTORY`` window).
 GAZE_STEPS = GAZE_HISTORY // STRIDE
 
@@ -111,9 +113,11 @@ def _one(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float,
 
 
 @torch.no_grad()
-def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool) -> float:
-    """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links."""
-    return float(_one(model, links, goal, yaw, carrying)[0][0])
+def time_to_contact(model: ContactTimeNet, links: np.ndarray, goal: np.ndarray, yaw: float, carrying: bool,
+                    gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> float:
+    """Seconds until the wrist reaches ``goal`` (world), from a (20, L, 3) window of history links;
+    a gaze model reads ``gaze`` and ``gaze_eyes`` (40, 3) too (without them, as no gaze)."""
+    return float(_one(model, links, goal, yaw, carrying, gaze, gaze_eyes)[0][0])
 
 
 @torch.no_grad()

@@ -29,7 +29,8 @@ import torch
 from ..body import HumanBody
 from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
-from ..motion.contact_model import GATE_FILE, GATE_GAZE_FILE, gated_time_to_contact, goal_step, time_to_contact
+from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, gated_time_to_contact, goal_step,
+                                    time_to_contact)
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import apply_path, predict_path
@@ -311,14 +312,17 @@ class PredictorCycle:
     the plain model still decides whether the goal conditions the prediction (a wrong goal reads
     as far away to it, so the prediction is left alone), and the gated one, whose time was learnt
     from true goals only, puts the goal on its step when it judges the goal the coming contact.
-    On a window with eye gaze, the gated model that reads the gaze (``motion_contact_gate_gaze.pt``)
-    takes its place where the folder has one."""
+    On a window with eye gaze, the models that read the gaze take their places where the folder
+    has them: the plain one (``motion_contact_gaze.pt``) decides, the gated one
+    (``motion_contact_gate_gaze.pt``) sets the step."""
 
     def __init__(self, body: HumanBody, models: Path, config: GoalConfig = DEFAULTS, scene: Scene | None = None):
         self.vred = load_model(require(models, "motion_vred.pt"), "motion_vred")
         self.contact = load_model(require(models, "motion_contact.pt"), "motion_contact")
         self.contact_gate = optional_model(models, GATE_FILE, "motion_contact")
         self.contact_gate_gaze = optional_model(models, GATE_GAZE_FILE, "motion_contact")
+        #: The plain model that reads the eye gaze, for the decision on windows with gaze.
+        self.contact_gaze = optional_model(models, PLAIN_GAZE_FILE, "motion_contact")
         self.body = body
         self.config = config
         self.optimizer = GoalOptimizer(self.vred, body, config)
@@ -350,6 +354,9 @@ class PredictorCycle:
         the warm start is cleared afterwards."""
         goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
         self.time_to_contact(links, q, goal, carrying=False)
+        if self.contact_gaze is not None:
+            eyes = np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0)
+            self.time_to_contact(links, q, goal, False, np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)), eyes)
         if self.contact_gate is not None:
             gated_time_to_contact(self.contact_gate, links, goal, q[-1, 5], False)
         if self.contact_gate_gaze is not None:
@@ -373,8 +380,12 @@ class PredictorCycle:
         return predict_stance(self.stance_model, self.scene, links, goal_world, q_window[-1, 5], carrying)
 
     def time_to_contact(self, links: np.ndarray, q_window: np.ndarray, goal_world: np.ndarray,
-                        carrying: bool) -> float:
-        """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap)."""
+                        carrying: bool, gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> float:
+        """Expected seconds until the right wrist reaches ``goal_world`` (capped at the model's cap);
+        with the window's ``gaze`` (and ``gaze_eyes``), the plain model that reads it where the
+        models folder has one (``PLAIN_GAZE_FILE``)."""
+        if gaze is not None and self.contact_gaze is not None:
+            return time_to_contact(self.contact_gaze, links, goal_world, q_window[-1, 5], carrying, gaze, gaze_eyes)
         return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
 
     def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
@@ -393,14 +404,16 @@ class PredictorCycle:
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
-        tau, step_tau, step, stance, gated, gate_name = None, None, None, None, None, "none"
+        tau, step_tau, step, stance, gated, gate_name, plain_name = None, None, None, None, None, "none", "none"
         if goal is not None and contact_s is not None:
             tau = step_tau = float(contact_s)
             step = self.goal_step(tau, goal.kind)
-            gate_name = "given"
+            gate_name = plain_name = "given"
         elif goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
-            tau = step_tau = self.time_to_contact(links, q, goal.point, carrying=goal.kind == PLACE)
+            tau = step_tau = self.time_to_contact(links, q, goal.point, goal.kind == PLACE, window.gaze,
+                                                  window.gaze_eyes)
+            plain_name = "with gaze" if window.gaze is not None and self.contact_gaze is not None else "without gaze"
             step = self.goal_step(tau, goal.kind)
             use_gaze = window.gaze is not None and self.contact_gate_gaze is not None
             gate = self.contact_gate_gaze if use_gaze else self.contact_gate
@@ -432,6 +445,7 @@ class PredictorCycle:
         values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
                   "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
+                  "time to contact model": plain_name,
                   "gated time to contact s": "none" if gated is None else round(gated[0], 3),
                   "gated time to contact model": gate_name,
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
