@@ -316,10 +316,21 @@ def test_node_process_starts_and_stops_on_sigint(name):
     process hangs on SIGINT."""
     exe = os.path.join(os.path.dirname(sys.executable), name)
     proc = subprocess.Popen([exe], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines, started = [], threading.Event()
+
+    def read():
+        for line in proc.stdout:
+            lines.append(line)
+            if "predictor_node:" in line:       # its nodes are being made: past the imports
+                started.set()
+    threading.Thread(target=read, daemon=True).start()
     try:
-        time.sleep(6.0)
-        assert proc.poll() is None, proc.stdout.read()
-        assert stop(proc, timeout=15) == 0
+        # On a loaded machine the imports alone can take longer than a fixed wait, and a SIGINT
+        # then ends the interpreter before the node code runs: wait for the node's first line.
+        assert started.wait(60.0), "".join(lines)
+        time.sleep(3.0)                         # the warm-up, then spinning
+        assert proc.poll() is None, "".join(lines)
+        assert stop(proc, timeout=15) == 0, "".join(lines)
     finally:
         if proc.poll() is None:
             proc.kill()
