@@ -8,7 +8,7 @@ one person each), records a bag of each person (``record-bag``), and scores the 
 cycles on every tick with ``evaluate``, in the room's own scene file: the online place estimate
 (surface not given: MSE, valid rate, how often the most likely surface is the true one) by time
 to the placement, and the published grasp point. Nobody trained on a room of a seed that is not
-in the Makefile (``data/rooms`` is room seed 1), so these rows are what a user in a new room
+in the Makefile (``data/rooms`` is room seed 1, ``data/rooms2`` room seed 2), so these rows are what a user in a new room
 gets. Without ``--motion`` the predictor runs unconditioned (``max_iterations=0``): the
 affordance cycles do not read its output, so their numbers are the same and the run is faster.
 """
@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 
 BIN = Path(sys.executable).parent
+#: The room seeds of the Makefile's training rooms (``make data-rooms``, ``make data-rooms2``).
+TRAINING_ROOM_SEEDS = {1: "data/rooms", 2: "data/rooms2"}
 PLACE_MSE = "placeability MSE (m^2, expected point)"
 
 
@@ -42,7 +44,7 @@ def _table(path: Path) -> list[dict]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rooms", type=int, default=6)
-    p.add_argument("--room-seed", type=int, default=9001, help="room seed (data/rooms is 1: pick another)")
+    p.add_argument("--room-seed", type=int, default=9001, help="room seed (not 1 or 2: the training rooms)")
     p.add_argument("--seed", type=int, default=9100, help="seed of the people")
     p.add_argument("--minutes", type=float, default=3.0, help="minutes generated per room")
     p.add_argument("--start", type=float, default=60.0, help="bag start in the session (s)")
@@ -51,8 +53,9 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=None, help="keep the data, bags and tables here")
     p.add_argument("--motion", action="store_true", help="also run the goal solves (motion tables; slower)")
     args = p.parse_args()
-    if args.room_seed == 1:
-        raise SystemExit("room seed 1 is data/rooms, which the models trained on: pick another")
+    if args.room_seed in TRAINING_ROOM_SEEDS:
+        raise SystemExit(f"room seed {args.room_seed} is {TRAINING_ROOM_SEEDS[args.room_seed]}, which the models "
+                         "trained on: pick another")
 
     work = args.out or Path(tempfile.mkdtemp(prefix="bench_rooms_"))
     data = work / "data"

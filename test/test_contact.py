@@ -246,19 +246,32 @@ def test_the_gaze_model_reads_where_the_eyes_look_relative_to_the_goal(tmp_path)
     assert np.isfinite(result["history"][-1]["train_loss"])
 
 
+def _windows_and_goal():
+    """A synthetic window without eye gaze, the same window with gaze, and a grasp goal 0.3 m
+    ahead of its wrist (for the tests of which time-to-contact model a cycle picks)."""
+    from dataclasses import replace
+
+    from affordance_predictor.data.history import GAZE_HISTORY, WRIST, window_times
+    from affordance_predictor.online.cycle import Goal
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+
+    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
+    plain = Window(10.0, 200, q, links, window_times(10.0), poses)
+    gazing = replace(plain, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
+                     gaze_eyes=np.zeros((GAZE_HISTORY, 3)))
+    return plain, gazing, Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), plain.stamp)
+
+
 def test_a_window_with_gaze_is_timed_by_the_gaze_model(tmp_path, monkeypatch):
     """With both gated models in the folder, a window with eye gaze gets its step from the one
     that reads the gaze, and the gaze it is given is the window's; a window without gaze from
     the other. Diagnostics say which."""
     import shutil
-    from dataclasses import asdict, replace
+    from dataclasses import asdict
 
-    from affordance_predictor.data.history import GAZE_HISTORY, WRIST, window_times
     from affordance_predictor.motion.contact import GATE_FILE, GATE_GAZE_FILE
     from affordance_predictor.online import cycle as cycle_mod
-    from affordance_predictor.online.cycle import Goal
-    from affordance_predictor.online.estimators import warm_up_window
-    from affordance_predictor.online.window import Window
     from affordance_predictor.training import save_checkpoint
 
     models = tmp_path / "models"
@@ -269,11 +282,7 @@ def test_a_window_with_gaze_is_timed_by_the_gaze_model(tmp_path, monkeypatch):
         save_checkpoint(models / name, "motion_contact", asdict(m.config), m.state_dict())
     predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
     assert predictor.contact_gate_gaze.config.gaze and not predictor.contact_gate.config.gaze
-    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
-    plain = Window(10.0, 200, q, links, window_times(10.0), poses)
-    gazing = replace(plain, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
-                     gaze_eyes=np.zeros((GAZE_HISTORY, 3)))
-    goal = Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), plain.stamp)
+    plain, gazing, goal = _windows_and_goal()
     seen = []
 
     def gated(model, *args):
@@ -295,14 +304,10 @@ def test_a_window_with_gaze_is_decided_by_the_plain_gaze_model(tmp_path, monkeyp
     decision (the plain time) from it, with the window's gaze; a window without gaze from the
     plain model. Diagnostics say which; without the file the plain model decides both."""
     import shutil
-    from dataclasses import asdict, replace
+    from dataclasses import asdict
 
-    from affordance_predictor.data.history import GAZE_HISTORY, WRIST, window_times
     from affordance_predictor.motion.contact_model import PLAIN_GAZE_FILE
     from affordance_predictor.online import cycle as cycle_mod
-    from affordance_predictor.online.cycle import Goal
-    from affordance_predictor.online.estimators import warm_up_window
-    from affordance_predictor.online.window import Window
     from affordance_predictor.training import save_checkpoint
 
     models = tmp_path / "models"
@@ -315,11 +320,7 @@ def test_a_window_with_gaze_is_decided_by_the_plain_gaze_model(tmp_path, monkeyp
     predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
     assert without.contact_gaze is None and predictor.contact_gaze.config.gaze
     assert not predictor.contact_gaze.config.gate
-    q, links, poses = warm_up_window(load_scene(), HumanBody.from_urdf())
-    plain = Window(10.0, 200, q, links, window_times(10.0), poses)
-    gazing = replace(plain, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
-                     gaze_eyes=np.zeros((GAZE_HISTORY, 3)))
-    goal = Goal("grasp", links[-1, WRIST] + np.array([0.3, 0.0, 0.0]), plain.stamp)
+    plain, gazing, goal = _windows_and_goal()
     seen = []
 
     def timed(model, links_, goal_, yaw, carrying, gaze=None, gaze_eyes=None):

@@ -236,8 +236,9 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         newest = window.stamp
         if newest + HORIZON * STEP_S > t[-1] + 1e-6:
             break                                        # no future left to score against
+        nxt = np.nonzero(contact_times > newest)[0]       # the contacts still to come
         attributed_futures = [a.prediction.future for a in _attributed(attributed, window, pred.goal, contacts,
-                                                                       contact_times, body, t, q, config)]
+                                                                       contact_times, nxt, body, t, q, config)]
         k += 1
         conditioned += pred.used
         outputs.append((newest, pred.prediction.future))
@@ -256,7 +257,6 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                  "ours": pred.prediction.future, "oracle goal": reference.step(qw, wrist_true).future}
         reference.reset()                                # the oracle gets no warm start
         tk = body.positions(truth, KEY_JOINTS)
-        nxt = np.nonzero(contact_times > newest)[0]
         contact_step = (int(round((contact_times[nxt[0]] - newest) / STEP_S)) if len(nxt) else 0)
         body_1500 = {}                                   # 9 key joints 1.5 s ahead, per row
         wrist_at = {}                                    # right wrist at the next contact, per row
@@ -485,15 +485,14 @@ def _motion_rows(errors: dict) -> list[dict]:
     return rows
 
 
-def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.ndarray, body, t, q,
-                config: GoalConfig) -> list:
-    """The attribution cycles (``ATTRIBUTION_ROWS``) on one tick: where the suite's goal is of the
-    next contact's kind, the first gets the true time to that contact (a grasp's less
+def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.ndarray, nxt: np.ndarray, body,
+                t, q, config: GoalConfig) -> list:
+    """The attribution cycles (``ATTRIBUTION_ROWS``) on one tick (``nxt``: the indices of the
+    contacts after it): where the suite's goal is of the next contact's kind, the first gets the true time to that contact (a grasp's less
     ``grasp_hold_s``, which the goal step adds back) and the second the true wrist there as its
     goal point; elsewhere both run as the suite's predictor does."""
     if not cycles:
         return []
-    nxt = np.nonzero(contact_times > window.stamp)[0]
     if goal is None or not len(nxt) or contacts[nxt[0]][1] != goal.kind:
         return [c.run(window, goal) for c in cycles]
     when = contact_times[nxt[0]]

@@ -353,21 +353,20 @@ class PredictorCycle:
         """A conditioned and an unconditioned cycle on a synthetic window (``warm_up_window``);
         the warm start is cleared afterwards."""
         goal = links[-1, WRIST] + np.array([0.3, 0.0, 0.0])
+        # A synthetic gaze window: looking along x from the eyes' last position.
+        gaze = np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1))
+        eyes = np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0)
         self.time_to_contact(links, q, goal, carrying=False)
         if self.contact_gaze is not None:
-            eyes = np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0)
-            self.time_to_contact(links, q, goal, False, np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)), eyes)
+            self.time_to_contact(links, q, goal, False, gaze, eyes)
         if self.contact_gate is not None:
             gated_time_to_contact(self.contact_gate, links, goal, q[-1, 5], False)
         if self.contact_gate_gaze is not None:
-            eyes = np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0)
-            gated_time_to_contact(self.contact_gate_gaze, links, goal, q[-1, 5], False,
-                                  np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)), eyes)
+            gated_time_to_contact(self.contact_gate_gaze, links, goal, q[-1, 5], False, gaze, eyes)
         stance = self.stance(links, q, goal, carrying=False)
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
-            self.step(q, None, gaze=np.tile([1.0, 0.0, 0.0], (GAZE_HISTORY, 1)),
-                      gaze_eyes=np.repeat(links[-1:, HISTORY_LINKS.index("eyes")], GAZE_HISTORY, 0))
+            self.step(q, None, gaze=gaze, gaze_eyes=eyes)
         self._delta = self._jacobian = None
         self.budget_cuts = 0
 
