@@ -302,6 +302,37 @@ def test_surface_head_scores_each_windows_own_candidates():
     assert torch.allclose(probs.sum(-1), torch.ones(3)) and (probs[~mask] < 1e-30).all()
 
 
+def test_the_eye_in_head_cues_say_how_far_the_eyes_turn_from_the_head():
+    """The yaw of the gaze from the head's horizontal head-to-eyes direction (cosine, signed
+    sine) and the 3-D cosine, per step; zero for a window without gaze. A surface head that
+    reads them answers to where the eyes point within the head, with the world gaze the same."""
+    from affordance_predictor.affordance.frames import gaze_in_head_features
+
+    head = torch.zeros(2, 3, 3)
+    eyes = torch.tensor([0.08, 0.0, 0.12]).expand(2, 3, 3)              # head faces +x, eyes above
+    yaw = torch.tensor([0.0, np.pi / 6, -np.pi / 2])                     # straight, 30 deg left, right
+    gaze = torch.stack([torch.cos(yaw), torch.sin(yaw), torch.zeros(3)], -1).expand(2, 3, 3)
+    f = gaze_in_head_features(head, eyes, gaze, torch.tensor([1.0, 0.0]))
+    assert f.shape == (2, 9)
+    assert torch.allclose(f[0, :3], torch.cos(yaw), atol=1e-6) and torch.allclose(f[0, 3:6], torch.sin(yaw), atol=1e-6)
+    assert torch.allclose(f[0, 6:], torch.cos(yaw) * 0.08 / np.hypot(0.08, 0.12), atol=1e-6)
+    assert torch.equal(f[1], torch.zeros(9))
+
+    torch.manual_seed(0)
+    scorer = SurfaceScorer(SurfaceConfig(gaze=True, gaze_in_head=True)).eval()
+    hist, otype, room = torch.randn(1, 10, 6, 3), torch.eye(4)[:1], torch.rand(4, 7)
+    g = torch.nn.functional.normalize(torch.randn(1, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
+    e = torch.randn(1, 20, 3) + torch.tensor([0.0, 0.0, 1.6])
+    turned = hist.clone()
+    turned[:, :, 2, :2] = 2 * turned[:, :, 1, :2] - turned[:, :, 2, :2]   # the head faces the other way
+    assert SurfaceScorer(SurfaceConfig(gaze=True)).net[0].in_features == scorer.net[0].in_features - 30
+    with torch.no_grad():
+        change = scorer(turned, otype, room, g, torch.ones(1), e) - scorer(hist, otype, room, g, torch.ones(1), e)
+        scorer.net[0].weight[:, -30:] = 0.0                              # the cues are the last columns
+        without = scorer(turned, otype, room, g, torch.ones(1), e) - scorer(hist, otype, room, g, torch.ones(1), e)
+    assert (change - without).abs().max() > 1e-3
+
+
 def test_surface_head_reads_the_task_context_and_serves_it_unknown():
     from affordance_predictor.affordance.place_model import context_features
 

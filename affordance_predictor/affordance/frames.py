@@ -94,6 +94,29 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
 
+def gaze_in_head_dim(steps: int) -> int:
+    """Eye-in-head cues per window (``gaze_in_head_features``): three per history step."""
+    return 3 * steps
+
+
+def gaze_in_head_features(head: torch.Tensor, eyes: torch.Tensor, gaze: torch.Tensor, on: torch.Tensor
+                          ) -> torch.Tensor:
+    """Where the eyes point within the head, at each history step: head and eyes (B, T, 3) of
+    the history (world), the gaze at the same times (B, T, 3, unit, world) and its presence
+    (B,) -> (B, 3T): the cosine and sine of the gaze's yaw from the head's (the horizontal
+    head-to-eyes direction) and the cosine between the gaze and the head-to-eyes vector. The
+    eyes turn at most about 30 degrees within the head (Smeets, Hayhoe & Ballard 1996): a
+    target beyond that, as behind a person turning round, is looked towards at the edge of the
+    range, so a surface the ray crosses there need not be the one looked for. Zero without gaze."""
+    forward = eyes - head
+    fh = forward[..., :2] / torch.linalg.norm(forward[..., :2], dim=-1, keepdim=True).clamp_min(1e-6)
+    gh = gaze[..., :2] / torch.linalg.norm(gaze[..., :2], dim=-1, keepdim=True).clamp_min(1e-6)
+    cos_yaw = (fh * gh).sum(-1)
+    sin_yaw = fh[..., 0] * gh[..., 1] - fh[..., 1] * gh[..., 0]
+    cos_3d = (forward * gaze).sum(-1) / torch.linalg.norm(forward, dim=-1).clamp_min(1e-6)
+    return torch.cat([cos_yaw, sin_yaw, cos_3d], -1) * on[:, None]
+
+
 def object_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, objects: torch.Tensor,
                          training: bool = False, dropout: float = 0.0) -> torch.Tensor:
     """Where the gaze points, per candidate object: eyes and gaze (B, T, 3), presence (B,),

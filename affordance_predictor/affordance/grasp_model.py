@@ -14,9 +14,12 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .frames import gaze_dim, history_dim, history_features, newest_gaze, object_gaze_features
+from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim, history_features,
+                     newest_gaze, object_gaze_features)
 
 HEADS = ("gaussian", "vmf")
+#: Indices of the head and the eyes in the selected history points (``data.history.POINTS``).
+HEAD, EYES = 1, 2
 #: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
 #: serves those without).
 OBJECT_GAZE_FILE = "grasp_object_gaze.pt"
@@ -84,6 +87,9 @@ class ObjectConfig:
     #: Steps of gaze history it reads, the newest of the 20 it is given (1 s: the 2 s the
     #: surface head reads gave 90.1 % instead of 92.1 % on the held-out people, 1 s before).
     gaze_steps: int = 10
+    #: Also read where the eyes point within the head over the history's steps
+    #: (``frames.gaze_in_head_features``), with ``gaze``.
+    gaze_in_head: bool = False
 
 
 class ObjectScorer(nn.Module):
@@ -92,7 +98,8 @@ class ObjectScorer(nn.Module):
     def __init__(self, config: ObjectConfig):
         super().__init__()
         self.config = config
-        extra = gaze_dim(config.gaze_steps) if config.gaze else 0
+        extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0)
+                 + (gaze_in_head_dim(config.steps) if config.gaze and config.gaze_in_head else 0))
         self.net = nn.Sequential(
             nn.Linear(history_dim(config.steps, config.points) + config.n_types + 1 + extra, config.hidden), nn.ReLU(),
             nn.Dropout(config.dropout), nn.Linear(config.hidden, config.hidden), nn.ReLU(),
@@ -110,6 +117,11 @@ class ObjectScorer(nn.Module):
         parts = [history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
         if self.config.gaze:
             gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
-            feats = object_gaze_features(gaze_eyes, gaze, gaze_on, objects, self.training, self.config.gaze_dropout)
-            parts.append(feats.reshape(b * o, -1))
+            # One draw of the dropped windows for every gaze cue.
+            on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
+            parts.append(object_gaze_features(gaze_eyes, gaze, on, objects).reshape(b * o, -1))
+            if self.config.gaze_in_head:
+                steps = hist_world.shape[1]
+                cues = gaze_in_head_features(hist_world[:, :, HEAD], hist_world[:, :, EYES], gaze[:, -steps:], on)
+                parts.append(cues.repeat_interleave(o, 0))
         return self.net(torch.cat(parts, 1)).view(b, o)

@@ -152,7 +152,7 @@ def _has_gaze(arrays: Arrays) -> bool:
 
 def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
     """The surface head without gaze (``place_surface.pt``) or reading it (``place_surface_gaze.pt``)."""
-    cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze, free=True, context=True)
+    cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze, free=True, context=True)
     torch.manual_seed(seed)
     name = SURFACE_GAZE_FILE if gaze else "place_surface.pt"
     return _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss, train, val, epochs,

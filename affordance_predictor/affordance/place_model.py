@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .frames import (gaze_dim, history_dim, history_features, newest_gaze, surface_descriptor, surface_gaze_features,
-                     to_surface_frame)
+from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim, history_features,
+                     newest_gaze, surface_descriptor, surface_gaze_features, to_surface_frame)
 
 PLANE_KINDS = ("none", "conv", "transfer")
 
@@ -205,6 +205,9 @@ class SurfaceConfig:
     gaze_dropout: float = 0.2
     #: Steps of gaze history it reads (``data.history.GAZE_HISTORY`` // ``STRIDE``).
     gaze_steps: int = 20
+    #: Also read where the eyes point within the head over the history's steps
+    #: (``frames.gaze_in_head_features``), with ``gaze``.
+    gaze_in_head: bool = False
     #: Read the room left on each candidate for the carried object (``data.history.free_share``).
     free: bool = False
     #: Read where the carried object was picked up and where the last object was put down
@@ -264,7 +267,9 @@ class SurfaceScorer(nn.Module):
     def __init__(self, config: SurfaceConfig):
         super().__init__()
         self.config = config
-        extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0) + (1 if config.free else 0)
+        extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0)
+                 + (gaze_in_head_dim(config.steps) if config.gaze and config.gaze_in_head else 0)
+                 + (1 if config.free else 0)
                  + (N_CONTEXT if config.context else 0))
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
                          config.hidden, config.hidden, 1], config.dropout)
@@ -289,8 +294,14 @@ class SurfaceScorer(nn.Module):
                  surface_cues(local, surf)]
         if self.config.gaze:
             gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
-            feats = surface_gaze_features(gaze_eyes, gaze, gaze_on, surfaces, self.training, self.config.gaze_dropout)
+            # One draw of the dropped windows for every gaze cue.
+            on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
+            feats = surface_gaze_features(gaze_eyes, gaze, on, surfaces)
             parts.append(feats.reshape(b * s, -1))
+            if self.config.gaze_in_head:
+                steps = hist_world.shape[1]
+                cues = gaze_in_head_features(hist_world[:, :, HEAD], hist_world[:, :, EYES], gaze[:, -steps:], on)
+                parts.append(cues.repeat_interleave(s, 0))
         if self.config.free:
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
