@@ -36,7 +36,10 @@ data: $(STAMP)
 # target makes a different VRED (seed 3); every other shipped model is seeded and should come out
 # bit for bit (motion_contact_gate.pt re-made and checked; place_surface.pt and
 # place_surface_gaze.pt were trained by the same calls, train_place and train_heads, with two
-# threads, and not re-made through make; grasp_object_gaze.pt is seeded too, not re-made).
+# threads, and not re-made through make; grasp_object_gaze.pt is seeded too, but the object head
+# shipped before it, trained again by its own call, came out different: the same losses for two
+# epochs, then a drift to a best validation loss of 0.1148 against 0.1135; expect the same
+# figures from this target, not always the same bytes).
 SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path
 # Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
 # models: none of them is a test person.

@@ -7,9 +7,10 @@ It generates ``--rooms`` procedural rooms from a room seed (``simulate --rooms N
 one person each), records a bag of each person (``record-bag``), and scores the place and grasp
 cycles on every tick with ``evaluate``, in the room's own scene file: the online place estimate
 (surface not given: MSE, valid rate, how often the most likely surface is the true one) by time
-to the placement, and the published grasp point. Nobody trained on a room of a seed that is not
-in the Makefile (``data/rooms`` is room seed 1, ``data/rooms2`` room seed 2), so these rows are what a user in a new room
-gets. Without ``--motion`` the predictor runs unconditioned (``max_iterations=0``): the
+to the placement, and the published grasp point and how often its most likely object is the
+one grasped next. Nobody trained on a room of a seed that is not in the Makefile
+(``data/rooms`` is room seed 1, ``data/rooms2`` room seed 2), so these rows are what a user in a
+new room gets. Without ``--motion`` the predictor runs unconditioned (``max_iterations=0``): the
 affordance cycles do not read its output, so their numbers are the same and the run is faster.
 """
 
@@ -28,6 +29,7 @@ BIN = Path(sys.executable).parent
 #: The room seeds of the Makefile's training rooms (``make data-rooms``, ``make data-rooms2``).
 TRAINING_ROOM_SEEDS = {1: "data/rooms", 2: "data/rooms2"}
 PLACE_MSE = "placeability MSE (m^2, expected point)"
+NEXT_OBJECT = "next object right (most likely)"
 
 
 def _run(*args: str) -> None:
@@ -74,20 +76,21 @@ def main() -> None:
         _run(BIN / "evaluate", bag, "--scene", room / "scene.yaml", "--out", out, *models, *extra)
         aff = {r["metric"]: r for r in _table(out / f"{room.name}_affordances.csv")}
         rows.append((room.name, float(aff[PLACE_MSE]["value"]), int(aff[PLACE_MSE]["samples"]),
-                     float(aff["valid-placement rate"]["value"]), float(aff["grasp MSE (m^2)"]["value"])))
+                     float(aff["valid-placement rate"]["value"]), float(aff["grasp MSE (m^2)"]["value"]),
+                     float(aff[NEXT_OBJECT]["value"])))
         for r in _table(out / f"{room.name}_place_by_time.csv"):
             b = by_time.setdefault(r["time to placement (s)"], [])
             b.append((int(r["cycles"]), float(r["place MSE (m^2)"]), float(r["surface right"])))
 
     print(f"rooms of room seed {args.room_seed}, people of seed {args.seed}, {args.duration:g} s bags from "
           f"{args.start:g} s ({work})")
-    print(f"{'room':10s} {'place MSE m^2':>14s} {'ticks':>6s} {'valid':>6s} {'grasp MSE m^2':>14s}")
-    for name, mse, n, valid, grasp in rows:
-        print(f"{name:10s} {mse:14.4f} {n:6d} {valid:6.3f} {grasp:14.4f}")
+    print(f"{'room':10s} {'place MSE m^2':>14s} {'ticks':>6s} {'valid':>6s} {'grasp MSE m^2':>14s} {'next object':>12s}")
+    for name, mse, n, valid, grasp, right in rows:
+        print(f"{name:10s} {mse:14.4f} {n:6d} {valid:6.3f} {grasp:14.4f} {right:12.3f}")
     a = np.array([r[1:] for r in rows], dtype=float)
     w = a[:, 1] / a[:, 1].sum()
     print(f"{'mean':10s} {a[:, 0].mean():14.4f} {int(a[:, 1].sum()):6d} {a[:, 2].mean():6.3f} {a[:, 3].mean():14.4f}"
-          f"   (per tick: place {float((w * a[:, 0]).sum()):.4f})")
+          f" {a[:, 4].mean():12.3f}   (per tick: place {float((w * a[:, 0]).sum()):.4f})")
     print("\nby time to the placement, all rooms (ticks, place MSE m^2, most likely surface right):")
     for label, parts in by_time.items():
         n = np.array([x[0] for x in parts], dtype=float)

@@ -146,3 +146,8 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     mean = next(x["value"] for x in r["affordances"] if x["metric"].startswith("placeability MSE"))
     assert bins[0]["place MSE (m^2)"] < mean
     assert (tmp_path / f"{name}_place_by_time.csv").is_file()
+    # The published grasp: every scored tick with a grasp within 3 s says whether its most
+    # likely object is the one grasped next; with gaze it is most of the time.
+    aff = {x["metric"]: x for x in r["affordances"]}
+    right, mse = aff["next object right (most likely)"], aff["grasp MSE (m^2)"]
+    assert right["samples"] == mse["samples"] > 0 and 0.6 < right["value"] <= 1.0

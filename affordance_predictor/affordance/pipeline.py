@@ -161,7 +161,7 @@ def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bo
 
 def _object(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
     """The object head without gaze (``grasp_object.pt``) or reading it (``grasp_object_gaze.pt``)."""
-    cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze)
+    cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze)
     torch.manual_seed(seed)
     name = OBJECT_GAZE_FILE if gaze else "grasp_object.pt"
     return _train_one(build_grasp_model("grasp_object", asdict(cfg)), object_loss, train, val, epochs, seed, device,

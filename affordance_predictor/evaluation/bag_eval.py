@@ -218,7 +218,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     errors = {r: {"body": [], "wrist": []} for r in ROWS}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact: list[AtContact] = []
-    place_err, place_valid, grasp_err = [], [], []
+    place_err, place_valid, grasp_err, grasp_right = [], [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
     by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
     outputs, vred_outputs, oracle_outputs, scored_stamps = [], {}, {}, set()
@@ -311,6 +311,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                 name, wrist_at = nxt_g
                 est_g = grasp.estimate
                 grasp_err.append(float(np.sum((est_g.points[est_g.objects.index(name)] - wrist_at) ** 2)))
+                grasp_right.append(est_g.objects[int(np.argmax(est_g.weights))] == name)
     bar.close()
     out.mkdir(parents=True, exist_ok=True)
     cols = ["prediction", "joints"] + [f"{ms} ms" for ms in HORIZONS_MS]
@@ -344,6 +345,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
               "samples": len(place_valid)},
              {"metric": "grasp MSE (m^2)", "value": float(np.mean(grasp_err)) if grasp_err else None,
               "samples": len(grasp_err)},
+             {"metric": "next object right (most likely)", "value": float(np.mean(grasp_right)) if grasp_right else None,
+              "samples": len(grasp_right)},
              {"metric": "cycles conditioned on a goal", "value": conditioned / max(k + 1, 1), "samples": k + 1}]
     md += write_table(extra, ["metric", "value", "samples"], out / f"{path.name}_affordances")
     ttc_rows = _by_time_to_contact(by_ttc)
