@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 weights evaluate
+.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 data-rooms3 weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -55,18 +55,22 @@ data-extra: $(STAMP)
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
-# Eight more training rooms for the surface head with gaze (room_08-15 of data/rooms stay held out).
+# Sixteen more training rooms for the surface head with gaze, eight each of room seeds 2 and 3
+# (room_08-15 of data/rooms stay held out).
 data-rooms2: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms2 --rooms 8 --room-seed 2 --seed 200 --participants 3 --minutes 10
 
-weights: data data-extra data-rooms data-rooms2
+data-rooms3: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms3 --rooms 8 --room-seed 3 --seed 300 --participants 3 --minutes 10
+
+weights: data data-extra data-rooms data-rooms2 data-rooms3
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
-	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* --out models
+	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_* --out models
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
