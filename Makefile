@@ -55,8 +55,9 @@ data-extra: $(STAMP)
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
-# Sixteen more training rooms for the surface head with gaze, eight each of room seeds 2 and 3
-# (room_08-15 of data/rooms stay held out).
+# Sixteen more training rooms for the surface heads, eight each of room seeds 2 and 3 (room_08-15
+# of data/rooms stay held out). The surface head without gaze of `train heads --variants
+# surface_plain` replaces the place_surface.pt that `train place` writes.
 data-rooms2: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms2 --rooms 8 --room-seed 2 --seed 200 --participants 3 --minutes 10
 
@@ -71,6 +72,7 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_* --out models
+	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_* --out models
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done

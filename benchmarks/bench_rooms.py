@@ -2,6 +2,7 @@
 
     python benchmarks/bench_rooms.py [--rooms 6] [--room-seed 9001] [--seed 9100] [--minutes 3]
                                      [--start 60] [--duration 90] [--models DIR] [--out DIR] [--motion]
+                                     [--no-gaze]
 
 It generates ``--rooms`` procedural rooms from a room seed (``simulate --rooms N --room-seed S``,
 one person each), records a bag of each person (``record-bag``), and scores the place and grasp
@@ -54,6 +55,7 @@ def main() -> None:
     p.add_argument("--models", type=Path, default=None, help="weights folder (default: shipped)")
     p.add_argument("--out", type=Path, default=None, help="keep the data, bags and tables here")
     p.add_argument("--motion", action="store_true", help="also run the goal solves (motion tables; slower)")
+    p.add_argument("--no-gaze", action="store_true", help="leave the bags' eye gaze out (the heads without gaze)")
     args = p.parse_args()
     if args.room_seed in TRAINING_ROOM_SEEDS:
         raise SystemExit(f"room seed {args.room_seed} is {TRAINING_ROOM_SEEDS[args.room_seed]}, which the models "
@@ -70,8 +72,9 @@ def main() -> None:
         if not bag.exists():
             _run(BIN / "affordance-predictor", "record-bag", room, "--person", 1, "--start", args.start,
                  "--duration", args.duration, "--out", bag)
-        out = work / "eval" / room.name
+        out = work / ("eval_no_gaze" if args.no_gaze else "eval") / room.name
         extra = [] if args.motion else ["--set", "max_iterations=0"]
+        extra += ["--no-gaze"] if args.no_gaze else []
         models = ["--models", args.models] if args.models else []
         _run(BIN / "evaluate", bag, "--scene", room / "scene.yaml", "--out", out, *models, *extra)
         aff = {r["metric"]: r for r in _table(out / f"{room.name}_affordances.csv")}

@@ -108,6 +108,17 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
                      "--extra-data", *extra]) == 0
     assert main(["train", "heads", "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                  "--rooms", *extra]) == 0
+    # The surface head without gaze can train on the gaze heads' samples too, alone.
+    from affordance_predictor.affordance.pipeline import train_heads
+
+    plain = tmp_path / "plain"
+    assert main(["train", "heads", "--data", str(default), "--out", str(plain), "--epochs", "1", "--threads", "1",
+                 "--variants", "surface_plain", "--rooms", *extra]) == 0
+    head = load_model(plain / "place_surface.pt")
+    assert not head.config.gaze and head.config.free and head.config.context
+    assert not (plain / "place_surface_gaze.pt").exists() and not (plain / "grasp_object_gaze.pt").exists()
+    with pytest.raises(ValueError, match="surface_plain"):
+        train_heads(default, plain, ("surfaces",))
     for what in ("contact", "stance", "path"):
         assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                      "--extra-data", *extra]) == 0

@@ -183,9 +183,15 @@ def _with_extra(arrays: Arrays, extra: list[Arrays]) -> tuple[Arrays, list[int]]
     return Arrays({k: np.concatenate([p[k] for p in parts]) for k in keys}), train_people
 
 
+#: What ``train_heads`` trains: the surface and object heads that read the eye gaze, and the
+#: surface head without gaze (``place_surface.pt``, which ``train_place`` also trains, on its data).
+HEAD_VARIANTS = ("surface", "surface_plain", "object")
+
+
 def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 0, device: str = "cpu",
                 resume: bool = False, log=print, epochs: int | None = None, extra=(), rooms=()) -> dict:
-    """The surface and/or object heads that read the eye gaze, on the training people of
+    """The surface and/or object heads that read the eye gaze (and with ``surface_plain`` the
+    surface head without gaze, on the same samples), on the training people of
     ``data``, on every person of the ``extra`` dataset folders (same scene; generated data is
     free, and these heads gain from more people: 3 people gave 91.5 % for the next object 1 s
     before the grasp, 3 + 8 gave 95.8 %, 3 + 20 gave 96.9 %, on the same held-out people) and on
@@ -193,9 +199,13 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
     scene = dataset_scene(data)
     out.mkdir(parents=True, exist_ok=True)
     timings = {}
-    for kind, name, build_tensors, train_fn, default_epochs in (
-            ("place", "surface", room_place_tensors, _surface, SURFACE_EPOCHS),
-            ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS)):
+    unknown = set(which) - set(HEAD_VARIANTS)
+    if unknown:
+        raise ValueError(f"unknown head variants {sorted(unknown)}; choose from {list(HEAD_VARIANTS)}")
+    for kind, name, build_tensors, train_fn, default_epochs, gaze in (
+            ("place", "surface", room_place_tensors, _surface, SURFACE_EPOCHS, True),
+            ("place", "surface_plain", room_place_tensors, _surface, SURFACE_EPOCHS, False),
+            ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS, True)):
         if name not in which:
             continue
         arrays = load_arrays(data, scene, kind)
@@ -210,9 +220,10 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
         if rooms:
             more_train, more_val = other_rooms(rooms, kind, seed, build_tensors, log)
             train, val = _concat([train] + more_train), _concat([val] + more_val)
-        log(f"{name} head with gaze: {len(train['hist'])} training / {len(val['hist'])} validation samples "
-            f"({len(train_people)} people of {data.name}{' and ' + str(len(rooms)) + ' other rooms' if rooms else ''})")
-        timings[name] = train_fn(scene, train, val, epochs or default_epochs, seed, device, out, resume, log, True)
+        log(f"{name} head {'with' if gaze else 'without'} gaze: {len(train['hist'])} training / {len(val['hist'])} "
+            f"validation samples ({len(train_people)} people of {data.name}"
+            f"{' and ' + str(len(rooms)) + ' other rooms' if rooms else ''})")
+        timings[name] = train_fn(scene, train, val, epochs or default_epochs, seed, device, out, resume, log, gaze)
     return timings
 
 

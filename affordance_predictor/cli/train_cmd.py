@@ -20,6 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free "
                         "mlp_penalty_free (default all); "
                         "grasp: gaussian vmf (default both); "
+                        "heads: surface surface_plain object (default surface object; surface_plain: the surface "
+                        "head without gaze, place_surface.pt); "
                         "contact: plain gate plain_gaze gate_gaze (default plain; gate: the gated model, "
                         "motion_contact_gate.pt; plain_gaze: the plain model that reads the eye gaze, "
                         "motion_contact_gaze.pt; gate_gaze: the gated model that reads it, motion_contact_gate_gaze.pt)")
