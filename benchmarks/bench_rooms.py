@@ -11,8 +11,9 @@ cycles on every tick with ``evaluate``, in the room's own scene file: the online
 to the placement, and the published grasp point and how often its most likely object is the
 one grasped next. Nobody trained on a room of a seed that is not in the Makefile
 (``data/rooms``, ``data/rooms2`` and ``data/rooms3`` are room seeds 1, 2 and 3), so these rows
-are what a user in a new room gets. Without ``--motion`` the predictor runs unconditioned (``max_iterations=0``): the
-affordance cycles do not read its output, so their numbers are the same and the run is faster.
+are what a user in a new room gets. Without ``--motion`` the predictor runs unconditioned
+(``max_iterations=0``): the affordance cycles do not read its output, so their numbers are the
+same and the run is faster. ``--no-gaze`` leaves the bags' eye gaze out (the heads without gaze).
 """
 
 from __future__ import annotations
@@ -87,7 +88,8 @@ def main() -> None:
 
     print(f"rooms of room seed {args.room_seed}, people of seed {args.seed}, {args.duration:g} s bags from "
           f"{args.start:g} s ({work})")
-    print(f"{'room':10s} {'place MSE m^2':>14s} {'ticks':>6s} {'valid':>6s} {'grasp MSE m^2':>14s} {'next object':>12s}")
+    print(f"{'room':10s} {'place MSE m^2':>14s} {'ticks':>6s} {'valid':>6s} {'grasp MSE m^2':>14s} "
+          f"{'next object':>12s}")
     for name, mse, n, valid, grasp, right in rows:
         print(f"{name:10s} {mse:14.4f} {n:6d} {valid:6.3f} {grasp:14.4f} {right:12.3f}")
     a = np.array([r[1:] for r in rows], dtype=float)

@@ -308,11 +308,15 @@ def test_the_eye_in_head_cues_say_how_far_the_eyes_turn_from_the_head():
     reads them answers to where the eyes point within the head, with the world gaze the same."""
     from affordance_predictor.affordance.frames import gaze_in_head_features
 
-    head = torch.zeros(2, 3, 3)
-    eyes = torch.tensor([0.08, 0.0, 0.12]).expand(2, 3, 3)              # head faces +x, eyes above
+    from affordance_predictor.affordance.frames import EYES, HEAD
+
+    hist = torch.zeros(2, 3, 6, 3)
+    hist[:, :, EYES] = torch.tensor([0.08, 0.0, 0.12])                   # head faces +x, eyes above
     yaw = torch.tensor([0.0, np.pi / 6, -np.pi / 2])                     # straight, 30 deg left, right
     gaze = torch.stack([torch.cos(yaw), torch.sin(yaw), torch.zeros(3)], -1).expand(2, 3, 3)
-    f = gaze_in_head_features(head, eyes, gaze, torch.tensor([1.0, 0.0]))
+    older = torch.tensor([0.0, 0.0, -1.0]).expand(2, 4, 3)              # before the history: not read
+    f = gaze_in_head_features(hist, torch.cat([older, gaze], 1), torch.tensor([1.0, 0.0]))
+    assert HEAD != EYES and hist[:, :, HEAD].abs().sum() == 0
     assert f.shape == (2, 9)
     assert torch.allclose(f[0, :3], torch.cos(yaw), atol=1e-6) and torch.allclose(f[0, 3:6], torch.sin(yaw), atol=1e-6)
     assert torch.allclose(f[0, 6:], torch.cos(yaw) * 0.08 / np.hypot(0.08, 0.12), atol=1e-6)
@@ -324,7 +328,7 @@ def test_the_eye_in_head_cues_say_how_far_the_eyes_turn_from_the_head():
     g = torch.nn.functional.normalize(torch.randn(1, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
     e = torch.randn(1, 20, 3) + torch.tensor([0.0, 0.0, 1.6])
     turned = hist.clone()
-    turned[:, :, 2, :2] = 2 * turned[:, :, 1, :2] - turned[:, :, 2, :2]   # the head faces the other way
+    turned[:, :, EYES, :2] = 2 * turned[:, :, HEAD, :2] - turned[:, :, EYES, :2]   # the head faces the other way
     assert SurfaceScorer(SurfaceConfig(gaze=True)).net[0].in_features == scorer.net[0].in_features - 30
     with torch.no_grad():
         change = scorer(turned, otype, room, g, torch.ones(1), e) - scorer(hist, otype, room, g, torch.ones(1), e)

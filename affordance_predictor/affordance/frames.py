@@ -94,21 +94,26 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
 
+#: Indices of the head and the eyes in the selected history points (``data.history.POINTS``).
+HEAD, EYES = 1, 2
+
+
 def gaze_in_head_dim(steps: int) -> int:
     """Eye-in-head cues per window (``gaze_in_head_features``): three per history step."""
     return 3 * steps
 
 
-def gaze_in_head_features(head: torch.Tensor, eyes: torch.Tensor, gaze: torch.Tensor, on: torch.Tensor
-                          ) -> torch.Tensor:
-    """Where the eyes point within the head, at each history step: head and eyes (B, T, 3) of
-    the history (world), the gaze at the same times (B, T, 3, unit, world) and its presence
-    (B,) -> (B, 3T): the cosine and sine of the gaze's yaw from the head's (the horizontal
-    head-to-eyes direction) and the cosine between the gaze and the head-to-eyes vector. The
-    eyes turn at most about 30 degrees within the head (Smeets, Hayhoe & Ballard 1996): a
-    target beyond that, as behind a person turning round, is looked towards at the edge of the
-    range, so a surface the ray crosses there need not be the one looked for. Zero without gaze."""
-    forward = eyes - head
+def gaze_in_head_features(hist_world: torch.Tensor, gaze: torch.Tensor, on: torch.Tensor) -> torch.Tensor:
+    """Where the eyes point within the head, at each history step: the selected history
+    (B, T, P, 3, world; head and eyes at ``HEAD``, ``EYES``), the gaze (B, G >= T, 3, unit,
+    world; its newest T steps are the history's times) and its presence (B,) -> (B, 3T): the
+    cosine and sine of the gaze's yaw from the head's (the horizontal head-to-eyes direction)
+    and the cosine between the gaze and the head-to-eyes vector. The eyes turn at most about 30
+    degrees within the head (Smeets, Hayhoe & Ballard 1996): a target beyond that, as behind a
+    person turning round, is looked towards at the edge of the range, so a surface the ray
+    crosses there need not be the one looked for. Zero without gaze."""
+    gaze = gaze[:, -hist_world.shape[1]:]
+    forward = hist_world[:, :, EYES] - hist_world[:, :, HEAD]
     fh = forward[..., :2] / torch.linalg.norm(forward[..., :2], dim=-1, keepdim=True).clamp_min(1e-6)
     gh = gaze[..., :2] / torch.linalg.norm(gaze[..., :2], dim=-1, keepdim=True).clamp_min(1e-6)
     cos_yaw = (fh * gh).sum(-1)

@@ -18,8 +18,6 @@ from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_feature
                      newest_gaze, object_gaze_features)
 
 HEADS = ("gaussian", "vmf")
-#: Indices of the head and the eyes in the selected history points (``data.history.POINTS``).
-HEAD, EYES = 1, 2
 #: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
 #: serves those without).
 OBJECT_GAZE_FILE = "grasp_object_gaze.pt"
@@ -121,7 +119,5 @@ class ObjectScorer(nn.Module):
             on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
             parts.append(object_gaze_features(gaze_eyes, gaze, on, objects).reshape(b * o, -1))
             if self.config.gaze_in_head:
-                steps = hist_world.shape[1]
-                cues = gaze_in_head_features(hist_world[:, :, HEAD], hist_world[:, :, EYES], gaze[:, -steps:], on)
-                parts.append(cues.repeat_interleave(o, 0))
+                parts.append(gaze_in_head_features(hist_world, gaze, on).repeat_interleave(o, 0))
         return self.net(torch.cat(parts, 1)).view(b, o)

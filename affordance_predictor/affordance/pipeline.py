@@ -183,6 +183,25 @@ def _with_extra(arrays: Arrays, extra: list[Arrays]) -> tuple[Arrays, list[int]]
     return Arrays({k: np.concatenate([p[k] for p in parts]) for k in keys}), train_people
 
 
+def _head_samples(data: Path, scene, kind: str, build_tensors, seed: int, extra, rooms, log) -> tuple:
+    """The training and validation tensors of the heads of ``kind`` ("place" or "grasp") and the
+    training people: those of ``data`` and every person of the ``extra`` folders (same scene,
+    all with eye gaze), split by event, and every person of the ``rooms`` folders."""
+    arrays = load_arrays(data, scene, kind)
+    more = [load_arrays(Path(folder), scene, kind) for folder in extra]
+    for folder, a in [(data, arrays)] + list(zip(extra, more)):
+        if not _has_gaze(a):
+            raise ValueError(f"{folder} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body): nothing to train "
+                             "the gaze heads on")
+    pool, train_people = _with_extra(arrays, more)
+    tr_a, va_a = split_events(pool, train_people, seed=seed)
+    train, val = build_tensors(tr_a, scene), build_tensors(va_a, scene)
+    if rooms:
+        more_train, more_val = other_rooms(rooms, kind, seed, build_tensors, log)
+        train, val = _concat([train] + more_train), _concat([val] + more_val)
+    return train, val, train_people
+
+
 #: What ``train_heads`` trains: the surface and object heads that read the eye gaze, and the
 #: surface head without gaze (``place_surface.pt``, which ``train_place`` also trains, on its data).
 HEAD_VARIANTS = ("surface", "surface_plain", "object")
@@ -202,24 +221,16 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
     unknown = set(which) - set(HEAD_VARIANTS)
     if unknown:
         raise ValueError(f"unknown head variants {sorted(unknown)}; choose from {list(HEAD_VARIANTS)}")
+    samples = {}
     for kind, name, build_tensors, train_fn, default_epochs, gaze in (
             ("place", "surface", room_place_tensors, _surface, SURFACE_EPOCHS, True),
             ("place", "surface_plain", room_place_tensors, _surface, SURFACE_EPOCHS, False),
             ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS, True)):
         if name not in which:
             continue
-        arrays = load_arrays(data, scene, kind)
-        more = [load_arrays(Path(folder), scene, kind) for folder in extra]
-        for folder, a in [(data, arrays)] + list(zip(extra, more)):
-            if not _has_gaze(a):
-                raise ValueError(f"{folder} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body): nothing to train "
-                                 "the gaze heads on")
-        pool, train_people = _with_extra(arrays, more)
-        tr_a, va_a = split_events(pool, train_people, seed=seed)
-        train, val = build_tensors(tr_a, scene), build_tensors(va_a, scene)
-        if rooms:
-            more_train, more_val = other_rooms(rooms, kind, seed, build_tensors, log)
-            train, val = _concat([train] + more_train), _concat([val] + more_val)
+        if kind not in samples:           # the two surface heads train on the same samples
+            samples[kind] = _head_samples(data, scene, kind, build_tensors, seed, extra, rooms, log)
+        train, val, train_people = samples[kind]
         log(f"{name} head {'with' if gaze else 'without'} gaze: {len(train['hist'])} training / {len(val['hist'])} "
             f"validation samples ({len(train_people)} people of {data.name}"
             f"{' and ' + str(len(rooms)) + ' other rooms' if rooms else ''})")

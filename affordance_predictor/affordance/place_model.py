@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim, history_features,
-                     newest_gaze, surface_descriptor, surface_gaze_features, to_surface_frame)
+from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim,
+                     history_features, newest_gaze, surface_descriptor, surface_gaze_features, to_surface_frame)
 
 PLANE_KINDS = ("none", "conv", "transfer")
 
@@ -219,7 +219,7 @@ class SurfaceConfig:
 
 #: The logit of a padded candidate: far below any real one, finite so that losses stay finite.
 MASKED_LOGIT = -1e4
-HEAD, EYES, WRIST, CARRIED = 1, 2, 4, 5       # indices in the selected history points
+WRIST, CARRIED = 4, 5       # indices in the selected history points (HEAD, EYES: ``frames``)
 N_CUES = 9
 
 
@@ -299,9 +299,7 @@ class SurfaceScorer(nn.Module):
             feats = surface_gaze_features(gaze_eyes, gaze, on, surfaces)
             parts.append(feats.reshape(b * s, -1))
             if self.config.gaze_in_head:
-                steps = hist_world.shape[1]
-                cues = gaze_in_head_features(hist_world[:, :, HEAD], hist_world[:, :, EYES], gaze[:, -steps:], on)
-                parts.append(cues.repeat_interleave(s, 0))
+                parts.append(gaze_in_head_features(hist_world, gaze, on).repeat_interleave(s, 0))
         if self.config.free:
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")

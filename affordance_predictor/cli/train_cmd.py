@@ -24,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "head without gaze, place_surface.pt); "
                         "contact: plain gate plain_gaze gate_gaze (default plain; gate: the gated model, "
                         "motion_contact_gate.pt; plain_gaze: the plain model that reads the eye gaze, "
-                        "motion_contact_gaze.pt; gate_gaze: the gated model that reads it, motion_contact_gate_gaze.pt)")
+                        "motion_contact_gaze.pt; gate_gaze: the gated model that reads it, "
+                        "motion_contact_gate_gaze.pt)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
     p.add_argument("--seed", type=int, default=None,
                    help="random seed (default: per model family; VRED's was chosen on validation loss)")
@@ -83,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
             kinds = (args.variants or ["plain"]) if args.what == "contact" else ["plain"]
             unknown = set(kinds) - {"plain", "gate", "plain_gaze", "gate_gaze"}
             if unknown:
-                raise ValueError(f"unknown contact variants {sorted(unknown)}; choose from plain gate plain_gaze gate_gaze")
+                raise ValueError(f"unknown contact variants {sorted(unknown)}; "
+                                 "choose from plain gate plain_gaze gate_gaze")
             for kind in kinds:
                 timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
                                              args.device, args.resume, rooms=args.extra_data,

@@ -345,7 +345,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
               "samples": len(place_valid)},
              {"metric": "grasp MSE (m^2)", "value": float(np.mean(grasp_err)) if grasp_err else None,
               "samples": len(grasp_err)},
-             {"metric": "next object right (most likely)", "value": float(np.mean(grasp_right)) if grasp_right else None,
+             {"metric": "next object right (most likely)",
+              "value": float(np.mean(grasp_right)) if grasp_right else None,
               "samples": len(grasp_right)},
              {"metric": "cycles conditioned on a goal", "value": conditioned / max(k + 1, 1), "samples": k + 1}]
     md += write_table(extra, ["metric", "value", "samples"], out / f"{path.name}_affordances")
@@ -491,9 +492,10 @@ def _motion_rows(errors: dict) -> list[dict]:
 def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.ndarray, nxt: np.ndarray, body,
                 t, q, config: GoalConfig) -> list:
     """The attribution cycles (``ATTRIBUTION_ROWS``) on one tick (``nxt``: the indices of the
-    contacts after it): where the suite's goal is of the next contact's kind, the first gets the true time to that contact (a grasp's less
-    ``grasp_hold_s``, which the goal step adds back) and the second the true wrist there as its
-    goal point; elsewhere both run as the suite's predictor does."""
+    contacts after it): where the suite's goal is of the next contact's kind, the first gets the
+    true time to that contact (a grasp's less ``grasp_hold_s``, which the goal step adds back)
+    and the second the true wrist there as its goal point; elsewhere both run as the suite's
+    predictor does."""
     if not cycles:
         return []
     if goal is None or not len(nxt) or contacts[nxt[0]][1] != goal.kind:

@@ -33,8 +33,8 @@ from ..data.history import WRIST, cue_inputs, gaze_inputs
 from ..data.windows import SessionView
 from ..training import TrainConfig, fit, save_checkpoint
 from ..models import load_contact  # noqa: F401 (the loader, for the training and evaluation callers)
-from .contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, ContactConfig, ContactTimeNet, goal_frame, goal_step,  # noqa: F401
-                            time_to_contact)
+from .contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, ContactConfig,  # noqa: F401
+                            ContactTimeNet, goal_frame, goal_step, time_to_contact)
 from .data import dataset_people, session_people
 
 SAMPLE_EVERY = 12            # 120 Hz frames between samples (0.1 s)
@@ -224,5 +224,5 @@ def train_contact(data: Path, out: Path, epochs: int = CONTACT_EPOCHS, seed: int
     return {"contact" + (" gate" if gate else "") + (" gaze" if gaze else ""): result["seconds"]}
 
 
-__all__ = ["GATE_FILE", "GATE_GAZE_FILE", "PLAIN_GAZE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples", "goal_frame", "goal_step",
-           "load_contact", "time_to_contact", "train_contact"]
+__all__ = ["GATE_FILE", "GATE_GAZE_FILE", "PLAIN_GAZE_FILE", "ContactConfig", "ContactTimeNet", "contact_samples",
+           "goal_frame", "goal_step", "load_contact", "time_to_contact", "train_contact"]
