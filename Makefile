@@ -46,18 +46,20 @@ SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
-# Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the placeability
-# and graspability models (MDNs, grasp heads, surface and object heads, with and without gaze)
-# also train on the first eight, the path, time-to-contact and stance models on all sixteen, so
-# that a room and a person they never saw look familiar (`train vred` trains VRED alone; `train
-# motion` would train those three on the default room after it). The first eight are those of
-# --rooms 8: a room depends on its index only. No test room or person is among them.
+# Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the object head
+# with gaze also trains on the first eight, the path, time-to-contact and stance models on all
+# sixteen, so that a room and a person they never saw look familiar (`train vred` trains VRED
+# alone; `train motion` would train those three on the default room after it). The first eight
+# are those of --rooms 8: a room depends on its index only. No test room or person is among them;
+# room_08-15 stay out of the placeability and graspability models, for choosing them.
 data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
-# Sixteen more training rooms for the surface heads, eight each of room seeds 2 and 3 (room_08-15
-# of data/rooms stay held out). The surface head without gaze of `train heads --variants
-# surface_plain` replaces the place_surface.pt that `train place` writes.
+# Sixteen more training rooms, eight each of room seeds 2 and 3: with data/rooms room_00-07 the
+# twenty-four rooms (TRAIN_ROOMS) of the MDNs, the grasp heads, the object head without gaze and
+# the surface heads. The surface head without gaze of `train heads --variants surface_plain`
+# replaces the place_surface.pt that `train place` writes.
+TRAIN_ROOMS = data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_*
 data-rooms2: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms2 --rooms 8 --room-seed 2 --seed 200 --participants 3 --minutes 10
 
@@ -65,14 +67,14 @@ data-rooms3: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms3 --rooms 8 --room-seed 3 --seed 300 --participants 3 --minutes 10
 
 weights: data data-extra data-rooms data-rooms2 data-rooms3
-	$(BIN)/affordance-predictor train grasp --data data/default --extra-data data/rooms/room_0[0-7] --out models
-	$(BIN)/affordance-predictor train place --data data/default --extra-data data/rooms/room_0[0-7] --out models
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS) --out models
+	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS) --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
-	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_* --out models
-	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_* --out models
+	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS) --out models
+	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS) --out models
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
