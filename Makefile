@@ -56,19 +56,20 @@ data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
 # Sixteen more training rooms, eight each of room seeds 2 and 3: with data/rooms room_00-07 the
-# twenty-four rooms (TRAIN_ROOMS) of the MDNs, the grasp heads, the object head without gaze and
-# the surface heads. The surface head without gaze of `train heads --variants surface_plain`
-# replaces the place_surface.pt that `train place` writes.
-TRAIN_ROOMS = data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_*
+# twenty-four rooms (TRAIN_ROOMS_24) of the MDNs and the surface head without gaze. The surface
+# head without gaze of `train heads --variants surface_plain` replaces the place_surface.pt that
+# `train place` writes.
+TRAIN_ROOMS_24 = data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_*
 data-rooms2: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms2 --rooms 8 --room-seed 2 --seed 200 --participants 3 --minutes 10
 
 data-rooms3: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms3 --rooms 8 --room-seed 3 --seed 300 --participants 3 --minutes 10
 
-# Sixteen more rooms for the surface head with gaze alone, eight each of room seeds 4 and 5 (people
-# seeds 4000 and 5000: no test person's seed): forty rooms in all (GAZE_SURFACE_ROOMS).
-GAZE_SURFACE_ROOMS = $(TRAIN_ROOMS) data/rooms4/room_* data/rooms5/room_*
+# Sixteen more rooms, eight each of room seeds 4 and 5 (people seeds 4000 and 5000: no test
+# person's seed): forty rooms in all (TRAIN_ROOMS_40), for the surface head with gaze, the grasp
+# heads and the object head without gaze.
+TRAIN_ROOMS_40 = $(TRAIN_ROOMS_24) data/rooms4/room_* data/rooms5/room_*
 data-rooms4: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms4 --rooms 8 --room-seed 4 --seed 4000 --participants 3 --minutes 10
 
@@ -76,14 +77,14 @@ data-rooms5: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms5 --rooms 8 --room-seed 5 --seed 5000 --participants 3 --minutes 10
 
 weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5
-	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS) --out models
-	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS) --out models
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_40) --out models
+	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
-	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(GAZE_SURFACE_ROOMS) --out models
-	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS) --out models
+	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_40) --out models
+	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_24) --out models
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
