@@ -306,9 +306,7 @@ def test_the_eye_in_head_cues_say_how_far_the_eyes_turn_from_the_head():
     """The yaw of the gaze from the head's horizontal head-to-eyes direction (cosine, signed
     sine) and the 3-D cosine, per step; zero for a window without gaze. A surface head that
     reads them answers to where the eyes point within the head, with the world gaze the same."""
-    from affordance_predictor.affordance.frames import gaze_in_head_features
-
-    from affordance_predictor.affordance.frames import EYES, HEAD
+    from affordance_predictor.affordance.frames import EYES, HEAD, gaze_in_head_features
 
     hist = torch.zeros(2, 3, 6, 3)
     hist[:, :, EYES] = torch.tensor([0.08, 0.0, 0.12])                   # head faces +x, eyes above
