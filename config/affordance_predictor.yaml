@@ -110,6 +110,10 @@ predictor_node:
     # moves it (0.25 s, the median on the generated training people), so the wrist stays at the
     # object until the object moves [live]
     grasp_hold_s: 0.25
+    # within this time of a grasp contact the wrist goal moves from the grasp model's point to where
+    # the wrist is now, linearly in the time to contact: the hand arriving at the object says where
+    # it grasps better than the model's centimetres (0 = the model's point to the end) [live]
+    arrival_blend_s: 0.25
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

@@ -13,7 +13,7 @@ from affordance_predictor.data.windows import SessionView
 from affordance_predictor.motion.contact import (ContactConfig, ContactTimeNet, contact_errors, contact_loss,
                                                  contact_samples, load_contact)
 from affordance_predictor.motion.goal import GoalConfig
-from affordance_predictor.online.cycle import PredictorCycle
+from affordance_predictor.online.cycle import Goal, PredictorCycle
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
@@ -99,9 +99,28 @@ def test_goal_step_from_the_contact_time():
     predictor.configure(GoalConfig(grasp_hold_s=0.25))
     assert predictor.goal_step(0.72, "grasp") == 19 and predictor.goal_step(0.72, "place") == 14
     assert predictor.goal_step(1.4, "grasp") == 30
-    assert predictor.goal_step(0.01, "grasp") is None      # the hand is there now
+    # A grasp happening now still has its hold ahead: the wrist stays at the object until then.
+    assert predictor.goal_step(0.01, "grasp") == 5 and predictor.goal_step(0.01, "place") is None
+    assert predictor.goal_step(-0.1, "grasp") == 3 and predictor.goal_step(-0.3, "grasp") is None
+    assert predictor.goal_step(2.2, "grasp") is None
     predictor.configure(GoalConfig(grasp_hold_s=0.0))
     assert predictor.goal_step(0.72, "grasp") == 14
+    assert predictor.goal_step(0.01, "grasp") is None      # no hold: the hand is there now
+
+
+def test_a_grasp_goal_moves_to_the_arriving_wrist():
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(arrival_blend_s=0.25))
+    model, wrist = np.array([1.0, 0.0, 0.9]), np.array([0.96, 0.04, 0.9])
+    grasp, place = Goal("grasp", model, 0.0), Goal("place", model, 0.0)
+    assert np.allclose(predictor.arrival_point(grasp, wrist, 0.5)[0], model)       # still on its way
+    point, share = predictor.arrival_point(grasp, wrist, 0.125)
+    assert share == pytest.approx(0.5) and np.allclose(point, [0.98, 0.02, 0.9])
+    assert np.allclose(predictor.arrival_point(grasp, wrist, 0.0)[0], wrist)       # at the object now
+    assert np.allclose(predictor.arrival_point(grasp, wrist, -0.1)[0], wrist)
+    assert np.allclose(predictor.arrival_point(place, wrist, 0.0)[0], model)       # a placement: not moved
+    assert np.allclose(predictor.arrival_point(grasp, wrist, 0.0, exact_goal=True)[0], model)
+    predictor.configure(GoalConfig(arrival_blend_s=0.0))
+    assert np.allclose(predictor.arrival_point(grasp, wrist, 0.0)[0], model)
 
 
 def test_a_gated_model_tells_true_goals_from_decoys_and_times_only_true_ones(samples):

@@ -505,7 +505,7 @@ def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.nd
     contact_s = when - window.stamp - (config.grasp_hold_s if goal.kind == GRASP else 0.0)
     wrist = body.positions(q[_nearest(t, np.array([when]))], ["rWrist"])[0, 0]
     return [timed.run(window, goal, contact_s=contact_s),
-            pointed.run(window, Goal(goal.kind, wrist, goal.stamp))]
+            pointed.run(window, Goal(goal.kind, wrist, goal.stamp), exact_goal=True)]
 
 
 def _next_grasp(bag, scene, newest, body, t, q):

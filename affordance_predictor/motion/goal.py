@@ -114,6 +114,11 @@ class GoalConfig:
                                          "object before it moves it (0.25 s, the median on the generated training "
                                          "people), so the wrist stays at the object until the object moves",
                                    low=0.0, high=1.0)
+    arrival_blend_s: float = _setting(0.25, "within this time of a grasp contact the wrist goal moves from the grasp "
+                                            "model's point to where the wrist is now, linearly in the time to "
+                                            "contact: the hand arriving at the object says where it grasps better "
+                                            "than the model's centimetres (0 = the model's point to the end)",
+                                      low=0.0, high=2.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)

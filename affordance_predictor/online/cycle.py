@@ -390,16 +390,34 @@ class PredictorCycle:
     def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
         """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see
         ``contact_model.goal_step``). A grasp goal goes ``grasp_hold_s`` later: the hand holds
-        the object that long before it moves it, and the goal is where the wrist is until then."""
-        step = goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
-        if step is None or kind != GRASP:
-            return step
-        return min(self.optimizer.horizon, int(round((tau_s + self.config.grasp_hold_s) / STEP_S)))
+        the object that long before it moves it, and the goal is where the wrist is until then.
+        So a grasp whose contact is happening now still has its hold ahead and conditions the
+        prediction (the wrist stays at the object), where a placement happening now does not."""
+        if kind != GRASP:
+            return goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
+        if goal_step(max(tau_s, STEP_S), self.optimizer.horizon, self.config.contact_slack_s) is None:
+            return None                                     # beyond the horizon and its slack
+        step = int(round((tau_s + self.config.grasp_hold_s) / STEP_S))
+        return min(self.optimizer.horizon, step) if step >= 1 else None
 
-    def run(self, window: Window, goal: Goal | None, contact_s: float | None = None) -> PredictorOutput:
+    def arrival_point(self, goal: Goal, wrist: np.ndarray, tau_s: float, exact_goal: bool = False
+                      ) -> tuple[np.ndarray, float]:
+        """The wrist goal of a cycle and the share of the wrist's own position in it: a grasp
+        goal less than ``arrival_blend_s`` from its contact moves towards the wrist, all the way
+        at the contact (the hand is at the object and holds it there). ``exact_goal``: the point
+        is the truth (the bag evaluation's attribution), used as it is."""
+        blend_s = self.config.arrival_blend_s
+        if exact_goal or goal.kind != GRASP or blend_s <= 0 or tau_s >= blend_s:
+            return goal.point, 0.0
+        share = 1.0 - max(tau_s, 0.0) / blend_s
+        return (1.0 - share) * np.asarray(goal.point) + share * np.asarray(wrist), share
+
+    def run(self, window: Window, goal: Goal | None, contact_s: float | None = None,
+            exact_goal: bool = False) -> PredictorOutput:
         """The cycle on one window with the goal the board gave (or None). ``contact_s``: a time
         to contact to use instead of the models' (the bag evaluation's attribution rows: what the
-        estimated time costs)."""
+        estimated time costs); ``exact_goal``: the goal point is the truth (the attribution's
+        other row), not moved towards the arriving wrist (``arrival_point``)."""
         q, links = window.q, window.links
         if self.config.max_iterations == 0:
             goal = None
@@ -424,11 +442,13 @@ class PredictorCycle:
                 gated_step = self.goal_step(gated[0], goal.kind) if gated[1] >= GATE_MIN_P else None
                 if gated_step is not None:
                     step, step_tau = gated_step, gated[0]
+        point, arrival = (None, 0.0)
         if step is not None:
+            point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
             # And where will the person stand then?
-            stance = self.stance(links, q, goal.point, carrying=goal.kind == PLACE)
+            stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
         used = step is not None
-        pred = self.step(q, goal.point if used else None, step, stance, window.gaze, window.gaze_eyes)
+        pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
         self.budget_cuts += pred.cut
         plain = "the path model's base path" if pred.path else "unconditioned network prediction"
         if used:
@@ -444,6 +464,7 @@ class PredictorCycle:
         values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
                   "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
+                  "goal moved to the arriving wrist": round(arrival, 3),
                   "time to contact model": plain_name,
                   "gated time to contact s": "none" if gated is None else round(gated[0], 3),
                   "gated time to contact model": gate_name,
