@@ -56,9 +56,8 @@ data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
 # Sixteen more training rooms, eight each of room seeds 2 and 3: with data/rooms room_00-07 the
-# twenty-four rooms (TRAIN_ROOMS_24) of the MDNs and the surface head without gaze. The surface
-# head without gaze of `train heads --variants surface_plain` replaces the place_surface.pt that
-# `train place` writes.
+# twenty-four rooms (TRAIN_ROOMS_24) of the MDNs and the surface head without gaze, which
+# `train heads --variants surface_plain` trains (so `train place` leaves it out: --no-surface).
 TRAIN_ROOMS_24 = data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_*
 data-rooms2: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms2 --rooms 8 --room-seed 2 --seed 200 --participants 3 --minutes 10
@@ -78,7 +77,7 @@ data-rooms5: $(STAMP)
 
 weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_40) --out models
-	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --out models
+	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --no-surface --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models

@@ -45,6 +45,15 @@ def test_train_and_evaluate_place(tiny_data):
         assert (place / png).stat().st_size > 1000, png
 
 
+def test_train_place_can_leave_the_surface_head_to_train_heads(tiny_data):
+    models = tiny_data / "models_no_surface"
+    assert main(["train", "place", "--data", str(tiny_data / "data"), "--out", str(models), "--epochs", "1",
+                 "--variants", "mlp_penalty_free", "--no-surface", "--threads", "1"]) == 0
+    assert (models / "place_mlp_penalty_free.pt").is_file()
+    assert not (models / "place_surface.pt").exists()
+    assert "surface" not in json.loads((models / "place_training.json").read_text())["seconds"]
+
+
 def test_evaluate_motion_with_the_shipped_weights(tiny_data):
     """The Table III evaluation runs every shipped model, the placeability one with the objects on
     the surface, through to its tables."""

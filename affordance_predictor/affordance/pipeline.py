@@ -103,10 +103,13 @@ def other_rooms(folders, kind: str, seed: int, build_tensors, log=print) -> tupl
 
 
 def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, seed: int = 0, device: str = "cpu",
-                resume: bool = False, log=print, surface_epochs: int | None = None, rooms=()) -> dict:
+                resume: bool = False, log=print, surface_epochs: int | None = None, rooms=(),
+                surface: bool = True) -> dict:
     """The placeability models on the training people of ``data``, and also on every person of
     the dataset folders ``rooms`` (other rooms): each window carries its own surface for the MDNs
-    and its own room's candidate surfaces for the surface head, so both learn across layouts."""
+    and its own room's candidate surfaces for the surface head, so both learn across layouts.
+    ``surface=False`` leaves the surface head (``place_surface.pt``) out, for a models folder whose
+    surface head ``train_heads`` trains (variant ``surface_plain``)."""
     surface_epochs = surface_epochs or SURFACE_EPOCHS
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "place")
@@ -139,7 +142,8 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
             model.load_encoder(autoencoder)
         timings[name] = _train_one(model, mdn_loss, train, val, epochs, seed, device, out / f"place_{name}.pt",
                                    "place_mdn", asdict(cfg), resume, log)["seconds"]
-    timings["surface"] = _surface(scene, train, val, surface_epochs, seed, device, out, resume, log, False)
+    if surface:
+        timings["surface"] = _surface(scene, train, val, surface_epochs, seed, device, out, resume, log, False)
     (out / "place_training.json").write_text(json.dumps(
         {"seconds": timings, "epochs": epochs, "surface_epochs": surface_epochs, "seed": seed},
         indent=1))

@@ -37,6 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "place, grasp, contact, stance, path, motion: dataset folders of other rooms (each with its "
                         "scene.yaml, e.g. from simulate --rooms) whose people all train the placeability / "
                         "graspability models, or the time-to-contact, stance and path models (not VRED), too")
+    p.add_argument("--no-surface", action="store_true",
+                   help="place: leave out the surface head without gaze (place_surface.pt), e.g. where "
+                        "`train heads --variants surface_plain` trains it")
     p.add_argument("--rooms", type=Path, nargs="+", default=(),
                    help="heads: dataset folders of other rooms (each with its scene.yaml and eye gaze) whose "
                         "people all train the gaze heads too")
@@ -56,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         if unknown:
             raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
-                              args.resume, surface_epochs=args.epochs, rooms=args.extra_data)
+                              args.resume, surface_epochs=args.epochs, rooms=args.extra_data,
+                              surface=not args.no_surface)
     elif args.what == "heads":
         from ..affordance.pipeline import train_heads
 
