@@ -168,7 +168,7 @@ def test_the_gated_model_sets_the_step_and_the_plain_one_decides(tmp_path, monke
     torch.manual_seed(0)
     gate = ContactTimeNet(ContactConfig(hidden=16, gate=True))
     save_checkpoint(models / "motion_contact_gate.pt", "motion_contact", asdict(gate.config), gate.state_dict())
-    predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig())
+    predictor = PredictorCycle(HumanBody.from_urdf(), models, GoalConfig(), scene=load_scene())
     assert predictor.contact_gate is not None and predictor.contact_gate.config.gate
     from affordance_predictor.data.history import WRIST, window_times
     from affordance_predictor.online.estimators import warm_up_window
@@ -191,6 +191,13 @@ def test_the_gated_model_sets_the_step_and_the_plain_one_decides(tmp_path, monke
     out = run(2.5, 1.0, 0.9)                 # the plain model says beyond the horizon: no goal
     assert not out.used and out.step is None
     assert out.values["goal is the coming contact p"] == "none"
+    # The hand at the object now: still conditioned for the hold, on the wrist where it is, with no
+    # stance target (the person stands where they grasp).
+    out = run(0.0, 0.0, 0.9)
+    assert out.used and out.step == 5 and out.stance is None
+    assert out.values["goal moved to the arriving wrist"] == 1.0
+    out = run(0.5, 0.5, 0.9)
+    assert out.used and out.stance is not None and out.values["goal moved to the arriving wrist"] == 0.0
 
 
 def test_the_shipped_gated_model_times_true_goals_better_on_unseen_people(unseen_people):

@@ -445,8 +445,10 @@ class PredictorCycle:
         point, arrival = (None, 0.0)
         if step is not None:
             point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
-            # And where will the person stand then?
-            stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
+            # And where will the person stand then? (A grasp happening now, in its hold: where
+            # they stand now; the stance model's answer would add only its error.)
+            if step_tau >= STEP_S / 2:
+                stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
         used = step is not None
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
         self.budget_cuts += pred.cut
