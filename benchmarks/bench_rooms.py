@@ -29,7 +29,8 @@ import numpy as np
 
 BIN = Path(sys.executable).parent
 #: The room seeds of the Makefile's training rooms (``make data-rooms``, ``data-rooms2`` ... ``data-rooms5``).
-TRAINING_ROOM_SEEDS = {1: "data/rooms", 2: "data/rooms2", 3: "data/rooms3", 4: "data/rooms4", 5: "data/rooms5"}
+TRAINING_ROOM_SEEDS = {1: "data/rooms", 2: "data/rooms2", 3: "data/rooms3", 4: "data/rooms4", 5: "data/rooms5",
+                       6: "data/rooms6", 7: "data/rooms7"}
 PLACE_MSE = "placeability MSE (m^2, expected point)"
 NEXT_OBJECT = "next object right (most likely)"
 
@@ -48,7 +49,7 @@ def _table(path: Path) -> list[dict]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rooms", type=int, default=6)
-    p.add_argument("--room-seed", type=int, default=9001, help="room seed (not 1-5: the training rooms)")
+    p.add_argument("--room-seed", type=int, default=9001, help="room seed (not 1-7: the training rooms)")
     p.add_argument("--seed", type=int, default=9100, help="seed of the people")
     p.add_argument("--minutes", type=float, default=3.0, help="minutes generated per room")
     p.add_argument("--start", type=float, default=60.0, help="bag start in the session (s)")
