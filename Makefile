@@ -76,7 +76,7 @@ data-rooms5: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms5 --rooms 8 --room-seed 5 --seed 5000 --participants 3 --minutes 10
 
 # Sixteen more rooms, eight each of room seeds 6 and 7 (people seeds 6000 and 7000): fifty-six
-# rooms in all (TRAIN_ROOMS_56) for the surface head with gaze.
+# rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
 data-rooms6: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms6 --rooms 8 --room-seed 6 --seed 6000 --participants 3 --minutes 10
@@ -93,7 +93,7 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models
 	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_24) --out models
-	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms data/rooms/room_0[0-7] --out models
+	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
 
