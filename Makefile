@@ -66,8 +66,7 @@ data-rooms3: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms3 --rooms 8 --room-seed 3 --seed 300 --participants 3 --minutes 10
 
 # Sixteen more rooms, eight each of room seeds 4 and 5 (people seeds 4000 and 5000: no test
-# person's seed): forty rooms in all (TRAIN_ROOMS_40), for the grasp heads and the object head
-# without gaze.
+# person's seed): forty rooms in all (TRAIN_ROOMS_40).
 TRAIN_ROOMS_40 = $(TRAIN_ROOMS_24) data/rooms4/room_* data/rooms5/room_*
 data-rooms4: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms4 --rooms 8 --room-seed 4 --seed 4000 --participants 3 --minutes 10
@@ -76,7 +75,8 @@ data-rooms5: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms5 --rooms 8 --room-seed 5 --seed 5000 --participants 3 --minutes 10
 
 # Sixteen more rooms, eight each of room seeds 6 and 7 (people seeds 6000 and 7000): fifty-six
-# rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze.
+# rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze, the grasp heads and
+# the object head without gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
 data-rooms6: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms6 --rooms 8 --room-seed 6 --seed 6000 --participants 3 --minutes 10
@@ -85,7 +85,7 @@ data-rooms7: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms7 --rooms 8 --room-seed 7 --seed 7000 --participants 3 --minutes 10
 
 weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7
-	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_40) --out models
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_56) --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --no-surface --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
