@@ -128,7 +128,7 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "bags" / name
-    r = evaluate_bag(path, load_scene(), weights_dir(), tmp_path, stride=8, log=lambda *_: None)
+    r = evaluate_bag(path, load_scene(), weights_dir(), tmp_path, stride=2, log=lambda *_: None)
     assert len(r["contacts"]) >= 10
     rows = {(x["prediction"], x["joints"]): x["1500 ms"] for x in r["before_contact"]}
     for part in ("9 key joints (sum)", "right wrist"):
@@ -137,7 +137,9 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     # which "ours" also predicts, so its body need not be.
     assert rows[("oracle goal", "right wrist")] < rows[("ours", "right wrist")]
     # The place estimate by the time left to the placement: every scored carrying tick lands in
-    # one bin, and in the last half second before the placement it beats the mean over all ticks.
+    # one bin, and in the last half second before the placement it beats the mean over all ticks
+    # (scored on every second tick, as `evaluate` does: with every eighth, that bin holds about
+    # nine ticks of p5, and one tick on the wrong shelf level decides it).
     bins = r["place_by_time"]
     samples = next(x["samples"] for x in r["affordances"] if x["metric"].startswith("placeability MSE"))
     assert bins and sum(b["cycles"] for b in bins) == samples
