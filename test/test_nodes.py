@@ -185,7 +185,11 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
             if st.name == "predictor_node"]
     assert any("conditioned on the" in v["outcomes in the last period"] for v in pred), pred[-3:]
     conditioned = [v for v in pred if v.get("goal", "none") != "none"]
-    assert all(len(v["stance"].split(",")) == 2 for v in conditioned), pred[-3:]
+    # A stance on every conditioned cycle but a grasp happening now, whose goal is the wrist
+    # itself (arrival share above 0.9: less than 0.025 s to the contact) and the base stays.
+    moving = [v for v in conditioned if float(v["goal moved to the arriving wrist"]) <= 0.9]
+    assert all(len(v["stance"].split(",")) == 2 for v in moving), pred[-3:]
+    assert all(v["stance"] == "none" for v in conditioned if float(v["goal moved to the arriving wrist"]) > 0.9)
     # The stream's stamps (T0 = 1000 s) are far from this wall clock: the input is stale, and says so.
     levels = [st.level for d in got["/diagnostics"] for st in d.status if st.name == "predictor_node"]
     assert bytes([1]) in levels or bytes([2]) in levels
