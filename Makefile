@@ -78,6 +78,9 @@ data-rooms5: $(STAMP)
 # rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze, the grasp heads and
 # the object head without gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
+# Every generated room (all sixteen of data/rooms, 64 in all, 192 people) for the time-to-contact
+# model, which reads no scene: room_08-15 of data/rooms choose the affordance models only.
+MOTION_ROOMS = data/rooms/room_* data/rooms2/room_* data/rooms3/room_* data/rooms4/room_* data/rooms5/room_* data/rooms6/room_* data/rooms7/room_*
 data-rooms6: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms6 --rooms 8 --room-seed 6 --seed 6000 --participants 3 --minutes 10
 
@@ -88,7 +91,7 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_56) --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --no-surface --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
-	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra data/rooms/room_* --epochs 8 --threads 1 --out models
+	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models

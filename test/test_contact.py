@@ -47,6 +47,17 @@ def test_samples_count_down_to_each_contact(samples):
     assert set(np.unique(samples["carrying"])) == {0.0, 1.0}
 
 
+def test_no_decoy_is_the_coming_contact(samples):
+    # A decoy labelled "no contact" at the true goal would teach the model that the coming
+    # contact is far: the object just put down is no decoy when it is the one grasped next.
+    tau, event, goal = samples["tau"], samples["event"], samples["goal"]
+    real = np.isfinite(tau)
+    for e in np.unique(event):
+        true_goal = goal[real & (event == e)][0]
+        decoys = goal[~real & (event == e)]
+        assert np.linalg.norm(decoys - true_goal, axis=1).min() > 0.01, f"event {e} has a decoy at its true goal"
+
+
 @pytest.fixture(scope="module")
 def unseen_people(samples, tmp_path_factory):
     """The samples of three people that no shipped model has seen: the fixture's and two more.

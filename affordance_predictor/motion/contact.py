@@ -74,9 +74,12 @@ def contact_samples(view: SessionView, every: int = SAMPLE_EVERY, seed: int = 0,
             if win is None:
                 continue
             decoys = [session.objects[others[rng.integers(len(others))]][f, :3] + offset]
-            if event.kind == "grasp" and released is not None and f - start < RELEASE_DECOY_FRAMES:
+            if (event.kind == "grasp" and released is not None and released != event.obj
+                    and f - start < RELEASE_DECOY_FRAMES):
                 # Just after a placement the released object is right at the hand, and the hand
-                # moves away from it: a goal there is not a coming contact either.
+                # moves away from it: a goal there is not a coming contact either, unless that
+                # object is the one grasped next (taken again to move it on), when this "decoy"
+                # would be the true goal with the label "no contact".
                 decoys.append(session.objects[released][f, :3] + offset)
             if gaze:
                 gaze_rows += [view.gaze_window(int(f))] * (1 + len(decoys))
