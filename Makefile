@@ -46,9 +46,10 @@ SHIPPED = place_mlp_penalty_free place_surface place_surface_gaze grasp_gaussian
 data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
-# Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the object head
-# with gaze also trains on the first eight, the path, time-to-contact and stance models on all
-# sixteen, so that a room and a person they never saw look familiar (`train vred` trains VRED
+# Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the affordance
+# models train on the first eight (TRAIN_ROOMS_24 ...), the path and stance models on all
+# sixteen, the time-to-contact model on these and every other generated room (MOTION_ROOMS), so
+# that a room and a person they never saw look familiar (`train vred` trains VRED
 # alone; `train motion` would train those three on the default room after it). The first eight
 # are those of --rooms 8: a room depends on its index only. No test room or person is among them;
 # room_08-15 stay out of the placeability and graspability models, for choosing them.
