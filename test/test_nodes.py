@@ -479,7 +479,9 @@ def test_a_predictor_without_goal_sources_goes_on_and_says_so(tmp_path):
                     time.sleep(0.2)
                 stream({"session": session, "probe": probe}, 0, 3.0)
                 time.sleep(0.5)
-                assert probe.count("/predicted_motion") > 20
+                # It kept publishing: about 40 from 1 s of history on an idle machine, half that or
+                # less on a loaded one (the rate is bench_suite.py's to measure).
+                assert probe.count("/predicted_motion") > 5
                 with probe.lock:
                     last = [st_ for d in probe.got["/diagnostics"] for st_ in d.status
                             if st_.name == "predictor_node"][-1]
