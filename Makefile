@@ -47,8 +47,8 @@ data-extra: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/extra --seed 1 --participants 20
 
 # Sixteen procedural rooms (room seed 1), three people each (seed 100 + room): the affordance
-# models train on the first eight (TRAIN_ROOMS_24 ...), the path and stance models on all
-# sixteen, the time-to-contact model on these and every other generated room (MOTION_ROOMS), so
+# models train on the first eight (TRAIN_ROOMS_24 ...), the stance model on all sixteen, the
+# time-to-contact and path models on these and every other generated room (MOTION_ROOMS), so
 # that a room and a person they never saw look familiar (`train vred` trains VRED
 # alone; `train motion` would train those three on the default room after it). The first eight
 # are those of --rooms 8: a room depends on its index only. No test room or person is among them;
@@ -80,7 +80,7 @@ data-rooms5: $(STAMP)
 # the object head without gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
 # Every generated room (all sixteen of data/rooms, 64 in all, 192 people) for the time-to-contact
-# model, which reads no scene: room_08-15 of data/rooms choose the affordance models only.
+# and path models: room_08-15 of data/rooms choose the affordance models only.
 MOTION_ROOMS = data/rooms/room_* data/rooms2/room_* data/rooms3/room_* data/rooms4/room_* data/rooms5/room_* data/rooms6/room_* data/rooms7/room_*
 data-rooms6: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms6 --rooms 8 --room-seed 6 --seed 6000 --participants 3 --minutes 10
@@ -94,7 +94,7 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
-	$(BIN)/affordance-predictor train path --data data/default --extra-data data/rooms/room_* data/extra --out models
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 12 --threads 1 --out models
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models
 	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_24) --out models
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models
