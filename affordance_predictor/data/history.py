@@ -249,6 +249,9 @@ def cue_inputs(links: np.ndarray, goal: np.ndarray, yaw: np.ndarray, carrying: n
 PATH_STEPS = (10, 20, 30)
 #: Base coordinates of the motion state: x, y, yaw.
 PATH_BASE = (0, 1, 5)
+#: The base's coordinates at the start of a pose (x, y, z and three rotations): all of a pose the
+#: path model reads (``path_inputs``), ``PATH_BASE`` among them.
+PATH_BASE_COLUMNS = 6
 
 
 def _in_heading(c, s, dx, dy) -> list:
@@ -272,7 +275,8 @@ def path_inputs(hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
                 gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None,
                 gaze_on: np.ndarray | None = None, tables: np.ndarray | None = None,
                 mask: np.ndarray | None = None) -> dict[str, torch.Tensor]:
-    """Local histories (B, 20, 66), VRED's local predictions (B, 30, 66), their references
+    """Local histories (B, 20, 66), VRED's local predictions (B, 30, 66) (or their first
+    ``PATH_BASE_COLUMNS`` columns: all that is read of them), their references
     (B, 3), the room (``scene``, or per-sample surface ``tables`` (B, S, 7) with ``mask`` (B, S)
     for rooms of several sizes) and the gaze windows (B, 40, 3) with the eyes -> the tensors
     of ``PathNet``: hist (B, 20, 6), vred (B, 3, 3), gaze (B, 20, 6) (directions and eyes in the
@@ -292,7 +296,7 @@ def path_inputs(hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
     local = torch.stack([*_in_heading(c, s, d[..., 0], d[..., 1]), d[..., 2], *_in_heading(c, s, ex, ey), e[..., 2]],
                         -1) * on
     steps = np.asarray(PATH_STEPS) - 1
-    return {"hist": torch.as_tensor(np.asarray(hist_local, np.float32)[:, :, :6]),
+    return {"hist": torch.as_tensor(np.asarray(hist_local, np.float32)[:, :, :PATH_BASE_COLUMNS]),
             "vred": torch.as_tensor(np.asarray(vred_local, np.float32)[:, steps][:, :, PATH_BASE]),
             "gaze": local, "gaze_on": g["gaze_on"],
             "surfaces": torch.from_numpy(local_surfaces(np.asarray(tables, np.float64), ref)),

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_STEPS, STEP, path_inputs, surface_table
+from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_BASE_COLUMNS, PATH_STEPS, STEP, path_inputs, surface_table
 from ..data.windows import SessionView
 from ..models import load_model
 from ..training import TrainConfig, fit, save_checkpoint
@@ -45,8 +45,9 @@ YAW_RADIUS_M = 0.4
 
 
 def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[str, np.ndarray]:
-    """Every ``stride`` steps of a session (at 20 Hz): the local history (20, 66), VRED's local
-    prediction (30, 66), the reference, the gaze window (``SessionView.gaze_window``) and the
+    """Every ``stride`` steps of a session (at 20 Hz): the local history (20, 6) and VRED's local
+    prediction (30, 6), both the base's six coordinates only (all that ``path_inputs`` and the
+    label read of them), the reference, the gaze window (``SessionView.gaze_window``) and the
     true local base at the horizon's steps (30, 3)."""
     q20 = view.session.q[::STEP]
     ends = np.arange(2 * HISTORY, len(q20) - HORIZON + 1, stride)       # 2 s in, so the gaze window is full
@@ -59,7 +60,10 @@ def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[s
     with torch.no_grad():
         pred = torch.cat([vred(hist[a:a + 1024]) for a in range(0, len(hist), 1024)]).numpy()
     gaze = [view.gaze_window((i - 1) * STEP) for i in ends]
-    return {"hist": loc[:, :HISTORY], "vred": pred, "ref": ref.astype(np.float64),
+    # Copies of the base columns, so that neither keeps the whole window (or all 66 joints) alive:
+    # on the 215 people of `make weights` that was about 10 GB of the samples' memory.
+    return {"hist": loc[:, :HISTORY, :PATH_BASE_COLUMNS].copy(), "vred": pred[:, :, :PATH_BASE_COLUMNS].copy(),
+            "ref": ref.astype(np.float64),
             "gaze": np.stack([g[0] for g in gaze]), "gaze_eyes": np.stack([g[1] for g in gaze]),
             "gaze_on": np.array([g[2] for g in gaze], np.float32),
             "truth": loc[:, HISTORY:][:, :, list(PATH_BASE)]}
