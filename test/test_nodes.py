@@ -444,9 +444,9 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     assert graph["suite"].poll() is None
     got = passes()
     assert len(got) >= 3, [len(p) for p in got]
-    # Every pass is a new timeline (the test before streamed later stamps than the bag's), so each
-    # whole pass (the last is cut short by the stop) must get about as many predictions as the
-    # first. Their count is the machine's: about 40 from 1 s of history on an idle one, 18 on a
+    # Every later pass starts a new timeline (its stamps jump back; the first one too where a test
+    # before streamed later stamps than the bag's), so each whole pass (the last is cut short by
+    # the stop) must get about as many predictions as the first. Their count is the machine's: about 40 from 1 s of history on an idle one, 18 on a
     # loaded CI machine, so the test compares the passes, not a rate. A suite that refused the
     # stamps of a pass after the jump would publish none for it, or only a few.
     assert len(got[0]) >= 5, [len(p) for p in got]
