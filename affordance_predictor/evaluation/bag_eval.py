@@ -220,7 +220,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     at_contact: list[AtContact] = []
     place_err, place_valid, grasp_err, grasp_right = [], [], [], []
     place_by_time = []           # (time to the placement, squared error, most likely surface right, valid)
-    by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS)
+    by_ttc = []                  # (true time to the next contact, predicted, 1.5 s errors of TTC_ROWS: body, wrist)
     outputs, vred_outputs, oracle_outputs, scored_stamps = [], {}, {}, set()
     conditioned = 0
     k = -1
@@ -259,10 +259,12 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
         tk = body.positions(truth, KEY_JOINTS)
         contact_step = (int(round((contact_times[nxt[0]] - newest) / STEP_S)) if len(nxt) else 0)
         body_1500 = {}                                   # 9 key joints 1.5 s ahead, per row
+        wrist_1500 = {}                                  # right wrist 1.5 s ahead, per row
         wrist_at = {}                                    # right wrist at the next contact, per row
         for row, fut in preds.items():
             d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
             body_1500[row] = d[-1].sum()
+            wrist_1500[row] = d[-1, KEY_WRIST]
             if scored:
                 errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
@@ -288,7 +290,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             continue
         by_ttc.append((contact_times[nxt[0]] - newest if len(nxt) else np.inf,
                        pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
-                       *[body_1500[r] for r in TTC_ROWS]))
+                       *[body_1500[r] for r in TTC_ROWS], *[wrist_1500[r] for r in TTC_ROWS]))
         if place.estimate is not None:
             # Where the object really comes to rest: its pose at its next placement found in the
             # track (``bag_contacts``). (Not the first pose on a surface after now: right after
@@ -353,8 +355,8 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     ttc_rows = _by_time_to_contact(by_ttc)
     md += write_table(ttc_rows, list(ttc_rows[0]) if ttc_rows else ["time to next contact (s)"],
                       out / f"{path.name}_by_time_to_contact",
-                      f"{path.name}: 9 key joints (sum) 1.5 s ahead, and the time-to-contact model's error (capped "
-                      "at its 3 s), by the true time to the next contact (scored cycles)")
+                      f"{path.name}: 9 key joints (sum) and right wrist 1.5 s ahead, and the time-to-contact "
+                      "model's error (capped at its 3 s), by the true time to the next contact (scored cycles)")
     place_rows = _place_by_time(place_by_time)
     md += write_table(place_rows, list(place_rows[0]) if place_rows else ["time to placement (s)"],
                       out / f"{path.name}_place_by_time",
@@ -392,11 +394,13 @@ def _time_bins(times: np.ndarray):
 
 
 def _by_time_to_contact(samples: list) -> list[dict]:
-    """Rows per bin of the true time to the next contact: mean 1.5 s error of each row, and the
-    time-to-contact model's mean absolute error (both capped at 3 s) where it ran."""
+    """Rows per bin of the true time to the next contact: mean 1.5 s error of each row (9 key
+    joints, then the right wrist), and the time-to-contact model's mean absolute error (both
+    capped at 3 s) where it ran."""
     if not samples:
         return []
     a = np.array(samples, dtype=float)
+    n = len(TTC_ROWS)
     rows = []
     for label, m in _time_bins(a[:, 0]):
         ran = m & np.isfinite(a[:, 1])
@@ -404,6 +408,9 @@ def _by_time_to_contact(samples: list) -> list[dict]:
         for i, name in enumerate(TTC_ROWS):
             row[f"{name} (m)"] = float(a[m, 2 + i].mean())
         row["ours / VRED"] = float(a[m, 3].mean() / max(a[m, 2].mean(), 1e-12))
+        for i, name in enumerate(TTC_ROWS):
+            row[f"{name} right wrist (m)"] = float(a[m, 2 + n + i].mean())
+        row["ours / VRED, right wrist"] = float(a[m, 3 + n].mean() / max(a[m, 2 + n].mean(), 1e-12))
         row["time to contact MAE (s)"] = (float(np.abs(np.minimum(a[ran, 1], 3.0) - np.minimum(a[ran, 0], 3.0)).mean())
                                           if ran.any() else None)
         rows.append(row)
