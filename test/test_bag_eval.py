@@ -42,6 +42,14 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
         mean = sum(r[f"{row['prediction']} (m)"] * r["cycles"] for r in a["at_contact_by_time"]) / n
         assert np.isclose(mean, row["right wrist at contact (m)"]), (row, mean)
     assert all(0.0 <= r["goal of its kind"] <= 1.0 for r in a["at_contact_by_time"])
+    # The rows by time to the next contact cover the scored cycles and average to the table
+    # above, for the 9 key joints and for the right wrist.
+    by_time = a["by_time_to_contact"]
+    scored = sum(r["cycles"] for r in by_time)
+    for row, joints, column in (("ours", "9 key joints (sum)", "ours (m)"), ("VRED", "right wrist", "VRED right wrist (m)"),
+                                ("ours", "right wrist", "ours right wrist (m)")):
+        mean = sum(r[column] * r["cycles"] for r in by_time) / scored
+        assert np.isclose(mean, rows[(row, joints)]["1500 ms"]), (row, joints, mean)
     for name in ("bag_motion.md", "bag_motion.png", "bag_before_contact.csv", "bag_at_contact.md",
                  "bag_at_contact_by_time.csv",
                  "bag_by_time_to_contact.csv", "bag_by_time_to_contact.png"):

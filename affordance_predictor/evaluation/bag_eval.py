@@ -379,16 +379,17 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     plt.close(fig)
     write_predictions(out / f"{path.name}_predictions", body.joint_names, outputs)
     return {"rows": rows, "before_contact": rows_before, "at_contact": contact_rows, "affordances": extra,
-            "at_contact_by_time": detail_rows,
+            "at_contact_by_time": detail_rows, "by_time_to_contact": ttc_rows,
             "place_by_time": place_rows,
             "contacts": contacts, "predictions": dict(outputs), "vred_predictions": vred_outputs,
             "oracle_predictions": oracle_outputs, "scored": scored_stamps}
 
 
 def _time_bins(times: np.ndarray):
-    """(label, mask) for each bin of ``TTC_BINS_S`` that holds any of ``times``."""
+    """(label, mask) for each bin of ``TTC_BINS_S`` that holds any of ``times``; the last bin
+    also holds the cycles with no contact left in the bag (time infinite)."""
     for lo, hi in zip(TTC_BINS_S[:-1], TTC_BINS_S[1:]):
-        m = (times >= lo) & (times < hi)
+        m = (times >= lo) & ((times < hi) | (np.isinf(hi) & np.isinf(times)))
         if m.any():
             yield (f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}"), m
 
