@@ -58,6 +58,8 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=None, help="keep the data, bags and tables here")
     p.add_argument("--motion", action="store_true", help="also run the goal solves (motion tables; slower)")
     p.add_argument("--no-gaze", action="store_true", help="leave the bags' eye gaze out (the heads without gaze)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a predictor setting for every room's evaluation (evaluate --set), repeatable")
     args = p.parse_args()
     if args.room_seed in TRAINING_ROOM_SEEDS:
         raise SystemExit(f"room seed {args.room_seed} is {TRAINING_ROOM_SEEDS[args.room_seed]}, which the models "
@@ -77,6 +79,8 @@ def main() -> None:
         out = work / ("eval_no_gaze" if args.no_gaze else "eval") / room.name
         extra = [] if args.motion else ["--set", "max_iterations=0"]
         extra += ["--no-gaze"] if args.no_gaze else []
+        for item in args.set:
+            extra += ["--set", item]
         models = ["--models", args.models] if args.models else []
         _run(BIN / "evaluate", bag, "--scene", room / "scene.yaml", "--out", out, *models, *extra)
         aff = {r["metric"]: r for r in _table(out / f"{room.name}_affordances.csv")}
