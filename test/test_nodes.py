@@ -446,12 +446,13 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     assert len(got) >= 3, [len(p) for p in got]
     # Every later pass starts a new timeline (its stamps jump back; the first one too where a test
     # before streamed later stamps than the bag's), so each whole pass (the last is cut short by
-    # the stop) must get about as many predictions as the first. Their count is the machine's: about 40 from 1 s of history on an idle one, 18 on a
-    # loaded CI machine, so the test compares the passes, not a rate. A suite that refused the
+    # the stop) must keep getting predictions. Their count is the machine's: about 40 from 1 s of
+    # history on an idle one, 18 on a loaded CI machine, and passes of one run differed by up to
+    # 26 against 15 there, so the test compares the passes, not a rate. A suite that refused the
     # stamps of a pass after the jump would publish none for it, or only a few.
     assert len(got[0]) >= 5, [len(p) for p in got]
     for p in got[1:-1]:
-        assert len(p) >= 0.6 * len(got[0]), [len(p) for p in got]
+        assert len(p) >= 0.3 * len(got[0]), [len(p) for p in got]
     assert diagnostics_value(probe, "predictor_node", "time jumps back (new timelines)") >= 1
 
 
