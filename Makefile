@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 weights evaluate
+.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9 weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -76,8 +76,7 @@ data-rooms5: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms5 --rooms 8 --room-seed 5 --seed 5000 --participants 3 --minutes 10
 
 # Sixteen more rooms, eight each of room seeds 6 and 7 (people seeds 6000 and 7000): fifty-six
-# rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze, the grasp heads and
-# the object head without gaze.
+# rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
 # Every generated room (all sixteen of data/rooms, 64 in all, 192 people) for the time-to-contact
 # and path models: room_08-15 of data/rooms choose the affordance models only.
@@ -88,8 +87,18 @@ data-rooms6: $(STAMP)
 data-rooms7: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms7 --rooms 8 --room-seed 7 --seed 7000 --participants 3 --minutes 10
 
-weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7
-	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_56) --out models
+# Sixteen more rooms, eight each of room seeds 8 and 9 (people seeds 8000 and 9000): seventy-two
+# rooms in all (TRAIN_ROOMS_72) for the grasp heads and the object head without gaze. They came
+# after the time-to-contact and path models, which stay on the 64 rooms of MOTION_ROOMS.
+TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
+data-rooms8: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms8 --rooms 8 --room-seed 8 --seed 8000 --participants 3 --minutes 10
+
+data-rooms9: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms9 --rooms 8 --room-seed 9 --seed 9000 --participants 3 --minutes 10
+
+weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9
+	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_72) --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --no-surface --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
