@@ -147,3 +147,20 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
     both = _footprints(scenes, np.array([0, 1, 1]), goals, np.zeros(3))
     assert np.allclose(both[1:], footprint_features(scenes[1], goals[1:], np.zeros(2))) and (both[1:, -1] == 1).all()
     assert np.allclose(both[:1], footprint_features(scenes[0], goals[:1], np.zeros(1)))
+
+
+def test_the_new_room_benchmark_refuses_every_training_room_seed():
+    # bench_rooms.py scores rooms no model trained on: every room seed that a Makefile target
+    # generates training rooms from must be one it refuses, with that target's folder.
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("bench_rooms", root / "benchmarks" / "bench_rooms.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    generated = dict((int(seed), out) for out, seed in
+                     re.findall(r"simulate --out (\S+) --rooms \d+ --room-seed (\d+)", (root / "Makefile").read_text()))
+    assert len(generated) >= 9
+    assert generated == bench.TRAINING_ROOM_SEEDS
