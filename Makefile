@@ -78,7 +78,7 @@ data-rooms5: $(STAMP)
 # Sixteen more rooms, eight each of room seeds 6 and 7 (people seeds 6000 and 7000): fifty-six
 # rooms in all (TRAIN_ROOMS_56) for the surface and object heads with gaze.
 TRAIN_ROOMS_56 = $(TRAIN_ROOMS_40) data/rooms6/room_* data/rooms7/room_*
-# Every generated room (all sixteen of data/rooms, 64 in all, 192 people) for the time-to-contact
+# The 64 rooms of room seeds 1-7 (all sixteen of data/rooms, 192 people) for the time-to-contact
 # and path models: room_08-15 of data/rooms choose the affordance models only.
 MOTION_ROOMS = data/rooms/room_* data/rooms2/room_* data/rooms3/room_* data/rooms4/room_* data/rooms5/room_* data/rooms6/room_* data/rooms7/room_*
 data-rooms6: $(STAMP)
