@@ -70,6 +70,11 @@ def main() -> None:
     if not data.exists():
         _run(BIN / "affordance-predictor", "simulate", "--out", data, "--rooms", args.rooms,
              "--room-seed", args.room_seed, "--seed", args.seed, "--participants", 1, "--minutes", args.minutes)
+    # The same evaluate options for every room.
+    extra = [] if args.motion else ["--set", "max_iterations=0"]
+    extra += ["--no-gaze"] if args.no_gaze else []
+    extra += [a for item in args.set for a in ("--set", item)]
+    extra += ["--models", args.models] if args.models else []
     rows, by_time = [], {}
     for room in sorted(data.glob("room_*")):
         bag = work / "bags" / room.name
@@ -77,12 +82,7 @@ def main() -> None:
             _run(BIN / "affordance-predictor", "record-bag", room, "--person", 1, "--start", args.start,
                  "--duration", args.duration, "--out", bag)
         out = work / ("eval_no_gaze" if args.no_gaze else "eval") / room.name
-        extra = [] if args.motion else ["--set", "max_iterations=0"]
-        extra += ["--no-gaze"] if args.no_gaze else []
-        for item in args.set:
-            extra += ["--set", item]
-        models = ["--models", args.models] if args.models else []
-        _run(BIN / "evaluate", bag, "--scene", room / "scene.yaml", "--out", out, *models, *extra)
+        _run(BIN / "evaluate", bag, "--scene", room / "scene.yaml", "--out", out, *extra)
         aff = {r["metric"]: r for r in _table(out / f"{room.name}_affordances.csv")}
         rows.append((room.name, float(aff[PLACE_MSE]["value"]), int(aff[PLACE_MSE]["samples"]),
                      float(aff["valid-placement rate"]["value"]), float(aff["grasp MSE (m^2)"]["value"]),

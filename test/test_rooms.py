@@ -3,7 +3,10 @@ models can use, and ``simulate --rooms`` writes one dataset folder per room."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,10 +155,6 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
 def test_the_new_room_benchmark_refuses_every_training_room_seed():
     # bench_rooms.py scores rooms no model trained on: every room seed that a Makefile target
     # generates training rooms from must be one it refuses, with that target's folder.
-    import importlib.util
-    import re
-    from pathlib import Path
-
     root = Path(__file__).resolve().parents[1]
     spec = importlib.util.spec_from_file_location("bench_rooms", root / "benchmarks" / "bench_rooms.py")
     bench = importlib.util.module_from_spec(spec)
