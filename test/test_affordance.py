@@ -12,7 +12,7 @@ from scipy import integrate, stats
 from affordance_predictor.affordance.densities import (
     bilinear_sample, gaussian_log_prob, mdn_log_prob, vmf_log_normaliser, vmf_log_prob,
 )
-from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer
+from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer, turn_z
 from affordance_predictor.affordance.place import sdf_penalty, valid
 from affordance_predictor.affordance.place_model import (
     AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer,
@@ -218,6 +218,31 @@ def test_grasp_heads_and_scorers():
     assert logits.shape == (4, 10)
     s = SurfaceScorer(SurfaceConfig())(torch.randn(4, 10, 6, 3), torch.eye(4), torch.rand(7, 7))
     assert s.shape == (4, 7)
+
+
+@pytest.mark.parametrize("head", ["gaussian", "vmf"])
+def test_grasp_heads_in_the_approach_frame_turn_with_the_room(head):
+    # A room turned about the object: the history turned with it gives the answer turned with
+    # it, and the Gaussian's density of a turned offset is unchanged. In world axes it is not.
+    torch.manual_seed(3)
+    hist, pos, otype = torch.randn(6, 10, 5, 3), torch.randn(6, 3), torch.eye(4)[torch.randint(0, 4, (6,))]
+    yaw = torch.linspace(-2.5, 2.5, 6)
+    turned = turn_z(hist - pos[:, None, None], yaw) + pos[:, None, None]
+    offset = torch.randn(6, 3) * 0.1
+    for frame, equal in (("approach", True), ("world", False)):
+        model = GraspNet(GraspConfig(head=head, frame=frame)).eval()
+        out, out_t = model(hist, pos, otype), model(turned, pos, otype)
+        same = torch.allclose(turn_z(GraspNet.point(out), yaw), GraspNet.point(out_t), atol=1e-5)
+        assert same == equal, frame
+        if head == "gaussian":
+            nll = gaussian_log_prob(GraspNet.density_frame(offset, out), GraspNet.density_frame(out["mu"], out),
+                                    out["log_sigma"])
+            nll_t = gaussian_log_prob(GraspNet.density_frame(turn_z(offset, yaw), out_t),
+                                      GraspNet.density_frame(out_t["mu"], out_t), out_t["log_sigma"])
+            assert torch.allclose(nll, nll_t, atol=1e-4) == equal, frame
+    with pytest.raises(ValueError, match="frame must be one of"):
+        GraspConfig(frame="object")
+    assert GraspConfig().frame == "world"          # checkpoints without the key load as before
 
 
 def test_checkpoints_carry_config_and_fail_clearly(tmp_path):

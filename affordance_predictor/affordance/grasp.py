@@ -39,7 +39,8 @@ def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
 def grasp_loss(model: GraspNet, batch: dict):
     out = model(batch["hist"], batch["object_pos"], batch["otype"])
     if model.config.head == "gaussian":
-        nll = -gaussian_log_prob(batch["offset"], out["mu"], out["log_sigma"])
+        nll = -gaussian_log_prob(GraspNet.density_frame(batch["offset"], out), GraspNet.density_frame(out["mu"], out),
+                                 out["log_sigma"])
         return nll.mean(), {"nll": float(nll.detach().mean())}
     dist = torch.linalg.norm(batch["offset"], dim=-1)
     direction = batch["offset"] / dist.clamp_min(1e-6)[:, None]
@@ -66,7 +67,8 @@ def grasp_nll(model: GraspNet, batch: dict) -> torch.Tensor:
     """Per-sample NLL of the model's own density (direction only for vMF)."""
     _, out = predict_offset(model, batch)
     if model.config.head == "gaussian":
-        return -gaussian_log_prob(batch["offset"], out["mu"], out["log_sigma"])
+        return -gaussian_log_prob(GraspNet.density_frame(batch["offset"], out), GraspNet.density_frame(out["mu"], out),
+                                  out["log_sigma"])
     dist = torch.linalg.norm(batch["offset"], dim=-1)
     return -vmf_log_prob(batch["offset"] / dist[:, None], out["direction"], out["kappa"])
 

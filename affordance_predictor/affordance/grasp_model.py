@@ -4,6 +4,14 @@ A shared base over the history seen from the object (positions relative to it), 
 ``gaussian`` head (3-D mean offset and diagonal log-std) or a ``vmf`` head (unit direction
 from the object centre, concentration kappa, and a distance). ``ObjectScorer`` gives the
 probability that each object is grasped next.
+
+The history is seen from the object in one of two frames (``GraspConfig.frame``): ``world``,
+the world's axes, or ``approach``, the object's vertical axis turned so that x points from
+the object to the person's pelvis now. In the approach frame a room turned about the object
+looks the same to the model, and its answers turn with it (its offsets and directions are
+turned back to world axes; a Gaussian's standard deviations are along the approach, across
+it and up). A room a model never saw then differs from its training rooms in layout, not in
+which way the person came from.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_feature
                      newest_gaze, object_gaze_features)
 
 HEADS = ("gaussian", "vmf")
+FRAMES = ("world", "approach")
 #: The object head that reads the eye gaze (used for windows with gaze; ``grasp_object.pt``
 #: serves those without).
 OBJECT_GAZE_FILE = "grasp_object_gaze.pt"
@@ -31,15 +40,35 @@ class GraspConfig:
     hidden: int = 128
     head: str = "gaussian"
     dropout: float = 0.1
+    #: The frame the history is seen in and the answers are given in, about the object (see the
+    #: module's docstring). Checkpoints without the key are ``world``.
+    frame: str = "world"
 
     def __post_init__(self):
         if self.head not in HEADS:
             raise ValueError(f"head must be one of {HEADS}, not {self.head!r}")
+        if self.frame not in FRAMES:
+            raise ValueError(f"frame must be one of {FRAMES}, not {self.frame!r}")
 
 
 def object_frame(hist_world: torch.Tensor, object_pos: torch.Tensor) -> torch.Tensor:
     """(B, T, P, 3) - (B, 3): the history seen from the object (world-aligned axes)."""
     return hist_world - object_pos[:, None, None, :]
+
+
+def approach_yaw(rel: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) history seen from the object -> (B,): the yaw of the horizontal direction
+    from the object to the newest pelvis (the first point)."""
+    pelvis = rel[:, -1, 0]
+    return torch.atan2(pelvis[:, 1], pelvis[:, 0])
+
+
+def turn_z(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """Vectors (B, ..., 3) turned by ``yaw`` (B,) about the vertical axis."""
+    c = torch.cos(yaw).view(-1, *([1] * (v.dim() - 1)))
+    s = torch.sin(yaw).view(-1, *([1] * (v.dim() - 1)))
+    x, y = v[..., 0:1], v[..., 1:2]
+    return torch.cat([c * x - s * y, s * x + c * y, v[..., 2:]], -1)
 
 
 class GraspNet(nn.Module):
@@ -55,13 +84,29 @@ class GraspNet(nn.Module):
     def forward(self, hist_world: torch.Tensor, object_pos: torch.Tensor, otype_onehot: torch.Tensor) -> dict:
         """-> gaussian: mu (B, 3) offset from the object, log_sigma (B, 3);
         vmf: direction (B, 3) unit, kappa (B,), distance (B,)."""
-        x = torch.cat([history_features(object_frame(hist_world, object_pos)), otype_onehot,
-                       object_pos[:, 2:3]], 1)
+        rel = object_frame(hist_world, object_pos)
+        yaw = approach_yaw(rel) if self.config.frame == "approach" else None
+        if yaw is not None:
+            rel = turn_z(rel, -yaw)
+        x = torch.cat([history_features(rel), otype_onehot, object_pos[:, 2:3]], 1)
         y = self.out(self.base(x))
         if self.config.head == "gaussian":
-            return {"mu": y[:, :3] * 0.2, "log_sigma": y[:, 3:6].clamp(-5.0, 1.0) - 2.5}
-        return {"direction": F.normalize(y[:, :3], dim=-1), "kappa": F.softplus(y[:, 3]) + 1e-3,
-                "distance": F.softplus(y[:, 4]) * 0.15}
+            out = {"mu": y[:, :3] * 0.2, "log_sigma": y[:, 3:6].clamp(-5.0, 1.0) - 2.5}
+            key = "mu"
+        else:
+            out = {"direction": F.normalize(y[:, :3], dim=-1), "kappa": F.softplus(y[:, 3]) + 1e-3,
+                   "distance": F.softplus(y[:, 4]) * 0.15}
+            key = "direction"
+        if yaw is not None:
+            out[key] = turn_z(out[key], yaw)
+            out["yaw"] = yaw
+        return out
+
+    @staticmethod
+    def density_frame(offset: torch.Tensor, out: dict) -> torch.Tensor:
+        """World offsets (B, 3) in the frame of the Gaussian's standard deviations: the approach
+        frame where the model has one (``out["yaw"]``), else unchanged."""
+        return turn_z(offset, -out["yaw"]) if "yaw" in out else offset
 
     @staticmethod
     def point(out: dict) -> torch.Tensor:

@@ -35,6 +35,9 @@ PLACE_EPOCHS = 60
 SURFACE_EPOCHS = 40
 AE_EPOCHS = 80
 GRASP_EPOCHS = 60
+#: The frame of the grasp heads (``GraspConfig.frame``). On seventy-two rooms, the approach
+#: frame against world axes: validation loss -10.38 -> -11.15 (Gaussian), -1.24 -> -2.09 (vMF).
+GRASP_FRAME = "approach"
 
 
 def dataset_scene(data: Path):
@@ -243,9 +246,11 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
 
 
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
-                device: str = "cpu", resume: bool = False, log=print, rooms=()) -> dict:
+                device: str = "cpu", resume: bool = False, log=print, rooms=(), frame: str = GRASP_FRAME,
+                object_head: bool = True) -> dict:
     """The graspability models on the training people of ``data``, and also on every person of the
-    dataset folders ``rooms`` (other rooms; each window carries its own objects)."""
+    dataset folders ``rooms`` (other rooms; each window carries its own objects); ``frame`` is the
+    heads' ``GraspConfig.frame``; ``object_head`` False leaves the object head out."""
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
     train_people, _ = people_of(arrays)
@@ -260,12 +265,13 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
     log(f"graspability: {len(tr_a)} training / {len(va_a)} validation samples (people {train_people})")
     timings = {}
     for head in heads:
-        cfg = GraspConfig(n_types=n_types, head=head)
+        cfg = GraspConfig(n_types=n_types, head=head, frame=frame)
         torch.manual_seed(seed)
         timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, net_train, net_val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
-    timings["object"] = _object(scene, net_train, net_val, epochs, seed, device, out, resume, log, False)
+    if object_head:
+        timings["object"] = _object(scene, net_train, net_val, epochs, seed, device, out, resume, log, False)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 
