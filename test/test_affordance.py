@@ -245,6 +245,23 @@ def test_grasp_heads_in_the_approach_frame_turn_with_the_room(head):
     assert GraspConfig().frame == "world"          # checkpoints without the key load as before
 
 
+def test_an_object_head_in_the_approach_frame_scores_a_turned_room_the_same():
+    # Every candidate seen from itself, turned to the person: the room turned about any point
+    # gives the same logits. In world axes it does not.
+    torch.manual_seed(4)
+    hist, objects = torch.randn(3, 10, 5, 3), torch.randn(3, 6, 3)
+    otypes = torch.eye(4)[torch.randint(0, 4, (3, 6))]
+    centre, yaw = torch.randn(3, 1, 3), torch.tensor([0.9, -1.3, 2.8])
+    turned_hist = turn_z(hist - centre[:, None], yaw) + centre[:, None]
+    turned_objects = turn_z(objects - centre, yaw) + centre
+    for frame, equal in (("approach", True), ("world", False)):
+        model = ObjectScorer(ObjectConfig(frame=frame)).eval()
+        same = torch.allclose(model(hist, objects, otypes), model(turned_hist, turned_objects, otypes), atol=1e-5)
+        assert same == equal, frame
+    with pytest.raises(ValueError, match="frame must be one of"):
+        ObjectConfig(frame="surface")
+
+
 def test_checkpoints_carry_config_and_fail_clearly(tmp_path):
     model = GraspNet(GraspConfig(head="vmf"))
     path = tmp_path / "g.pt"

@@ -11,7 +11,8 @@ the object to the person's pelvis now. In the approach frame a room turned about
 looks the same to the model, and its answers turn with it (its offsets and directions are
 turned back to world axes; a Gaussian's standard deviations are along the approach, across
 it and up). A room a model never saw then differs from its training rooms in layout, not in
-which way the person came from.
+which way the person came from. The object heads (``ObjectConfig.frame``) see each candidate's
+history the same way, so that a turned room scores its objects the same.
 """
 
 from __future__ import annotations
@@ -133,6 +134,13 @@ class ObjectConfig:
     #: Also read where the eyes point within the head over the history's steps
     #: (``frames.gaze_in_head_features``), with ``gaze``.
     gaze_in_head: bool = False
+    #: The frame each candidate's history is seen in (``GraspConfig.frame``); checkpoints
+    #: without the key are ``world``.
+    frame: str = "world"
+
+    def __post_init__(self):
+        if self.frame not in FRAMES:
+            raise ValueError(f"frame must be one of {FRAMES}, not {self.frame!r}")
 
 
 class ObjectScorer(nn.Module):
@@ -157,7 +165,10 @@ class ObjectScorer(nn.Module):
         b, o = objects.shape[:2]
         hist = hist_world[:, None].expand(b, o, *hist_world.shape[1:]).reshape(b * o, *hist_world.shape[1:])
         pos = objects.reshape(b * o, 3)
-        parts = [history_features(object_frame(hist, pos)), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
+        rel = object_frame(hist, pos)
+        if self.config.frame == "approach":
+            rel = turn_z(rel, -approach_yaw(rel))
+        parts = [history_features(rel), otype_onehot.reshape(b * o, -1), pos[:, 2:3]]
         if self.config.gaze:
             gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
             # One draw of the dropped windows for every gaze cue.

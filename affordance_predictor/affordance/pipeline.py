@@ -38,6 +38,9 @@ GRASP_EPOCHS = 60
 #: The frame of the grasp heads (``GraspConfig.frame``). On seventy-two rooms, the approach
 #: frame against world axes: validation loss -10.38 -> -11.15 (Gaussian), -1.24 -> -2.09 (vMF).
 GRASP_FRAME = "approach"
+#: The frame of the object heads (``ObjectConfig.frame``). The head without gaze on seventy-two
+#: rooms, world axes -> approach frame: validation loss 0.2026 -> 0.1683.
+OBJECT_FRAME = "approach"
 
 
 def dataset_scene(data: Path):
@@ -167,8 +170,9 @@ def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bo
 
 
 def _object(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool) -> float:
-    """The object head without gaze (``grasp_object.pt``) or reading it (``grasp_object_gaze.pt``)."""
-    cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze)
+    """The object head without gaze (``grasp_object.pt``) or reading it (``grasp_object_gaze.pt``),
+    in the frame ``OBJECT_FRAME``."""
+    cfg = ObjectConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze, frame=OBJECT_FRAME)
     torch.manual_seed(seed)
     name = OBJECT_GAZE_FILE if gaze else "grasp_object.pt"
     return _train_one(build_grasp_model("grasp_object", asdict(cfg)), object_loss, train, val, epochs, seed, device,
