@@ -126,6 +126,34 @@ def test_place_model_shapes_and_kernels_on_the_surface(plane):
     assert (mu.abs() <= batch["surface"][:, None, 4:6] / 2 + 1e-6).all()
 
 
+@pytest.mark.parametrize("plane", ["none", "conv"])
+def test_a_turned_place_model_answers_a_half_turned_room_turned(plane):
+    # The room turned by half a turn about the surface's centre (the history, the objects on it
+    # and its maps): the turned frame gives the same mixture turned; the surface frame does not.
+    torch.manual_seed(5)
+    batch = _place_batch(6)
+    batch["others"] = torch.cat([torch.rand(6, 12, 2) * 0.8 - 0.4, torch.rand(6, 12, 1) * 0.06], -1)
+    batch["plane"] = torch.rand(6, 4, 24, 24)
+    g = (torch.arange(24) + 0.5) / 24 - 0.5
+    batch["plane"][:, 1], batch["plane"][:, 2] = g[None, :] * 1.4, g[:, None] * 0.85    # cell u, v
+    centre = batch["surface"][:, None, None, :2]
+    hist = batch["hist"].clone()
+    hist[..., :2] = 2 * centre - hist[..., :2]
+    others = batch["others"].clone()
+    others[..., :2] *= -1
+    maps = batch["plane"].clone()
+    maps[:, 0], maps[:, 3] = torch.flip(maps[:, 0], (-2, -1)), torch.flip(maps[:, 3], (-2, -1))
+    for frame, equal in (("turned", True), ("surface", False)):
+        model = PlaceMDN(PlaceConfig(plane=plane, free_space=True, frame=frame)).eval()
+        a = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"], batch["others"])
+        b = model(hist, batch["otype"], batch["surface"], maps, batch["radius"], others)
+        same = (torch.allclose(a[0], b[0], atol=1e-5) and torch.allclose(a[1], -b[1], atol=1e-5)
+                and torch.allclose(a[2], b[2], atol=1e-5))
+        assert same == equal, frame
+    with pytest.raises(ValueError, match="frame must be one of"):
+        PlaceConfig(frame="world")
+
+
 def test_frozen_encoder_stays_frozen():
     ae = MapAutoencoder(AutoencoderConfig())
     model = PlaceMDN(PlaceConfig(plane="transfer"))

@@ -22,9 +22,12 @@ VARIANTS = {
     "conv_penalty": PlaceConfig(plane="conv", penalty=PENALTY_WEIGHT),
     "transfer": PlaceConfig(plane="transfer"),
     "transfer_penalty": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT),
-    # Beyond the paper: kernel means kept off the objects already on the surface.
+    # Beyond the paper: kernel means kept off the objects already on the surface; the shipped
+    # variant also sees the surface turned to the person (``PlaceConfig.frame``; on twenty-four
+    # rooms it lowered the validation loss from -2.557 to -2.717 and the mixture mean's MSE in
+    # each of the six validation rooms room_08-13).
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
-    "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
+    "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, frame="turned"),
 }
 
 

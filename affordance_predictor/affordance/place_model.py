@@ -42,10 +42,29 @@ class PlaceConfig:
     grid: int = 24
     dropout: float = 0.2
     free_space: bool = False   # move kernel means off the footprints of objects already there
+    #: ``surface``: the surface's own frame; ``turned``: that frame turned by half a turn where the
+    #: person stands on the far side of the surface's diagonal (``turn_to_person``), so that a
+    #: table seen from either long side looks the same (a rectangle is its own half turn; a
+    #: mirror would swap the hands). Checkpoints without the key are ``surface``.
+    frame: str = "surface"
 
     def __post_init__(self):
         if self.plane not in PLANE_KINDS:
             raise ValueError(f"plane must be one of {PLANE_KINDS}, not {self.plane!r}")
+        if self.frame not in PLACE_FRAMES:
+            raise ValueError(f"frame must be one of {PLACE_FRAMES}, not {self.frame!r}")
+
+
+PLACE_FRAMES = ("surface", "turned")
+
+
+def turn_to_person(local: torch.Tensor, surface: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) history in the surface frame, surfaces (B, 7) -> (B,) +1 or -1: -1 where the
+    newest pelvis lies on the negative side of the diagonal u / su + v / sv = 0 (people stand
+    along the edges, and the diagonal meets the edges only at two corners)."""
+    pelvis = local[:, -1, 0]
+    side = pelvis[:, 0] * surface[:, 5] + pelvis[:, 1] * surface[:, 4]
+    return torch.where(side < 0, -1.0, 1.0)
 
 
 class MapEncoder(nn.Module):
@@ -142,6 +161,21 @@ class PlaceMDN(nn.Module):
         needed with ``free_space``
         -> logits (B, K), mu (B, K, 2) in the surface frame (m), log_sigma (B, K, 2)."""
         local = to_surface_frame(hist_world, surface)
+        sign = None
+        if self.config.frame == "turned":
+            # Half a turn about the surface's centre where the person is on its far side: the
+            # history, the objects there and the maps turn, and the answers turn back below.
+            sign = turn_to_person(local, surface)
+            xy = sign[:, None, None, None]
+            local = torch.cat([local[..., :2] * xy, local[..., 2:]], -1)
+            if others is not None:
+                others = torch.cat([others[..., :2] * sign[:, None, None], others[..., 2:]], -1)
+            if plane is not None:
+                # The occupancy and distance maps turn; the cells' own coordinates (maps 1, 2)
+                # are those of the turned frame already.
+                turned = torch.cat([torch.flip(plane[:, :1], dims=(-2, -1)), plane[:, 1:3],
+                                    torch.flip(plane[:, 3:], dims=(-2, -1))], 1)
+                plane = torch.where(sign[:, None, None, None] < 0, turned, plane)
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
         if self.config.plane == "conv":
             parts.append(self.map_proj(self.maps(plane)))
@@ -162,6 +196,8 @@ class PlaceMDN(nn.Module):
                                  "surface (others)")
             mu = free_space_means(mu, others, radius, half)
         log_sigma = out[..., 3:5].clamp(-3.1, 2.0) - 1.5             # sigma in [1 cm, 1.6 m]
+        if sign is not None:
+            mu = mu * sign[:, None, None]           # a half turn keeps the axes of the kernels
         return logits, mu, log_sigma
 
 
