@@ -22,12 +22,11 @@ VARIANTS = {
     "conv_penalty": PlaceConfig(plane="conv", penalty=PENALTY_WEIGHT),
     "transfer": PlaceConfig(plane="transfer"),
     "transfer_penalty": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT),
-    # Beyond the paper: kernel means kept off the objects already on the surface; the shipped
-    # variant also sees the surface turned to the person (``PlaceConfig.frame``; on twenty-four
-    # rooms it lowered the validation loss from -2.557 to -2.717 and the mixture mean's MSE in
-    # each of the six validation rooms room_08-13).
+    # Beyond the paper: kernel means kept off the objects already on the surface. (Seen turned
+    # to the person, ``PlaceConfig.frame``, the shipped variant on twenty-four rooms was better in
+    # Table I in every held-out room, and worse for the published point on the bags: README.)
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
-    "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, frame="turned"),
+    "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
 }
 
 
