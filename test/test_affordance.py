@@ -12,7 +12,8 @@ from scipy import integrate, stats
 from affordance_predictor.affordance.densities import (
     bilinear_sample, gaussian_log_prob, mdn_log_prob, vmf_log_normaliser, vmf_log_prob,
 )
-from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer, turn_z
+from affordance_predictor.affordance.frames import turn_z
+from affordance_predictor.affordance.grasp_model import GraspConfig, GraspNet, ObjectConfig, ObjectScorer
 from affordance_predictor.affordance.place import sdf_penalty, valid
 from affordance_predictor.affordance.place_model import (
     AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig, SurfaceScorer,

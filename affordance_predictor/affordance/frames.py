@@ -15,6 +15,21 @@ def to_surface_frame(points: torch.Tensor, surface: torch.Tensor) -> torch.Tenso
     return out.reshape(shape)
 
 
+def approach_yaw(rel: torch.Tensor) -> torch.Tensor:
+    """(B, T, P, 3) history seen from the object -> (B,): the yaw of the horizontal direction
+    from the object to the newest pelvis (the first point)."""
+    pelvis = rel[:, -1, 0]
+    return torch.atan2(pelvis[:, 1], pelvis[:, 0])
+
+
+def turn_z(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """Vectors (B, ..., 3) turned by ``yaw`` (B,) about the vertical axis."""
+    c = torch.cos(yaw).view(-1, *([1] * (v.dim() - 1)))
+    s = torch.sin(yaw).view(-1, *([1] * (v.dim() - 1)))
+    x, y = v[..., 0:1], v[..., 1:2]
+    return torch.cat([c * x - s * y, s * x + c * y, v[..., 2:]], -1)
+
+
 def surface_descriptor(surface: torch.Tensor) -> torch.Tensor:
     """(B, 7) -> (B, 4): is_table, height, size u, size v."""
     return torch.stack([surface[:, 6], surface[:, 3], surface[:, 4], surface[:, 5]], -1)

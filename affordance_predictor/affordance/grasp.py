@@ -36,11 +36,17 @@ def grasp_tensors(arrays: Arrays, scene: Scene) -> dict[str, torch.Tensor]:
     }
 
 
+def _gaussian_nll(offset: torch.Tensor, out: dict) -> torch.Tensor:
+    """Per-sample NLL of world offsets (B, 3) under a Gaussian head's output: the miss from its
+    mean, in the frame of its standard deviations (``GraspNet.density_frame``)."""
+    miss = GraspNet.density_frame(offset - out["mu"], out)
+    return -gaussian_log_prob(miss, torch.zeros_like(miss), out["log_sigma"])
+
+
 def grasp_loss(model: GraspNet, batch: dict):
     out = model(batch["hist"], batch["object_pos"], batch["otype"])
     if model.config.head == "gaussian":
-        nll = -gaussian_log_prob(GraspNet.density_frame(batch["offset"], out), GraspNet.density_frame(out["mu"], out),
-                                 out["log_sigma"])
+        nll = _gaussian_nll(batch["offset"], out)
         return nll.mean(), {"nll": float(nll.detach().mean())}
     dist = torch.linalg.norm(batch["offset"], dim=-1)
     direction = batch["offset"] / dist.clamp_min(1e-6)[:, None]
@@ -67,8 +73,7 @@ def grasp_nll(model: GraspNet, batch: dict) -> torch.Tensor:
     """Per-sample NLL of the model's own density (direction only for vMF)."""
     _, out = predict_offset(model, batch)
     if model.config.head == "gaussian":
-        return -gaussian_log_prob(GraspNet.density_frame(batch["offset"], out), GraspNet.density_frame(out["mu"], out),
-                                  out["log_sigma"])
+        return _gaussian_nll(batch["offset"], out)
     dist = torch.linalg.norm(batch["offset"], dim=-1)
     return -vmf_log_prob(batch["offset"] / dist[:, None], out["direction"], out["kappa"])
 

@@ -23,8 +23,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .frames import (gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim, history_features,
-                     newest_gaze, object_gaze_features)
+from .frames import (approach_yaw, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim,
+                     history_features, newest_gaze, object_gaze_features, turn_z)
 
 HEADS = ("gaussian", "vmf")
 FRAMES = ("world", "approach")
@@ -55,21 +55,6 @@ class GraspConfig:
 def object_frame(hist_world: torch.Tensor, object_pos: torch.Tensor) -> torch.Tensor:
     """(B, T, P, 3) - (B, 3): the history seen from the object (world-aligned axes)."""
     return hist_world - object_pos[:, None, None, :]
-
-
-def approach_yaw(rel: torch.Tensor) -> torch.Tensor:
-    """(B, T, P, 3) history seen from the object -> (B,): the yaw of the horizontal direction
-    from the object to the newest pelvis (the first point)."""
-    pelvis = rel[:, -1, 0]
-    return torch.atan2(pelvis[:, 1], pelvis[:, 0])
-
-
-def turn_z(v: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
-    """Vectors (B, ..., 3) turned by ``yaw`` (B,) about the vertical axis."""
-    c = torch.cos(yaw).view(-1, *([1] * (v.dim() - 1)))
-    s = torch.sin(yaw).view(-1, *([1] * (v.dim() - 1)))
-    x, y = v[..., 0:1], v[..., 1:2]
-    return torch.cat([c * x - s * y, s * x + c * y, v[..., 2:]], -1)
 
 
 class GraspNet(nn.Module):

@@ -250,11 +250,10 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
 
 
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
-                device: str = "cpu", resume: bool = False, log=print, rooms=(), frame: str = GRASP_FRAME,
-                object_head: bool = True) -> dict:
+                device: str = "cpu", resume: bool = False, log=print, rooms=()) -> dict:
     """The graspability models on the training people of ``data``, and also on every person of the
-    dataset folders ``rooms`` (other rooms; each window carries its own objects); ``frame`` is the
-    heads' ``GraspConfig.frame``; ``object_head`` False leaves the object head out."""
+    dataset folders ``rooms`` (other rooms; each window carries its own objects), the heads in the
+    frame ``GRASP_FRAME``."""
     scene = dataset_scene(data)
     arrays = load_arrays(data, scene, "grasp")
     train_people, _ = people_of(arrays)
@@ -269,13 +268,12 @@ def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = 
     log(f"graspability: {len(tr_a)} training / {len(va_a)} validation samples (people {train_people})")
     timings = {}
     for head in heads:
-        cfg = GraspConfig(n_types=n_types, head=head, frame=frame)
+        cfg = GraspConfig(n_types=n_types, head=head, frame=GRASP_FRAME)
         torch.manual_seed(seed)
         timings[head] = _train_one(build_grasp_model("grasp_net", asdict(cfg)), grasp_loss, net_train, net_val, epochs,
                                    seed, device, out / f"grasp_{head}.pt", "grasp_net", asdict(cfg), resume, log,
                                    batch_size=128)["seconds"]
-    if object_head:
-        timings["object"] = _object(scene, net_train, net_val, epochs, seed, device, out, resume, log, False)
+    timings["object"] = _object(scene, net_train, net_val, epochs, seed, device, out, resume, log, False)
     (out / "grasp_training.json").write_text(json.dumps({"seconds": timings, "epochs": epochs, "seed": seed}, indent=1))
     return timings
 

@@ -30,6 +30,9 @@ DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
 SURFACE_GAZE_FILE = "place_surface_gaze.pt"
 
 
+PLACE_FRAMES = ("surface", "turned")
+
+
 @dataclass
 class PlaceConfig:
     n_types: int = 4
@@ -53,9 +56,6 @@ class PlaceConfig:
             raise ValueError(f"plane must be one of {PLANE_KINDS}, not {self.plane!r}")
         if self.frame not in PLACE_FRAMES:
             raise ValueError(f"frame must be one of {PLACE_FRAMES}, not {self.frame!r}")
-
-
-PLACE_FRAMES = ("surface", "turned")
 
 
 def turn_to_person(local: torch.Tensor, surface: torch.Tensor) -> torch.Tensor:
