@@ -117,3 +117,10 @@ predictor_node:
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5
+    # largest correction of the time-to-contact models by the person's own timing, learnt from the
+    # contacts the object tracks showed so far (the mean miss per kind of contact; 0 = the models'
+    # times as they are) [live]
+    timing_max_s: 0.3
+    # the person's timing correction is shrunk towards none as if this many more contacts had shown
+    # no miss (how little one contact is trusted) [live]
+    timing_prior: 2.0

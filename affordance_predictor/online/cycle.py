@@ -38,6 +38,7 @@ from ..motion.stance_model import predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
                          optional_model)
+from .timing import ContactTiming
 from .window import Window
 
 PLACE, GRASP = "place", "grasp"
@@ -337,6 +338,8 @@ class PredictorCycle:
         self._delta: torch.Tensor | None = None
         self._jacobian: tuple[int, torch.Tensor] | None = None
         self.budget_cuts = 0
+        #: The person's own timing, learnt from the contacts seen (``timing_max_s``, ``timing_prior``).
+        self.timing = ContactTiming(config.timing_prior, config.timing_max_s, config.grasp_hold_s)
 
     def configure(self, config: GoalConfig) -> None:
         """New settings; the optimiser is rebuilt when the objective changed."""
@@ -344,10 +347,13 @@ class PredictorCycle:
         if any(getattr(config, k) != getattr(self.config, k) for k in objective):
             self.optimizer = GoalOptimizer(self.vred, self.body, config)
         self.config = config
+        self.timing.prior, self.timing.max_s = config.timing_prior, config.timing_max_s
+        self.timing.hold_s = config.grasp_hold_s
 
     def reset(self) -> None:
-        """Forget the warm start (a new timeline)."""
+        """Forget the warm start and the person's timing (a new timeline)."""
         self._delta = self._jacobian = None
+        self.timing.reset()
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
         """A conditioned and an unconditioned cycle on a synthetic window (``warm_up_window``);
@@ -419,17 +425,23 @@ class PredictorCycle:
         estimated time costs); ``exact_goal``: the goal point is the truth (the attribution's
         other row), not moved towards the arriving wrist (``arrival_point``)."""
         q, links = window.q, window.links
+        if contact_s is None:
+            self.timing.observe(window)                  # the contacts the object tracks show
         if self.config.max_iterations == 0:
             goal = None
         tau, step_tau, step, stance, gated, gate_name, plain_name = None, None, None, None, None, "none", "none"
+        correction = 0.0
         if goal is not None and contact_s is not None:
             tau = step_tau = float(contact_s)
             step = self.goal_step(tau, goal.kind)
             gate_name = plain_name = "given"
         elif goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
-            tau = step_tau = self.time_to_contact(links, q, goal.point, goal.kind == PLACE, window.gaze,
-                                                  window.gaze_eyes)
+            # Both models' times less the person's own timing correction (``ContactTiming``).
+            correction = self.timing.correction(goal.kind)
+            model_tau = self.time_to_contact(links, q, goal.point, goal.kind == PLACE, window.gaze,
+                                             window.gaze_eyes)
+            tau = step_tau = model_tau - correction
             plain_name = "with gaze" if window.gaze is not None and self.contact_gaze is not None else "without gaze"
             step = self.goal_step(tau, goal.kind)
             use_gaze = window.gaze is not None and self.contact_gate_gaze is not None
@@ -439,9 +451,11 @@ class PredictorCycle:
                 gate_name = "with gaze" if use_gaze else "without gaze"
                 gated = gated_time_to_contact(gate, links, goal.point, q[-1, 5], goal.kind == PLACE,
                                               window.gaze, window.gaze_eyes)
-                gated_step = self.goal_step(gated[0], goal.kind) if gated[1] >= GATE_MIN_P else None
+                gated_step = (self.goal_step(gated[0] - correction, goal.kind) if gated[1] >= GATE_MIN_P
+                              else None)
                 if gated_step is not None:
-                    step, step_tau = gated_step, gated[0]
+                    step, step_tau, model_tau = gated_step, gated[0] - correction, gated[0]
+            self.timing.record(window.stamp, goal.kind, model_tau, goal.point)
         point, arrival = (None, 0.0)
         if step is not None:
             point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
@@ -468,6 +482,8 @@ class PredictorCycle:
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
                   "goal moved to the arriving wrist": round(arrival, 3),
                   "time to contact model": plain_name,
+                  "timing correction s": round(correction, 3),
+                  "contacts learnt from": sum(len(m) for m in self.timing.misses.values()),
                   "gated time to contact s": "none" if gated is None else round(gated[0], 3),
                   "gated time to contact model": gate_name,
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),

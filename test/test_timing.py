@@ -1,0 +1,125 @@
+"""The person's own timing (``online.timing``): contacts found in the object tracks, the misses
+of the time-to-contact models learnt from them, and the predictor's use of the correction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from affordance_predictor.data.history import STEP_S, WRIST, window_times
+from affordance_predictor.online.timing import GRASP, PLACE, ContactTiming
+from affordance_predictor.online.window import Window
+
+START = np.array([1.0, 2.0, 0.76])       # where the cup stands first
+END = np.array([2.0, 1.0, 0.90])         # where it is put down
+LEAVE_S, REST_S = 3.0, 4.5               # it leaves START then, and comes to rest at END then
+
+
+def cup_at(t: np.ndarray) -> np.ndarray:
+    """(N, 7) poses of a cup picked up at LEAVE_S and put down at REST_S (straight, steady)."""
+    share = np.clip((np.asarray(t) - LEAVE_S) / (REST_S - LEAVE_S), 0.0, 1.0)[:, None]
+    pos = (1 - share) * START + share * END
+    return np.concatenate([pos, np.tile([0.0, 0.0, 0.0, 1.0], (len(pos), 1))], 1)
+
+
+def window(stamp: float, track=cup_at) -> Window:
+    times = window_times(stamp)
+    now = track(np.array([stamp]))[0]
+    return Window(stamp, int(round(stamp / STEP_S)), np.zeros((len(times), 66)), np.zeros((len(times), 6, 3)),
+                  times, {"cup_1": now}, {}, lambda name, t: track(t))
+
+
+def run(timing: ContactTiming, until: float, late_s: float = 0.0, goal_at=END, hold_s: float = 0.25,
+        start: float = 1.0) -> list:
+    """Every 50 ms tick from ``start`` to ``until``: observe, and record a model time ``late_s``
+    late for the coming contact (a grasp before LEAVE_S, a placement after)."""
+    found = []
+    for stamp in np.arange(start, until, STEP_S):
+        found += timing.observe(window(stamp))
+        if stamp < LEAVE_S:
+            timing.record(stamp, GRASP, LEAVE_S - hold_s - stamp + late_s, START)
+        elif stamp < REST_S:
+            timing.record(stamp, PLACE, REST_S - stamp + late_s, goal_at)
+    return found
+
+
+def test_the_contacts_of_a_carry_are_found_once_each_at_their_times():
+    timing = ContactTiming()
+    found = run(timing, 7.0)
+    assert [(k, o) for _, k, o in found] == [(GRASP, "cup_1"), (PLACE, "cup_1")]
+    # Where the track crosses 5 mm from the rest, between two of the window's 50 ms samples.
+    assert found[0][0] == pytest.approx(LEAVE_S, abs=0.01) and found[1][0] == pytest.approx(REST_S, abs=0.01)
+    # A model that was right learns (almost) nothing.
+    assert abs(timing.correction(GRASP)) <= 0.01 and abs(timing.correction(PLACE)) <= 0.01
+
+
+def test_a_late_model_is_corrected_by_the_mean_miss_shrunk_towards_none():
+    timing = ContactTiming(prior=2.0, max_s=0.5)
+    run(timing, 7.0, late_s=0.3)
+    miss = timing.misses[PLACE]
+    assert len(miss) == 1 and miss[0] == pytest.approx(0.3, abs=0.01)
+    assert timing.correction(PLACE) == pytest.approx(miss[0] / 3)
+    assert timing.misses[GRASP][0] == pytest.approx(0.3, abs=0.01)
+    # The largest correction holds, and 0 switches it off.
+    timing.max_s = 0.05
+    assert timing.correction(PLACE) == pytest.approx(0.05)
+    timing.max_s = 0.0
+    assert timing.correction(PLACE) == 0.0
+
+
+def test_a_goal_elsewhere_teaches_nothing_and_time_going_back_forgets():
+    timing = ContactTiming()
+    run(timing, 7.0, late_s=0.3, goal_at=END + np.array([1.0, 0.0, 0.0]))     # the wrong surface's time
+    assert timing.misses[PLACE] == [] and len(timing.misses[GRASP]) == 1
+    timing.observe(window(2.0))                          # a looped bag
+    assert timing.misses == {PLACE: [], GRASP: []} and timing.correction(GRASP) == 0.0
+
+
+def test_a_still_object_and_one_carried_through_the_window_are_no_contacts():
+    still = ContactTiming()
+    assert all(still.observe(window(t, lambda ts: cup_at(np.zeros_like(ts)))) == [] for t in np.arange(1, 6, STEP_S))
+    moving = ContactTiming()               # carried the whole window: never at rest in it
+    assert moving.observe(window(LEAVE_S + 1.1)) == []
+
+
+def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch):
+    """A model 0.3 s late on every placement: once a placement is seen, the next placement
+    goal's time (and step) is the model's less the learnt correction; diagnostics say so; with
+    timing_max_s = 0 the model's time is used as it is."""
+    from affordance_predictor.body import HumanBody
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.online import cycle as cycle_mod
+    from affordance_predictor.online.cycle import Goal, Prediction, PredictorCycle
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.resources import weights_dir
+    from affordance_predictor.scene import load_scene
+
+    q, links, _ = warm_up_window(load_scene(), HumanBody.from_urdf())
+    late = lambda stamp: REST_S - stamp + 0.3 if stamp < REST_S else REST_S + 6.0 - stamp + 0.3
+
+    def outputs(config):
+        predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), config, load_scene())
+        model_time = {}
+        monkeypatch.setattr(predictor, "time_to_contact", lambda *a, **k: model_time["s"])
+        monkeypatch.setattr(cycle_mod, "gated_time_to_contact", lambda *a, **k: (model_time["s"], 0.9))
+        monkeypatch.setattr(predictor, "step", lambda *a, **k: Prediction(np.zeros((30, 66)), True, 1, 0.0, 0, 0.0))
+        outs = []
+        for stamp in np.arange(LEAVE_S + 0.2, REST_S + 5.0, STEP_S):
+            w = window(stamp)
+            w.q, w.links = q, links
+            model_time["s"] = late(stamp)
+            outs.append((stamp, model_time["s"], predictor.run(w, Goal(PLACE, END, stamp))))
+        return predictor, outs
+
+    predictor, outs = outputs(GoalConfig())
+    assert len(predictor.timing.misses[PLACE]) == 1
+    before = [o for s, _, o in outs if s < REST_S]
+    after = [(m, o) for s, m, o in outs if s > REST_S + 4.0]
+    assert all(o.values["timing correction s"] == 0.0 for o in before)
+    c = predictor.timing.correction(PLACE)
+    assert 0.08 <= c <= 0.12                          # 0.3 s over 1 + 2 contacts
+    for m, o in after:
+        assert o.time_to_contact_s == pytest.approx(m - c) and o.values["timing correction s"] == round(c, 3)
+        assert o.values["contacts learnt from"] == 1 and o.step == predictor.goal_step(m - c, PLACE)
+    _, off = outputs(GoalConfig(timing_max_s=0.0))
+    assert all(o.time_to_contact_s == pytest.approx(m) for _, m, o in off)
