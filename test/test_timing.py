@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from affordance_predictor.data.history import STEP_S, WRIST, window_times
-from affordance_predictor.online.timing import GRASP, PLACE, ContactTiming
+from affordance_predictor.online.timing import GRASP, MODEL_AFTER_S, PLACE, ContactTiming
 from affordance_predictor.online.window import Window
 
 START = np.array([1.0, 2.0, 0.76])       # where the cup stands first
@@ -32,14 +32,15 @@ def window(stamp: float, track=cup_at) -> Window:
 def run(timing: ContactTiming, until: float, late_s: float = 0.0, goal_at=END, hold_s: float = 0.25,
         start: float = 1.0) -> list:
     """Every 50 ms tick from ``start`` to ``until``: observe, and record a model time ``late_s``
-    late for the coming contact (a grasp before LEAVE_S, a placement after)."""
+    later than the models' own target (``MODEL_AFTER_S`` after the contact) for the coming
+    contact (a grasp before LEAVE_S, a placement after)."""
     found = []
     for stamp in np.arange(start, until, STEP_S):
         found += timing.observe(window(stamp))
         if stamp < LEAVE_S:
-            timing.record(stamp, GRASP, LEAVE_S - hold_s - stamp + late_s, START)
+            timing.record(stamp, GRASP, LEAVE_S - hold_s - stamp + MODEL_AFTER_S[GRASP] + late_s, START)
         elif stamp < REST_S:
-            timing.record(stamp, PLACE, REST_S - stamp + late_s, goal_at)
+            timing.record(stamp, PLACE, REST_S - stamp + MODEL_AFTER_S[PLACE] + late_s, goal_at)
     return found
 
 
@@ -95,7 +96,7 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
     from affordance_predictor.scene import load_scene
 
     q, links, _ = warm_up_window(load_scene(), HumanBody.from_urdf())
-    late = lambda stamp: REST_S - stamp + 0.3 if stamp < REST_S else REST_S + 6.0 - stamp + 0.3
+    late = lambda stamp: (REST_S if stamp < REST_S else REST_S + 6.0) - stamp + MODEL_AFTER_S[PLACE] + 0.3
 
     def outputs(config):
         predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), config, load_scene())
@@ -111,7 +112,7 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
             outs.append((stamp, model_time["s"], predictor.run(w, Goal(PLACE, END, stamp))))
         return predictor, outs
 
-    predictor, outs = outputs(GoalConfig())
+    predictor, outs = outputs(GoalConfig(timing_max_s=0.3))
     assert len(predictor.timing.misses[PLACE]) == 1
     before = [o for s, _, o in outs if s < REST_S]
     after = [(m, o) for s, m, o in outs if s > REST_S + 4.0]

@@ -33,6 +33,12 @@ BEFORE_S = 1.5
 NEAR_M = 0.3
 #: A contact needs this many such cycles to count (one seen late in a goal's life says little).
 MIN_CYCLES = 5
+#: How much later than the contact the object tracks show lies what the models learnt to expect,
+#: the hand's arrival (medians on the generated training people, 1260 contacts each): the hand
+#: arrives 0.075 s after the object comes to rest within 5 mm, and 0.033 s after a grasp's
+#: contact (the object leaving, 0.217 s after the arrival, less the 0.25 s hold). The person's
+#: miss is measured against that, so a person timed like the training people is left alone.
+MODEL_AFTER_S = {PLACE: 0.075, GRASP: 0.033}
 
 
 class ContactTiming:
@@ -41,7 +47,8 @@ class ContactTiming:
     ``record`` keeps each cycle's model time and goal; ``observe`` reads a window's object
     tracks, and each contact found there adds the median miss of the cycles that expected it
     (model time less the true time; a grasp's true time is the object leaving less ``hold_s``,
-    as the goal step adds it back). ``correction(kind)`` is the sum of those misses over
+    as the goal step adds it back; both plus ``MODEL_AFTER_S``, where the models' own target
+    lies). ``correction(kind)`` is the sum of those misses over
     (their count + ``prior``), clipped to +-``max_s``; ``max_s`` = 0 switches it off."""
 
     def __init__(self, prior: float = 2.0, max_s: float = 0.3, hold_s: float = 0.25):
@@ -97,7 +104,7 @@ class ContactTiming:
     def _learn(self, when: float, kind: str, where: np.ndarray) -> None:
         before = [c for c in self._contacts if c < when]
         after = max(before) if before else -np.inf   # the cycles since the contact before it
-        true_less = self.hold_s if kind == GRASP else 0.0
+        true_less = (self.hold_s if kind == GRASP else 0.0) - MODEL_AFTER_S[kind]
         misses = [model - (when - stamp - true_less) for stamp, k, model, point in self._cycles
                   if k == kind and after < stamp < when and when - stamp <= BEFORE_S
                   and float(np.linalg.norm(point - where)) <= NEAR_M]
