@@ -118,10 +118,9 @@ predictor_node:
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5
     # largest correction of the time-to-contact models by the person's own timing, learnt from the
-    # contacts the object tracks showed so far (the mean miss per kind of contact; 0 = off, the
-    # models' times as they are; off by default: on the bench_rooms.py rooms it cost the wrist at the
-    # next contact) [live]
-    timing_max_s: 0.0
+    # contacts the object tracks showed so far (the mean miss per kind of contact against the models'
+    # own target, the hand's arrival; 0 = off, the models' times as they are) [live]
+    timing_max_s: 0.3
     # the person's timing correction is shrunk towards none as if this many more contacts had shown
     # no miss (how little one contact is trusted) [live]
     timing_prior: 2.0

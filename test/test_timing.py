@@ -112,7 +112,7 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
             outs.append((stamp, model_time["s"], predictor.run(w, Goal(PLACE, END, stamp))))
         return predictor, outs
 
-    predictor, outs = outputs(GoalConfig(timing_max_s=0.3))
+    predictor, outs = outputs(GoalConfig())
     assert len(predictor.timing.misses[PLACE]) == 1
     before = [o for s, _, o in outs if s < REST_S]
     after = [(m, o) for s, m, o in outs if s > REST_S + 4.0]

@@ -122,11 +122,10 @@ class GoalConfig:
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)
-    timing_max_s: float = _setting(0.0, "largest correction of the time-to-contact models by the person's own timing, "
+    timing_max_s: float = _setting(0.3, "largest correction of the time-to-contact models by the person's own timing, "
                                         "learnt from the contacts the object tracks showed so far (the mean miss "
-                                        "per kind of contact; 0 = off, the models' times as they are; off by "
-                                        "default: on the bench_rooms.py rooms it cost the wrist at the next contact)",
-                                   low=0.0, high=2.0)
+                                        "per kind of contact against the models' own target, the hand's arrival; "
+                                        "0 = off, the models' times as they are)", low=0.0, high=2.0)
     timing_prior: float = _setting(2.0, "the person's timing correction is shrunk towards none as if this many "
                                         "more contacts had shown no miss (how little one contact is trusted)",
                                    low=0.0, high=100.0)
