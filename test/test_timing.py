@@ -79,8 +79,8 @@ def test_a_goal_elsewhere_teaches_nothing_and_time_going_back_forgets():
 def test_a_still_object_and_one_carried_through_the_window_are_no_contacts():
     still = ContactTiming()
     assert all(still.observe(window(t, lambda ts: cup_at(np.zeros_like(ts)))) == [] for t in np.arange(1, 6, STEP_S))
-    moving = ContactTiming()               # carried the whole window: never at rest in it
-    assert moving.observe(window(LEAVE_S + 1.1)) == []
+    moving = ContactTiming()               # carried all along: never at rest for 0.5 s
+    assert all(moving.observe(window(t)) == [] for t in np.arange(LEAVE_S + 0.05, REST_S, STEP_S))
 
 
 def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch):
@@ -124,3 +124,20 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
         assert o.values["contacts learnt from"] == 1 and o.step == predictor.goal_step(m - c, PLACE)
     _, off = outputs(GoalConfig(timing_max_s=0.0))
     assert all(o.time_to_contact_s == pytest.approx(m) for _, m, o in off)
+
+
+def test_a_live_change_of_the_timing_settings_reaches_the_learnt_correction():
+    from affordance_predictor.body import HumanBody
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.online.cycle import PredictorCycle
+    from affordance_predictor.resources import weights_dir
+
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig())
+    run(predictor.timing, 7.0, late_s=0.3)
+    assert predictor.timing.correction(PLACE) == pytest.approx(0.1, abs=0.01)
+    predictor.configure(GoalConfig(timing_prior=0.0))
+    assert predictor.timing.correction(PLACE) == pytest.approx(0.3, abs=0.01)     # one contact, trusted
+    predictor.configure(GoalConfig(timing_max_s=0.0))
+    assert predictor.timing.correction(PLACE) == 0.0 and len(predictor.timing.misses[PLACE]) == 1
+    predictor.reset()                                                               # a new timeline
+    assert predictor.timing.misses[PLACE] == []

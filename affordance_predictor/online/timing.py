@@ -4,7 +4,7 @@ People differ in pace, and the time-to-contact models, trained on many generated
 answer for an average one: a person who puts things down briskly is expected late on every
 placement. ``ContactTiming`` watches the object tracks of each window for the contacts they
 show (an object leaving its resting place: a grasp; coming to rest: a placement, as the bag
-evaluation's ``bag_contacts`` finds them, within the 1 s a window holds), compares them with
+evaluation's ``bag_contacts`` finds them, within the last ``TRACK_S``), compares them with
 what the models expected on the cycles before, and keeps, per kind of contact, the mean of
 those misses shrunk towards none (``prior`` contacts' worth of zero). The predictor subtracts
 it from the models' time to contact. It starts at zero for every person and every timeline.
@@ -26,6 +26,9 @@ REST_M = 0.005
 STILL_S = 0.5
 #: And it moved at least this far within the window: a carry, not mocap jitter.
 CARRIED_M = 0.05
+#: How much of each object's track (its newest pose on each cycle) a contact is looked for in:
+#: a window's span.
+TRACK_S = 0.95
 #: A cycle's expectation counts for a contact when it came at most this long before it (the
 #: horizon) and its goal lay within ``NEAR_M`` of the object (a wrong goal's time says nothing
 #: of the person's pace).
@@ -61,6 +64,7 @@ class ContactTiming:
         self.misses: dict[str, list[float]] = {PLACE: [], GRASP: []}
         self._seen: dict[str, tuple[str, float]] = {}  # object -> (kind, time) of its last contact
         self._contacts: list[float] = []              # times of the contacts seen (any object)
+        self._tracks: dict[str, deque] = {}           # object -> (stamp, position) of each cycle
         self.stamp = -np.inf
 
     def correction(self, kind: str) -> float:
@@ -74,21 +78,29 @@ class ContactTiming:
         self._cycles.append((stamp, kind, float(model_s), np.asarray(point, dtype=float)))
 
     def observe(self, window: Window) -> list[tuple[float, str, str]]:
-        """The contacts the window's object tracks show for the first time: (time, kind, object);
-        each is learnt from. Time going back forgets everything first."""
+        """The contacts the object tracks show for the first time, each object's track being its
+        newest pose on each window of the last ``TRACK_S`` (cheaper than the window's own tracks,
+        and only an object whose ends lie ``CARRIED_M`` apart is looked at): (time, kind,
+        object); each is learnt from. Time going back forgets everything first."""
         if window.stamp < self.stamp:
             self.reset()
         self.stamp = window.stamp
         while self._cycles and self._cycles[0][0] < window.stamp - BEFORE_S - 1.5:
             self._cycles.popleft()
         found = []
-        dt = float(np.median(np.diff(window.times))) if len(window.times) > 1 else 0.05
-        still = int(round(STILL_S / dt))
-        for name in window.poses:
-            track = window.track(name)
-            if track is None or len(track) <= still:
+        for name, pose in window.poses.items():
+            track = self._tracks.setdefault(name, deque())
+            if not track or window.stamp > track[-1][0]:
+                track.append((window.stamp, np.array(pose[:3], dtype=float)))
+            while track[0][0] < window.stamp - TRACK_S - 1e-6:
+                track.popleft()
+            if len(track) < 3 or float(np.linalg.norm(track[0][1] - track[-1][1])) <= CARRIED_M:
                 continue
-            contact = _contact(track[:, :3], window.times, still)
+            times = np.array([t for t, _ in track])
+            still = int(round(STILL_S / float(np.median(np.diff(times)))))
+            if len(track) <= still:
+                continue
+            contact = _contact(np.stack([p for _, p in track]), times, still)
             if contact is None:
                 continue
             when, kind, where = contact
