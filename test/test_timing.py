@@ -71,9 +71,9 @@ def test_a_late_model_is_corrected_by_the_mean_miss_shrunk_towards_none():
 def test_a_goal_elsewhere_teaches_nothing_and_time_going_back_forgets():
     timing = ContactTiming()
     run(timing, 7.0, late_s=0.3, goal_at=END + np.array([1.0, 0.0, 0.0]))     # the wrong surface's time
-    assert timing.misses[PLACE] == [] and len(timing.misses[GRASP]) == 1
+    assert list(timing.misses[PLACE]) == [] and len(timing.misses[GRASP]) == 1
     timing.observe(window(2.0))                          # a looped bag
-    assert timing.misses == {PLACE: [], GRASP: []} and timing.correction(GRASP) == 0.0
+    assert not timing.misses[PLACE] and not timing.misses[GRASP] and timing.correction(GRASP) == 0.0
 
 
 def test_a_still_object_and_one_carried_through_the_window_are_no_contacts():
@@ -140,4 +140,14 @@ def test_a_live_change_of_the_timing_settings_reaches_the_learnt_correction():
     predictor.configure(GoalConfig(timing_max_s=0.0))
     assert predictor.timing.correction(PLACE) == 0.0 and len(predictor.timing.misses[PLACE]) == 1
     predictor.reset()                                                               # a new timeline
-    assert predictor.timing.misses[PLACE] == []
+    assert not predictor.timing.misses[PLACE]
+
+
+def test_the_correction_follows_the_newest_contacts():
+    from affordance_predictor.online import timing as timing_mod
+
+    timing = ContactTiming(prior=0.0, max_s=1.0)
+    timing.misses[PLACE].extend([0.4] * timing_mod.KEEP_CONTACTS)
+    assert timing.correction(PLACE) == pytest.approx(0.4)
+    timing.misses[PLACE].extend([0.0] * timing_mod.KEEP_CONTACTS)      # the person changed pace
+    assert timing.correction(PLACE) == pytest.approx(0.0)

@@ -36,6 +36,9 @@ BEFORE_S = 1.5
 NEAR_M = 0.3
 #: A contact needs this many such cycles to count (one seen late in a goal's life says little).
 MIN_CYCLES = 5
+#: The correction is the mean over this many newest contacts of a kind, so that it follows a
+#: person who speeds up or tires, or another person, over a long session.
+KEEP_CONTACTS = 50
 #: How much later than the contact the object tracks show lies what the models learnt to expect,
 #: the hand's arrival (medians on the generated training people, 1260 contacts each): the hand
 #: arrives 0.075 s after the object comes to rest within 5 mm, and 0.033 s after a grasp's
@@ -51,7 +54,7 @@ class ContactTiming:
     tracks, and each contact found there adds the median miss of the cycles that expected it
     (model time less the true time; a grasp's true time is the object leaving less ``hold_s``,
     as the goal step adds it back; both plus ``MODEL_AFTER_S``, where the models' own target
-    lies). ``correction(kind)`` is the sum of those misses over
+    lies). ``correction(kind)`` is the sum of the newest ``KEEP_CONTACTS`` misses over
     (their count + ``prior``), clipped to +-``max_s``; ``max_s`` = 0 switches it off."""
 
     def __init__(self, prior: float = 2.0, max_s: float = 0.3, hold_s: float = 0.25):
@@ -61,14 +64,14 @@ class ContactTiming:
     def reset(self) -> None:
         """Forget everything (a new timeline, or another person)."""
         self._cycles: deque = deque()                 # (stamp, kind, model time, goal point)
-        self.misses: dict[str, list[float]] = {PLACE: [], GRASP: []}
+        self.misses: dict[str, deque] = {PLACE: deque(maxlen=KEEP_CONTACTS), GRASP: deque(maxlen=KEEP_CONTACTS)}
         self._seen: dict[str, tuple[str, float]] = {}  # object -> (kind, time) of its last contact
-        self._contacts: list[float] = []              # times of the contacts seen (any object)
+        self._contacts: deque = deque(maxlen=16)      # times of the newest contacts seen (any object)
         self._tracks: dict[str, deque] = {}           # object -> (stamp, position) of each cycle
         self.stamp = -np.inf
 
     def correction(self, kind: str) -> float:
-        misses = self.misses.get(kind, [])
+        misses = self.misses.get(kind, ())
         if self.max_s <= 0 or not misses:
             return 0.0
         return float(np.clip(sum(misses) / (len(misses) + self.prior), -self.max_s, self.max_s))
