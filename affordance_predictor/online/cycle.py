@@ -38,10 +38,9 @@ from ..motion.stance_model import predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
                          optional_model)
-from .timing import ContactTiming
+from .timing import GRASP, PLACE, ContactTiming
 from .window import Window
 
-PLACE, GRASP = "place", "grasp"
 #: The gated time-to-contact model (``GATE_FILE``) sets the goal step where it
 #: gives the goal at least this probability of being the coming contact.
 GATE_MIN_P = 0.5
@@ -451,10 +450,10 @@ class PredictorCycle:
                 gate_name = "with gaze" if use_gaze else "without gaze"
                 gated = gated_time_to_contact(gate, links, goal.point, q[-1, 5], goal.kind == PLACE,
                                               window.gaze, window.gaze_eyes)
-                gated_step = (self.goal_step(gated[0] - correction, goal.kind) if gated[1] >= GATE_MIN_P
-                              else None)
+                gated_tau = gated[0] - correction
+                gated_step = self.goal_step(gated_tau, goal.kind) if gated[1] >= GATE_MIN_P else None
                 if gated_step is not None:
-                    step, step_tau, model_tau = gated_step, gated[0] - correction, gated[0]
+                    step, step_tau, model_tau = gated_step, gated_tau, gated[0]
             self.timing.record(window.stamp, goal.kind, model_tau, goal.point)
         point, arrival = (None, 0.0)
         if step is not None:

@@ -18,6 +18,7 @@ import numpy as np
 
 from .window import Window
 
+#: The two kinds of contact (``online.cycle`` uses these).
 PLACE, GRASP = "place", "grasp"
 
 #: An object within this of one spot is at rest there (``bag_contacts`` uses the same 5 mm).
