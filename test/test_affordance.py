@@ -155,6 +155,56 @@ def test_a_turned_place_model_answers_a_half_turned_room_turned(plane):
         PlaceConfig(frame="world")
 
 
+def test_place_gaze_features_put_the_hit_in_the_surface_frame():
+    """A gaze ray from above onto a turned surface lands where it points, in that surface's
+    frame; a ray going up, one landing far off the surface, and a window without gaze read as
+    no hit."""
+    from affordance_predictor.affordance.frames import PLACE_GAZE_REACH_M, place_gaze_features
+
+    yaw = 0.6
+    surface = torch.tensor([[1.0, -0.5, yaw, 0.75, 1.4, 0.8, 1.0]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    uv = torch.tensor([0.3, -0.2])
+    point = torch.tensor([1.0 + c * uv[0] - s * uv[1], -0.5 + s * uv[0] + c * uv[1], 0.75])
+    eyes = torch.tensor([0.2, -1.2, 1.6])
+    down = torch.nn.functional.normalize(point - eyes, dim=0)
+    far = torch.nn.functional.normalize(torch.tensor([1.0 + c * 2.0, -0.5 + s * 2.0, 0.75]) - eyes, dim=0)
+    up = torch.tensor([0.0, 0.6, 0.8])
+    gaze = torch.stack([up, far, down])[None]                                        # (1, 3, 3)
+    f = place_gaze_features(eyes.expand(1, 3, 3), gaze, torch.ones(1), surface)
+    assert f.shape == (1, 10)
+    hu, hv, hit = f[0, :3], f[0, 3:6], f[0, 6:9]
+    assert hit.tolist() == [0.0, 0.0, 1.0]
+    assert float(hu[2]) == pytest.approx(0.3, abs=1e-5) and float(hv[2]) == pytest.approx(-0.2, abs=1e-5)
+    assert float(hu[1]) == 0.0 and float(hv[1]) == 0.0 and float(f[0, 9]) == 1.0
+    assert 2.0 > 0.7 + PLACE_GAZE_REACH_M                    # the far point is beyond the reach
+    assert (place_gaze_features(eyes.expand(1, 3, 3), gaze, torch.zeros(1), surface) == 0).all()
+
+
+def test_a_place_model_reading_the_gaze_serves_windows_without_it():
+    """With ``gaze`` the MDN answers to where the eyes land on the surface; a window without
+    gaze (None, or presence 0) gets the same answer either way, and one set of weights serves
+    both. The turned frame turns the hits with the rest."""
+    torch.manual_seed(3)
+    batch = _place_batch(4)
+    eyes = batch["hist"][:, -1:, 2].expand(4, 20, 3).clone()
+    target = torch.cat([batch["surface"][:, None, :2] + torch.rand(4, 20, 2) * 0.6 - 0.3,
+                        batch["surface"][:, None, 3:4].expand(4, 20, 1)], -1)
+    eyes[..., 2] = 1.6
+    gaze = torch.nn.functional.normalize(target - eyes, dim=-1)
+    for frame in ("surface", "turned"):
+        model = PlaceMDN(PlaceConfig(gaze=True, frame=frame)).eval()
+        args = (batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"], batch["others"])
+        none = model(*args)
+        off = model(*args, gaze, torch.zeros(4), eyes)
+        on = model(*args, gaze, torch.ones(4), eyes)
+        assert all(torch.allclose(a, b) for a, b in zip(none, off))
+        assert not torch.allclose(none[1], on[1])
+        assert (on[1].abs() <= batch["surface"][:, None, 4:6] / 2 + 1e-6).all()
+    plain = PlaceMDN(PlaceConfig())
+    assert PlaceMDN(PlaceConfig(gaze=True)).head[0].in_features == plain.head[0].in_features + 64
+
+
 def test_frozen_encoder_stays_frozen():
     ae = MapAutoencoder(AutoencoderConfig())
     model = PlaceMDN(PlaceConfig(plane="transfer"))

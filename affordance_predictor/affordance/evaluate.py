@@ -23,7 +23,8 @@ from .place_model import SURFACE_GAZE_FILE  # noqa: E402
 LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty": "MDN + conv + penalty",
           "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
           "transfer_penalty_free": "MDN + transfer + penalty + free-space means",
-          "mlp_penalty_free": "MDN, no plane features + penalty + free-space means"}
+          "mlp_penalty_free": "MDN, no plane features + penalty + free-space means",
+          "mlp_penalty_free_gaze": "MDN, no plane features + penalty + free-space means + gaze"}
 
 
 def furniture_of(scene) -> list[int]:

@@ -109,6 +109,45 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
 
+#: How far outside a surface's edges a gaze hit is still read as a place (m); hits farther out
+#: are held at this distance from the edge.
+PLACE_GAZE_REACH_M = 0.3
+
+
+def place_gaze_dim(steps: int) -> int:
+    """Gaze features of the placeability MDN (``place_gaze_features``): three per step, and the
+    presence flag."""
+    return 3 * steps + 1
+
+
+def place_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surface: torch.Tensor
+                        ) -> torch.Tensor:
+    """Where the gaze ray meets the plane of one surface, in that surface's frame: eyes (B, T, 3)
+    and unit gaze (B, T, 3) in the world, presence (B,), surfaces (B, 7) -> (B, 3T + 1): at
+    each step the hit's u and v (m; held within ``PLACE_GAZE_REACH_M`` of the edges) and whether
+    the ray meets the plane there at all (looking down onto it from above, within that reach);
+    then the presence flag. Zero where the ray misses and without gaze. The eyes land where the
+    hand is going about a second before it (``HUMAN_MOTION_FACTS.md``, eye-hand), so the hits
+    say which part of a surface is meant before the walk or the reach shows it."""
+    local_eyes = to_surface_frame(eyes, surface)                                  # (B, T, 3)
+    c, s = torch.cos(surface[:, 2])[:, None], torch.sin(surface[:, 2])[:, None]
+    gu = c * gaze[..., 0] + s * gaze[..., 1]
+    gv = -s * gaze[..., 0] + c * gaze[..., 1]
+    gz = gaze[..., 2]
+    down = (gz < -1e-3) & (local_eyes[..., 2] > 0)
+    dist = torch.where(down, -local_eyes[..., 2] / torch.where(down, gz, -torch.ones_like(gz)),
+                       torch.zeros_like(gz)).clamp(max=20.0)
+    hu, hv = local_eyes[..., 0] + dist * gu, local_eyes[..., 1] + dist * gv
+    reach_u = surface[:, 4:5] / 2 + PLACE_GAZE_REACH_M
+    reach_v = surface[:, 5:6] / 2 + PLACE_GAZE_REACH_M
+    hit = down & (hu.abs() <= reach_u) & (hv.abs() <= reach_v)
+    on = gaze_on[:, None]
+    hitf = hit.float() * on
+    feats = torch.cat([torch.maximum(torch.minimum(hu, reach_u), -reach_u) * hitf,
+                       torch.maximum(torch.minimum(hv, reach_v), -reach_v) * hitf, hitf], -1)
+    return torch.cat([feats, on], -1)
+
+
 #: Indices of the head and the eyes in the selected history points (``data.history.POINTS``).
 HEAD, EYES = 1, 2
 

@@ -27,6 +27,8 @@ VARIANTS = {
     # Table I in every held-out room, and worse for the published point on the bags: README.)
     "transfer_penalty_free": PlaceConfig(plane="transfer", penalty=PENALTY_WEIGHT, free_space=True),
     "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
+    # Beyond the paper: also where the eye gaze meets the surface (``frames.place_gaze_features``).
+    "mlp_penalty_free_gaze": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, gaze=True),
 }
 
 
@@ -66,7 +68,7 @@ def sdf_penalty(logits, mu, batch) -> torch.Tensor:
 
 def mdn_loss(model: PlaceMDN, batch: dict):
     logits, mu, log_sigma = model(batch["hist"], batch["otype"], batch["surface"], batch["plane"], batch["radius"],
-                                  batch["others"])
+                                  batch["others"], batch.get("gaze"), batch.get("gaze_on"), batch.get("gaze_eyes"))
     nll = -mdn_log_prob(batch["target"], logits, mu, log_sigma)
     loss = nll.mean()
     if model.config.penalty > 0:
@@ -135,7 +137,7 @@ def predict(model: PlaceMDN, batch: dict, batch_size: int = 2048) -> dict[str, t
     for a in range(0, n, batch_size):
         sl = {k: v[a:a + batch_size] for k, v in batch.items()}
         logits, mu, log_sigma = model(sl["hist"], sl["otype"], sl["surface"], sl["plane"], sl["radius"],
-                                      sl["others"])
+                                      sl["others"], sl.get("gaze"), sl.get("gaze_on"), sl.get("gaze_eyes"))
         outs["logits"].append(logits)
         outs["mu"].append(mu)
         outs["log_sigma"].append(log_sigma)

@@ -16,7 +16,8 @@ import torch
 from torch import nn
 
 from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim,
-                     history_features, newest_gaze, surface_descriptor, surface_gaze_features, to_surface_frame)
+                     history_features, newest_gaze, place_gaze_dim, place_gaze_features, surface_descriptor,
+                     surface_gaze_features, to_surface_frame)
 
 PLANE_KINDS = ("none", "conv", "transfer")
 
@@ -50,6 +51,13 @@ class PlaceConfig:
     #: table seen from either long side looks the same (a rectangle is its own half turn; a
     #: mirror would swap the hands). Checkpoints without the key are ``surface``.
     frame: str = "surface"
+    #: Read where the eye gaze meets the surface (``frames.place_gaze_features``); windows
+    #: without gaze are served too (checkpoints without the key read none).
+    gaze: bool = False
+    #: Share of training windows whose gaze is hidden (so one model serves both cases).
+    gaze_dropout: float = 0.2
+    #: Steps of gaze history it reads (``data.history.GAZE_HISTORY`` // ``STRIDE``).
+    gaze_steps: int = 20
 
     def __post_init__(self):
         if self.plane not in PLANE_KINDS:
@@ -136,7 +144,11 @@ class PlaceMDN(nn.Module):
             cells = (config.grid // 4) ** 2 * 32
             self.map_proj = nn.Sequential(nn.Flatten(), nn.Linear(cells, 128), nn.ReLU())
             plane_dim = 128
-        self.head = _mlp([h + config.n_types + 4 + plane_dim, h, config.kernels * 5], config.dropout)
+        gaze_width = 0
+        if config.gaze:
+            gaze_width = 64
+            self.gaze_net = nn.Sequential(nn.Linear(place_gaze_dim(config.gaze_steps), gaze_width), nn.ReLU())
+        self.head = _mlp([h + config.n_types + 4 + plane_dim + gaze_width, h, config.kernels * 5], config.dropout)
 
     def load_encoder(self, autoencoder: MapAutoencoder) -> None:
         """Take the autoencoder's encoder and freeze it (transfer learning)."""
@@ -153,14 +165,21 @@ class PlaceMDN(nn.Module):
         return self
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surface: torch.Tensor,
-                plane: torch.Tensor | None, radius: torch.Tensor | None = None, others: torch.Tensor | None = None
-                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                plane: torch.Tensor | None, radius: torch.Tensor | None = None, others: torch.Tensor | None = None,
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
+                gaze_eyes: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """hist_world (B, T, P, 3), otype (B, n_types), surface (B, 7), plane (B, 4, H, W),
         radius (B,) of the carried object's footprint (keeps kernels where it fits inside the edges),
         others (B, M, 3): u, v, radius of the objects already on the surface (radius 0 = none),
-        needed with ``free_space``
+        needed with ``free_space``; with ``config.gaze`` the gaze (B, G, 3), its presence (B,)
+        and the eyes at the same times (B, G, 3) (None: no gaze)
         -> logits (B, K), mu (B, K, 2) in the surface frame (m), log_sigma (B, K, 2)."""
         local = to_surface_frame(hist_world, surface)
+        gaze_feats = None
+        if self.config.gaze:
+            gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, len(hist_world), self.config.gaze_steps)
+            on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
+            gaze_feats = place_gaze_features(gaze_eyes, gaze, on, surface)
         sign = None
         if self.config.frame == "turned":
             # Half a turn about the surface's centre where the person is on its far side: the
@@ -176,7 +195,13 @@ class PlaceMDN(nn.Module):
                 turned = torch.cat([torch.flip(plane[:, :1], dims=(-2, -1)), plane[:, 1:3],
                                     torch.flip(plane[:, 3:], dims=(-2, -1))], 1)
                 plane = torch.where(sign[:, None, None, None] < 0, turned, plane)
+            if gaze_feats is not None:
+                steps = self.config.gaze_steps
+                turn = torch.cat([sign[:, None].expand(-1, 2 * steps), torch.ones_like(gaze_feats[:, 2 * steps:])], 1)
+                gaze_feats = gaze_feats * turn
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
+        if gaze_feats is not None:
+            parts.append(self.gaze_net(gaze_feats))
         if self.config.plane == "conv":
             parts.append(self.map_proj(self.maps(plane)))
         elif self.config.plane == "transfer":

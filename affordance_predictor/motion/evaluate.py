@@ -34,8 +34,8 @@ from ..affordance.place_model import DEFAULT_MODEL_FILE  # noqa: E402
 from ..affordance.report import save_figure, write_table  # noqa: E402
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody, TorchFK  # noqa: E402
 from ..data import find_sessions, load_session  # noqa: E402
-from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, grasp_inputs, place_inputs, place_row,  # noqa: E402
-                            stack_rows, window_times)
+from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, gaze_inputs, grasp_inputs,  # noqa: E402
+                            place_inputs, place_row, stack_rows, window_times)
 from ..data.windows import SessionView  # noqa: E402
 from ..models import load_model  # noqa: E402
 from ..online.cycle import GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
@@ -72,7 +72,11 @@ class AffordanceGoals:
         row = place_row(self.scene, view.links[frames], view.session.objects[obj][frames], view.poses_at(frame), obj,
                         surface_index)
         x = place_inputs(stack_rows([row]), self.scene)
-        logits, mu, _ = self.place(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
+        g = {}
+        if self.place.config.gaze:
+            gaze, eyes, on = view.gaze_window(frame)
+            g = gaze_inputs(gaze[None], eyes[None], np.array([float(on)]), 1)
+        logits, mu, _ = self.place(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"], **g)
         w = torch.softmax(logits, -1)[0]
         surface = self.scene.surfaces[surface_index]
         # The wrist goal: where the wrist is when the carried object stands at the place point.

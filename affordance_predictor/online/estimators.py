@@ -258,7 +258,15 @@ class PlaceEstimator:
                                 x["surface"], free=x["free"][None],
                                 context=torch.tensor([context], dtype=torch.int64))
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
-        logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"])
+        g = {}
+        if gaze is not None and self.mdn.config.gaze:
+            # An MDN that reads the gaze: the window's gaze for every surface's row.
+            one = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
+            n = len(x["hist"])
+            g = {"gaze": one["gaze"].expand(n, -1, -1), "gaze_on": one["gaze_on"].expand(n),
+                 "gaze_eyes": one["gaze_eyes"].expand(n, -1, -1)}
+        logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"],
+                                         **g)
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
         comps = []
         for s_idx, surface in enumerate(self.scene.surfaces):
