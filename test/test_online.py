@@ -289,6 +289,49 @@ def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones()
     assert not np.allclose(g_plain.weights, g_looked.weights) and abs(g_looked.weights.sum() - 1) < 1e-5
 
 
+def test_a_window_with_gaze_uses_the_mdn_that_reads_it_and_one_without_the_plain_mdn(tmp_path):
+    """Where the models folder has an MDN that reads the gaze (``PLACE_GAZE_FILE``), a window with
+    gaze gets its mixtures; a window without gets those of the plain MDN, exactly as from a folder
+    without it."""
+    from dataclasses import asdict
+
+    import torch
+
+    from affordance_predictor.affordance.place import build_place_model, variant_config
+    from affordance_predictor.affordance.place_model import GAZE_VARIANT, PLACE_GAZE_FILE
+    from affordance_predictor.body import HumanBody
+    from affordance_predictor.models.checkpoint import save_checkpoint
+    from affordance_predictor.online.estimators import PlaceEstimator, warm_up_window
+    from affordance_predictor.resources import weights_dir
+    from affordance_predictor.scene import load_scene
+
+    scene, body = load_scene(), HumanBody.from_urdf()
+    for f in weights_dir().glob("*.pt"):
+        if f.name != PLACE_GAZE_FILE:
+            (tmp_path / f.name).symlink_to(f)
+    plain = PlaceEstimator(scene, tmp_path)
+    assert plain.gaze_mdn is None
+    torch.manual_seed(0)
+    cfg = variant_config(GAZE_VARIANT, len(scene.object_types))
+    model = build_place_model("place_mdn", asdict(cfg))
+    save_checkpoint(tmp_path / PLACE_GAZE_FILE, "place_mdn", asdict(cfg), model.state_dict())
+    both = PlaceEstimator(scene, tmp_path)
+    assert both.gaze_mdn is not None and both.gaze_mdn.config.gaze
+    q, links, poses = warm_up_window(scene, body)
+    obj = scene.objects[0].body_name
+    track = np.repeat(poses[obj][None], len(links), 0)
+    eyes = links[-1, 3]
+    direction = scene.surfaces[0].to_world(np.zeros(2)) - eyes
+    gaze = np.repeat((direction / np.linalg.norm(direction))[None], 40, 0)
+    eyes_track = np.repeat(eyes[None], 40, 0)
+    assert np.array_equal(plain.estimate(links, track, poses, obj).components,
+                          both.estimate(links, track, poses, obj).components)
+    with_gaze = both.estimate(links, track, poses, obj, gaze, eyes_track)
+    plain_gaze = plain.estimate(links, track, poses, obj, gaze, eyes_track)
+    assert np.array_equal(with_gaze.surface_probs, plain_gaze.surface_probs)      # the same surface heads
+    assert not np.allclose(with_gaze.components[:, :2], plain_gaze.components[:, :2])
+
+
 def test_the_gaze_stream_is_validated_and_windowed():
     from affordance_predictor.online.window import MocapBuffers
 

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from affordance_predictor.cli.main import main
+from affordance_predictor.models.checkpoint import load_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +49,10 @@ def test_train_and_evaluate_place(tiny_data):
 def test_train_place_can_leave_the_surface_head_to_train_heads(tiny_data):
     models = tiny_data / "models_no_surface"
     assert main(["train", "place", "--data", str(tiny_data / "data"), "--out", str(models), "--epochs", "1",
-                 "--variants", "mlp_penalty_free", "--no-surface", "--threads", "1"]) == 0
+                 "--variants", "mlp_penalty_free", "mlp_penalty_free_gaze", "--no-surface", "--threads", "1"]) == 0
     assert (models / "place_mlp_penalty_free.pt").is_file()
+    # The generated people have eye gaze: the MDN that reads it is trained too.
+    assert load_checkpoint(models / "place_mlp_penalty_free_gaze.pt", "place_mdn")["config"]["gaze"] is True
     assert not (models / "place_surface.pt").exists()
     assert "surface" not in json.loads((models / "place_training.json").read_text())["seconds"]
 

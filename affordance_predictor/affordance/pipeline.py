@@ -142,6 +142,10 @@ def train_place(data: Path, out: Path, variants, epochs: int = PLACE_EPOCHS, see
                                             log, batch_size=64)["seconds"]
     for name in variants:
         cfg = variant_config(name, n_types)
+        if cfg.gaze and not _has_gaze(arrays):
+            log(f"  place_{name}.pt skipped: {data} has no eye gaze (pN_K_gaze_data.hdf5 and a goggles body) to "
+                "read")
+            continue
         torch.manual_seed(seed)
         model = build_place_model("place_mdn", asdict(cfg))
         if cfg.plane == "transfer":

@@ -26,6 +26,11 @@ PLANE_KINDS = ("none", "conv", "transfer")
 #: see ``place.VARIANTS``), and its checkpoint file.
 DEFAULT_VARIANT = "mlp_penalty_free"
 DEFAULT_MODEL_FILE = f"place_{DEFAULT_VARIANT}.pt"
+#: The placeability variant that also reads the eye gaze (``PlaceConfig.gaze``), and its file:
+#: the nodes and the motion evaluation use it for windows with gaze where the models folder has
+#: it, and ``DEFAULT_MODEL_FILE`` for those without (as the surface and object heads do).
+GAZE_VARIANT = "mlp_penalty_free_gaze"
+PLACE_GAZE_FILE = f"place_{GAZE_VARIANT}.pt"
 #: The surface head that reads the eye gaze (used for windows with gaze; ``place_surface.pt``
 #: serves those without).
 SURFACE_GAZE_FILE = "place_surface_gaze.pt"

@@ -30,7 +30,7 @@ from tqdm import tqdm  # noqa: E402
 
 from ..affordance.evaluate import PEOPLE_CHOICES  # noqa: E402
 from ..affordance.pipeline import dataset_scene  # noqa: E402
-from ..affordance.place_model import DEFAULT_MODEL_FILE  # noqa: E402
+from ..affordance.place_model import DEFAULT_MODEL_FILE, PLACE_GAZE_FILE  # noqa: E402
 from ..affordance.report import save_figure, write_table  # noqa: E402
 from ..body import KEY_JOINTS, KEY_WRIST, HumanBody, TorchFK  # noqa: E402
 from ..data import find_sessions, load_session  # noqa: E402
@@ -62,6 +62,9 @@ class AffordanceGoals:
     def __init__(self, models: Path, scene):
         path = models / PLACE_MODEL
         self.place = load_model(path if path.is_file() else sorted(models.glob("place_*.pt"))[0], "place_mdn")
+        # For sessions with eye gaze, the MDN that reads it where the folder has one (as online).
+        gaze_path = models / PLACE_GAZE_FILE
+        self.place_gaze = load_model(gaze_path, "place_mdn") if gaze_path.is_file() else None
         self.grasp = load_model(models / GRASP_MODEL, "grasp_net")
         self.scene = scene
         self.types = scene.object_types
@@ -72,11 +75,10 @@ class AffordanceGoals:
         row = place_row(self.scene, view.links[frames], view.session.objects[obj][frames], view.poses_at(frame), obj,
                         surface_index)
         x = place_inputs(stack_rows([row]), self.scene)
-        g = {}
-        if self.place.config.gaze:
-            gaze, eyes, on = view.gaze_window(frame)
-            g = gaze_inputs(gaze[None], eyes[None], np.array([float(on)]), 1)
-        logits, mu, _ = self.place(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"], **g)
+        gaze, eyes, on = view.gaze_window(frame)
+        model = self.place_gaze if on and self.place_gaze is not None else self.place
+        g = gaze_inputs(gaze[None], eyes[None], np.array([float(on)]), 1) if model.config.gaze else {}
+        logits, mu, _ = model(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"], **g)
         w = torch.softmax(logits, -1)[0]
         surface = self.scene.surfaces[surface_index]
         # The wrist goal: where the wrist is when the carried object stands at the place point.

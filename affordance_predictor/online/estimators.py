@@ -16,7 +16,7 @@ import torch
 
 from ..affordance.densities import mdn_log_prob
 from ..affordance.grasp_model import OBJECT_GAZE_FILE
-from ..affordance.place_model import DEFAULT_MODEL_FILE, SURFACE_GAZE_FILE
+from ..affordance.place_model import DEFAULT_MODEL_FILE, PLACE_GAZE_FILE, SURFACE_GAZE_FILE
 from ..body import HumanBody
 from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history,
                             place_inputs, place_surface_row, stack_rows)
@@ -216,6 +216,8 @@ class PlaceEstimator:
             raise ValueError(f"point must be one of {POINT_ESTIMATES}, not {point!r}")
         self.scene = scene
         self.mdn = load_model(require(models, model_name), "place_mdn")
+        #: The MDN for windows with eye gaze (``PLACE_GAZE_FILE``), where the models folder has one.
+        self.gaze_mdn = optional_model(models, PLACE_GAZE_FILE, "place_mdn")
         self.scorer = load_model(require(models, "place_surface.pt"), "place_surface")
         #: The surface head for windows with eye gaze, where the models folder has one.
         self.gaze_scorer = optional_model(models, SURFACE_GAZE_FILE, "place_surface")
@@ -234,7 +236,8 @@ class PlaceEstimator:
         hist = np.repeat(place_history(links, carried_track)[None], len(self.scene.surfaces), 0)
         others = {n: np.asarray(p, np.float64) for n, p in poses.items() if n != obj}
         if self._rows_cache is None or _moved(self._rows_cache[0], obj, others):
-            rows = [place_surface_row(self.scene, poses, obj, i, plane=self.mdn.config.plane != "none")
+            maps = any(m is not None and m.config.plane != "none" for m in (self.mdn, self.gaze_mdn))
+            rows = [place_surface_row(self.scene, poses, obj, i, plane=maps)
                     for i in range(len(self.scene.surfaces))]
             self._rows_cache = ((obj, others), place_inputs({"hist": hist, **stack_rows(rows)}, self.scene))
             return dict(self._rows_cache[1])
@@ -258,15 +261,16 @@ class PlaceEstimator:
                                 x["surface"], free=x["free"][None],
                                 context=torch.tensor([context], dtype=torch.int64))
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
+        # The MDN that reads the gaze for a window with gaze, where there is one.
+        mdn = self.gaze_mdn if gaze is not None and self.gaze_mdn is not None else self.mdn
         g = {}
-        if gaze is not None and self.mdn.config.gaze:
-            # An MDN that reads the gaze: the window's gaze for every surface's row.
+        if gaze is not None and mdn.config.gaze:
+            # The window's gaze for every surface's row.
             one = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
             n = len(x["hist"])
             g = {"gaze": one["gaze"].expand(n, -1, -1), "gaze_on": one["gaze_on"].expand(n),
                  "gaze_eyes": one["gaze_eyes"].expand(n, -1, -1)}
-        logits, mu, log_sigma = self.mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"],
-                                         **g)
+        logits, mu, log_sigma = mdn(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"], **g)
         w = torch.softmax(logits, -1) * probs[:, None]                             # (S, K)
         comps = []
         for s_idx, surface in enumerate(self.scene.surfaces):
