@@ -155,30 +155,39 @@ def test_a_turned_place_model_answers_a_half_turned_room_turned(plane):
         PlaceConfig(frame="world")
 
 
-def test_place_gaze_features_put_the_hit_in_the_surface_frame():
-    """A gaze ray from above onto a turned surface lands where it points, in that surface's
-    frame; a ray going up, one landing far off the surface, and a window without gaze read as
-    no hit."""
-    from affordance_predictor.affordance.frames import PLACE_GAZE_REACH_M, place_gaze_features
+def test_place_gaze_features_put_the_hits_in_the_surface_frame():
+    """Gaze rays from above onto a turned surface land where they point, in that surface's frame:
+    each span of newest steps gives the share of its steps that hit and their mean u, v. A ray
+    going up, one landing far off the surface, and a window without gaze read as no hit."""
+    from affordance_predictor.affordance.frames import PLACE_GAZE_REACH_M, PLACE_GAZE_SPANS, place_gaze_features
 
+    assert PLACE_GAZE_SPANS == (5, 10, 20)
     yaw = 0.6
     surface = torch.tensor([[1.0, -0.5, yaw, 0.75, 1.4, 0.8, 1.0]])
     c, s = math.cos(yaw), math.sin(yaw)
-    uv = torch.tensor([0.3, -0.2])
-    point = torch.tensor([1.0 + c * uv[0] - s * uv[1], -0.5 + s * uv[0] + c * uv[1], 0.75])
+
+    def world(u, v, z=0.75):
+        return torch.tensor([1.0 + c * u - s * v, -0.5 + s * u + c * v, z])
+
     eyes = torch.tensor([0.2, -1.2, 1.6])
-    down = torch.nn.functional.normalize(point - eyes, dim=0)
-    far = torch.nn.functional.normalize(torch.tensor([1.0 + c * 2.0, -0.5 + s * 2.0, 0.75]) - eyes, dim=0)
+    ray = lambda p: torch.nn.functional.normalize(p - eyes, dim=0)                 # noqa: E731
     up = torch.tensor([0.0, 0.6, 0.8])
-    gaze = torch.stack([up, far, down])[None]                                        # (1, 3, 3)
-    f = place_gaze_features(eyes.expand(1, 3, 3), gaze, torch.ones(1), surface)
-    assert f.shape == (1, 10)
-    hu, hv, hit = f[0, :3], f[0, 3:6], f[0, 6:9]
-    assert hit.tolist() == [0.0, 0.0, 1.0]
-    assert float(hu[2]) == pytest.approx(0.3, abs=1e-5) and float(hv[2]) == pytest.approx(-0.2, abs=1e-5)
-    assert float(hu[1]) == 0.0 and float(hv[1]) == 0.0 and float(f[0, 9]) == 1.0
-    assert 2.0 > 0.7 + PLACE_GAZE_REACH_M                    # the far point is beyond the reach
-    assert (place_gaze_features(eyes.expand(1, 3, 3), gaze, torch.zeros(1), surface) == 0).all()
+    assert 2.0 > 0.7 + PLACE_GAZE_REACH_M                    # u = 2 lies beyond the reach
+    # 20 steps, oldest first: 10 up, 5 far off the surface, 3 at (0.3, -0.2), 2 at (-0.5, 0.1).
+    gaze = torch.stack([up] * 10 + [ray(world(2.0, 0.0))] * 5 + [ray(world(0.3, -0.2))] * 3
+                       + [ray(world(-0.5, 0.1))] * 2)[None]
+    f = place_gaze_features(eyes.expand(1, 20, 3), gaze, torch.ones(1), surface)[0]
+    assert f.shape == (10,)
+    share_u_v = f[:9].view(3, 3)
+    for (share, u, v), k in zip(share_u_v.tolist(), PLACE_GAZE_SPANS):
+        assert share == pytest.approx(5 / k)
+        assert u == pytest.approx((3 * 0.3 + 2 * -0.5) / 5, abs=1e-5)
+        assert v == pytest.approx((3 * -0.2 + 2 * 0.1) / 5, abs=1e-5)
+    assert float(f[9]) == 1.0
+    # The other way round the newest 10 steps look up: no hit there, a quarter of all 20.
+    f = place_gaze_features(eyes.expand(1, 20, 3), gaze.flip(1), torch.ones(1), surface)[0]
+    assert f[:6].tolist() == [0.0] * 6 and float(f[6]) == pytest.approx(0.25)
+    assert (place_gaze_features(eyes.expand(1, 20, 3), gaze, torch.zeros(1), surface) == 0).all()
 
 
 def test_a_place_model_reading_the_gaze_serves_windows_without_it():

@@ -271,7 +271,7 @@ def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones()
     scene, body = load_scene(), HumanBody.from_urdf()
     q, links, poses = warm_up_window(scene, body)
     place, grasp = PlaceEstimator(scene, weights_dir()), GraspEstimator(scene, weights_dir())
-    assert place.gaze_scorer is not None and grasp.gaze_scorer is not None
+    assert place.gaze_scorer is not None and grasp.gaze_scorer is not None and place.gaze_mdn is not None
     obj = scene.objects[0].body_name
     track = np.repeat(poses[obj][None], len(links), 0)
     plain = place.estimate(links, track, poses, obj)
@@ -283,6 +283,7 @@ def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones()
     eyes_track = np.repeat(eyes[None], 40, 0)
     looked = place.estimate(links, track, poses, obj, gaze, eyes_track)
     assert not np.allclose(plain.surface_probs, looked.surface_probs)
+    assert not np.allclose(plain.components[:, :2], looked.components[:, :2])       # the MDN that reads it
     assert np.array_equal(plain.surface_probs, place.estimate(links, track, poses, obj, None).surface_probs)
     assert abs(looked.surface_probs.sum() - 1) < 1e-5
     g_plain, g_looked = grasp.estimate(links, poses), grasp.estimate(links, poses, gaze, eyes_track)

@@ -109,26 +109,33 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
 
-#: How far outside a surface's edges a gaze hit is still read as a place (m); hits farther out
-#: are held at this distance from the edge.
+#: How far outside a surface's edges a gaze hit is still read as a place (m).
 PLACE_GAZE_REACH_M = 0.3
+#: The spans of newest gaze steps the placeability MDN summarises (``place_gaze_features``):
+#: the last 0.5 s, 1 s and 2 s at the models' 10 steps a second.
+PLACE_GAZE_SPANS = (5, 10, 20)
 
 
 def place_gaze_dim(steps: int) -> int:
-    """Gaze features of the placeability MDN (``place_gaze_features``): three per step, and the
-    presence flag."""
-    return 3 * steps + 1
+    """Gaze features of the placeability MDN (``place_gaze_features``): three per span of
+    ``PLACE_GAZE_SPANS`` (within ``steps``), and the presence flag."""
+    return 3 * len(place_gaze_spans(steps)) + 1
+
+
+def place_gaze_spans(steps: int) -> tuple[int, ...]:
+    return tuple(sorted({min(k, steps) for k in PLACE_GAZE_SPANS}))
 
 
 def place_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surface: torch.Tensor
                         ) -> torch.Tensor:
-    """Where the gaze ray meets the plane of one surface, in that surface's frame: eyes (B, T, 3)
-    and unit gaze (B, T, 3) in the world, presence (B,), surfaces (B, 7) -> (B, 3T + 1): at
-    each step the hit's u and v (m; held within ``PLACE_GAZE_REACH_M`` of the edges) and whether
-    the ray meets the plane there at all (looking down onto it from above, within that reach);
-    then the presence flag. Zero where the ray misses and without gaze. The eyes land where the
-    hand is going about a second before it (``HUMAN_MOTION_FACTS.md``, eye-hand), so the hits
-    say which part of a surface is meant before the walk or the reach shows it."""
+    """Where the gaze lands on one surface, in that surface's frame: eyes (B, T, 3) and unit gaze
+    (B, T, 3) in the world, presence (B,), surfaces (B, 7) -> (B, 3 n + 1): for each span of
+    newest steps in ``PLACE_GAZE_SPANS`` the share of its steps whose ray meets the surface's
+    plane from above within ``PLACE_GAZE_REACH_M`` of its edges, and the mean u and v (m) of
+    those hits (0 without any); then the presence flag. Zero without gaze. The eyes land where
+    the hand is going before it (``HUMAN_MOTION_FACTS.md``, eye-hand) and, while walking,
+    alternate between the path and the goal: means over spans follow the goal without jumping
+    at each saccade, as the newest hit alone would."""
     local_eyes = to_surface_frame(eyes, surface)                                  # (B, T, 3)
     c, s = torch.cos(surface[:, 2])[:, None], torch.sin(surface[:, 2])[:, None]
     gu = c * gaze[..., 0] + s * gaze[..., 1]
@@ -138,14 +145,17 @@ def place_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.T
     dist = torch.where(down, -local_eyes[..., 2] / torch.where(down, gz, -torch.ones_like(gz)),
                        torch.zeros_like(gz)).clamp(max=20.0)
     hu, hv = local_eyes[..., 0] + dist * gu, local_eyes[..., 1] + dist * gv
-    reach_u = surface[:, 4:5] / 2 + PLACE_GAZE_REACH_M
-    reach_v = surface[:, 5:6] / 2 + PLACE_GAZE_REACH_M
-    hit = down & (hu.abs() <= reach_u) & (hv.abs() <= reach_v)
+    hit = (down & (hu.abs() <= surface[:, 4:5] / 2 + PLACE_GAZE_REACH_M)
+           & (hv.abs() <= surface[:, 5:6] / 2 + PLACE_GAZE_REACH_M)).float()
     on = gaze_on[:, None]
-    hitf = hit.float() * on
-    feats = torch.cat([torch.maximum(torch.minimum(hu, reach_u), -reach_u) * hitf,
-                       torch.maximum(torch.minimum(hv, reach_v), -reach_v) * hitf, hitf], -1)
-    return torch.cat([feats, on], -1)
+    feats = []
+    for k in place_gaze_spans(gaze.shape[1]):
+        h = hit[:, -k:]
+        n = h.sum(1, keepdim=True)
+        mean_u = (hu[:, -k:] * h).sum(1, keepdim=True) / n.clamp_min(1.0)
+        mean_v = (hv[:, -k:] * h).sum(1, keepdim=True) / n.clamp_min(1.0)
+        feats += [n / k, mean_u, mean_v]
+    return torch.cat([torch.cat(feats, -1) * on, on], -1)
 
 
 #: Indices of the head and the eyes in the selected history points (``data.history.POINTS``).

@@ -201,8 +201,9 @@ class PlaceMDN(nn.Module):
                                     torch.flip(plane[:, 3:], dims=(-2, -1))], 1)
                 plane = torch.where(sign[:, None, None, None] < 0, turned, plane)
             if gaze_feats is not None:
-                steps = self.config.gaze_steps
-                turn = torch.cat([sign[:, None].expand(-1, 2 * steps), torch.ones_like(gaze_feats[:, 2 * steps:])], 1)
+                # Each span's share, mean u, mean v: the means turn, the shares and presence not.
+                turn = torch.ones_like(gaze_feats)
+                turn[:, 1:-1:3], turn[:, 2:-1:3] = sign[:, None], sign[:, None]
                 gaze_feats = gaze_feats * turn
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
         if gaze_feats is not None:
