@@ -256,6 +256,13 @@ def test_warm_up_leaves_no_trace(scene):
     p_warm.warm_up(q, links, poses)
     e1, e2 = p_fresh.estimate(links, track, table, obj), p_warm.estimate(links, track, table, obj)
     assert np.array_equal(e1.components, e2.components)
+    # The warm-up also runs the models that read the gaze, and leaves them as it found them.
+    from affordance_predictor.online.estimators import warm_up_gaze
+
+    gaze, eyes = warm_up_gaze(scene, links)
+    assert gaze.shape == eyes.shape == (40, 3) and np.allclose(np.linalg.norm(gaze, axis=1), 1.0)
+    g1 = PlaceEstimator(scene, weights_dir()).estimate(links, track, table, obj, gaze, eyes)
+    assert np.array_equal(g1.components, p_warm.estimate(links, track, table, obj, gaze, eyes).components)
 
 
 def test_a_window_with_gaze_uses_the_gaze_heads_and_one_without_the_plain_ones():

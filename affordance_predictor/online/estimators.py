@@ -18,8 +18,8 @@ from ..affordance.densities import mdn_log_prob
 from ..affordance.grasp_model import OBJECT_GAZE_FILE
 from ..affordance.place_model import DEFAULT_MODEL_FILE, PLACE_GAZE_FILE, SURFACE_GAZE_FILE
 from ..body import HumanBody
-from ..data.history import (HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input, place_history,
-                            place_inputs, place_surface_row, stack_rows)
+from ..data.history import (GAZE_HISTORY, HISTORY_LINKS, WRIST, gaze_inputs, grasp_inputs, place_hist_input,
+                            place_history, place_inputs, place_surface_row, stack_rows)
 from ..models import CheckpointError, load_model, require
 from ..scene import Scene, cell_centres, valid_mask
 
@@ -196,6 +196,16 @@ def warm_up_window(scene: Scene, body: HumanBody) -> tuple[np.ndarray, np.ndarra
     return q, links, poses
 
 
+def warm_up_gaze(scene: Scene, links: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A synthetic gaze window for the start-up cycle of the models that read the gaze: 2 s of
+    the newest eyes of ``links`` (``warm_up_window``) looking at the first surface's centre."""
+    eyes = np.asarray(links[-1, HISTORY_LINKS.index("eyes")], dtype=np.float64)
+    first = scene.surfaces[0]
+    to = np.array([*first.to_world(np.zeros(2))[:2], first.height]) - eyes
+    n = GAZE_HISTORY
+    return np.repeat((to / np.linalg.norm(to))[None], n, 0), np.repeat(eyes[None], n, 0)
+
+
 @dataclass
 class PlaceEstimate:
     components: np.ndarray      # (S*K, 7): x, y, z, weight, sigma_u, sigma_v, surface
@@ -244,9 +254,13 @@ class PlaceEstimator:
         return {**self._rows_cache[1], "hist": place_hist_input(hist)}
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
-        """One estimate on a synthetic window (``warm_up_window``); nothing of it is kept."""
+        """One estimate on a synthetic window (``warm_up_window``), and one with a synthetic gaze
+        where there are models that read it (``warm_up_gaze``); nothing of them is kept."""
         obj = self.scene.objects[0].body_name
-        self.estimate(links, np.repeat(poses[obj][None], len(links), 0), poses, obj)
+        track = np.repeat(poses[obj][None], len(links), 0)
+        self.estimate(links, track, poses, obj)
+        if self.gaze_mdn is not None or self.gaze_scorer is not None:
+            self.estimate(links, track, poses, obj, *warm_up_gaze(self.scene, links))
         self._rows_cache = None
 
     @torch.no_grad()
@@ -324,8 +338,11 @@ class GraspEstimator:
         self.head = head
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
-        """One estimate on a synthetic window (``warm_up_window``)."""
+        """One estimate on a synthetic window (``warm_up_window``), and one with a synthetic gaze
+        where there is an object head that reads it (``warm_up_gaze``)."""
         self.estimate(links, poses)
+        if self.gaze_scorer is not None:
+            self.estimate(links, poses, *warm_up_gaze(self.scene, links))
 
     def inputs(self, links: np.ndarray, poses: dict[str, np.ndarray]) -> tuple[list[str], dict[str, torch.Tensor]]:
         """The objects in view and the model inputs (``data.history.grasp_inputs``), batch of one."""
