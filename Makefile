@@ -39,7 +39,9 @@ data: $(STAMP)
 # threads, and not re-made through make; grasp_object_gaze.pt is seeded too, but the object head
 # shipped before it, trained again by its own call, came out different: the same losses for two
 # epochs, then a drift to a best validation loss of 0.1148 against 0.1135; expect the same
-# figures from this target, not always the same bytes).
+# figures from this target, not always the same bytes). place_mlp_penalty_free_gaze.pt (the MDN
+# that reads the gaze) was trained alone by the same train place call with `--variants
+# mlp_penalty_free_gaze --threads 1`; the call below trains it among all the variants.
 SHIPPED = place_mlp_penalty_free place_mlp_penalty_free_gaze place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path
 # Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
 # models: none of them is a test person.
