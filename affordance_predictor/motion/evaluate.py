@@ -39,6 +39,7 @@ from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, gaze_inputs
 from ..data.windows import SessionView  # noqa: E402
 from ..models import load_model  # noqa: E402
 from ..online.cycle import GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
+from ..online.estimators import optional_model  # noqa: E402
 from ..online.window import Window  # noqa: E402
 from .data import dataset_people, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
@@ -63,8 +64,7 @@ class AffordanceGoals:
         path = models / PLACE_MODEL
         self.place = load_model(path if path.is_file() else sorted(models.glob("place_*.pt"))[0], "place_mdn")
         # For sessions with eye gaze, the MDN that reads it where the folder has one (as online).
-        gaze_path = models / PLACE_GAZE_FILE
-        self.place_gaze = load_model(gaze_path, "place_mdn") if gaze_path.is_file() else None
+        self.place_gaze = optional_model(models, PLACE_GAZE_FILE, "place_mdn")
         self.grasp = load_model(models / GRASP_MODEL, "grasp_net")
         self.scene = scene
         self.types = scene.object_types
