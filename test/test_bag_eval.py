@@ -7,7 +7,7 @@ import pytest
 
 from affordance_predictor.bags import BagError, read_bag_messages, record_bag
 from affordance_predictor.body import HumanBody
-from affordance_predictor.evaluation.bag_eval import bag_contacts, evaluate_bag, load_bag
+from affordance_predictor.evaluation.bag_eval import bag_contacts, carry_end, evaluate_bag, load_bag
 from affordance_predictor.resources import weights_dir
 from affordance_predictor.scene import load_scene
 from affordance_predictor.sim.person import sample_people
@@ -161,3 +161,20 @@ def test_ours_beats_vred_on_the_shipped_bags(name, tmp_path):
     aff = {x["metric"]: x for x in r["affordances"]}
     right, mse = aff["next object right (most likely)"], aff["grasp MSE (m^2)"]
     assert right["samples"] == mse["samples"] > 0 and 0.6 < right["value"] <= 1.0
+
+
+def test_a_place_estimate_is_scored_against_the_carry_it_is_about():
+    """The placement that ends the carry nearest in time: inside a carry its own; a tick right
+    after a placement (the cycles still take the object for carried) that placement, not the
+    next carry's; a tick right before a grasp the coming carry's; a carry the bag ends in none."""
+    contacts = [(1.0, "grasp", "cup"), (3.0, "place", "cup"), (2.0, "grasp", "plate"),
+                (20.0, "grasp", "cup"), (25.0, "place", "cup"), (30.0, "grasp", "cup")]
+    contacts.sort()
+    assert carry_end(contacts, "cup", 2.0) == 3.0
+    assert carry_end(contacts, "cup", 3.05) == 3.0          # just placed: not the placement at 25 s
+    assert carry_end(contacts, "cup", 19.9) == 25.0          # about to be grasped
+    assert carry_end(contacts, "cup", 10.0) == 3.0 and carry_end(contacts, "cup", 17.0) == 25.0
+    assert carry_end(contacts, "cup", 29.9) is None          # the carry from 30 s is not placed in the bag
+    assert carry_end(contacts, "plate", 2.5) is None and carry_end(contacts, "jug", 2.5) is None
+    # A bag that starts with the object in the hand: its first placement ends that carry.
+    assert carry_end([(4.0, "place", "bowl")], "bowl", 0.0) == 4.0

@@ -292,18 +292,19 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                        pred.time_to_contact_s if pred.time_to_contact_s is not None else np.nan,
                        *[body_1500[r] for r in TTC_ROWS], *[wrist_1500[r] for r in TTC_ROWS]))
         if place.estimate is not None:
-            # Where the object really comes to rest: its pose at its next placement found in the
-            # track (``bag_contacts``). (Not the first pose on a surface after now: right after
-            # the grasp the object is still within reach of the surface it came from.)
+            # Where the object really comes to rest: its pose at the placement that ends the
+            # carry the estimate is about (``carry_end``). (Not the first pose on a surface after
+            # now: right after the grasp the object is still within reach of the surface it came from.)
             s, v = bag["objects"][place.carried]
-            rest = [c[0] for c in contacts if c[1] == "place" and c[2] == place.carried and c[0] > newest]
-            if rest:
+            rest = carry_end(contacts, place.carried, newest)
+            if rest is not None:
+                rest = [rest]
                 est, final = place.estimate, v[_nearest(s, np.array([rest[0]]))[0]]
                 place_err.append(float(np.sum((est.place_point[:2] - final[:2]) ** 2)))
                 surface = scene.surfaces[est.surface]
                 place_valid.append(fits(scene, surface, scene.object(place.carried),
                                         surface.to_surface(est.place_point[:2]), window.poses))
-                place_by_time.append((rest[0] - newest, place_err[-1], scene.surface_of(final) is surface,
+                place_by_time.append((max(rest[0] - newest, 0.0), place_err[-1], scene.surface_of(final) is surface,
                                       place_valid[-1]))
         if grasp.estimate is not None:
             # Grasp error: the predicted wrist point of the object grasped next, against the
@@ -514,6 +515,31 @@ def _attributed(cycles: list, window, goal, contacts: list, contact_times: np.nd
     wrist = body.positions(q[_nearest(t, np.array([when]))], ["rWrist"])[0, 0]
     return [timed.run(window, goal, contact_s=contact_s),
             pointed.run(window, Goal(goal.kind, wrist, goal.stamp), exact_goal=True)]
+
+
+def carry_end(contacts: list[tuple[float, str, str]], obj: str, now: float) -> float | None:
+    """When the carry of ``obj`` that an estimate at ``now`` is about ends: the placement of the
+    object's carry (grasp to placement, ``bag_contacts``) nearest in time to ``now``; None where
+    that carry has no placement in the bag. Inside a carry it is its own placement; outside one
+    it is the carry that starts next (the cycles take the object for carried a moment before its track
+    leaves its rest) or the one that has just ended (a moment after it came to rest): the next
+    placement would then be another carry's, seconds later and maybe on other furniture."""
+    carries, start = [], -np.inf
+    for when, kind, name in contacts:
+        if name != obj:
+            continue
+        if kind == "grasp":
+            start = when
+        else:
+            carries.append((start, when))
+            start = -np.inf
+    if start > -np.inf:
+        carries.append((start, np.inf))           # still carried when the bag ends: no placement to score
+    if not carries:
+        return None
+    gap = [max(a - now, now - b, 0.0) for a, b in carries]
+    end = carries[int(np.argmin(gap))][1]
+    return None if np.isinf(end) else float(end)
 
 
 def _next_grasp(bag, scene, newest, body, t, q):
