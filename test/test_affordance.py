@@ -409,12 +409,33 @@ def test_evaluation_people_held_out_or_all():
         _test_people(arrays, "everyone")
 
 
-def test_surface_head_scores_each_windows_own_candidates():
+def test_gaze_rank_says_which_candidate_the_eyes_meet_best():
+    """Per span of newest steps (0.5 s, 1 s, 2 s), the share of steps at which a candidate's
+    cosine is within the tolerance of the best real one's: levels of one shelf share it, a
+    padded candidate neither counts nor takes it, and a window without gaze reads zero."""
+    from affordance_predictor.affordance.frames import GAZE_RANK_TOL, gaze_rank_features
+
+    table = [0.7] * 20
+    shelf = [0.5] * 14 + [0.99] * 6                   # the eyes settle on the shelf in the newest 0.6 s
+    level = [0.5] * 14 + [0.99 - GAZE_RANK_TOL / 2] * 6
+    padded = [1.0] * 20                               # a copy that is not a candidate
+    cos = torch.tensor([[table, shelf, level, padded]])
+    mask = torch.tensor([[True, True, True, False]])
+    f = gaze_rank_features(cos, torch.ones(1), mask)
+    assert f.shape == (1, 4, 3)
+    assert torch.allclose(f[0, 1], torch.tensor([1.0, 0.6, 0.3])) and torch.allclose(f[0, 2], f[0, 1])
+    assert torch.allclose(f[0, 0], torch.tensor([0.0, 0.4, 0.7])) and torch.equal(f[0, 3], torch.zeros(3))
+    assert gaze_rank_features(cos, torch.ones(1))[0, 3].eq(1.0).all()     # unmasked, the copy wins
+    assert torch.equal(gaze_rank_features(cos, torch.zeros(1), mask), torch.zeros(1, 4, 3))
+
+
+@pytest.mark.parametrize("rank", [False, True])
+def test_surface_head_scores_each_windows_own_candidates(rank):
     """Windows of rooms with different numbers of surfaces go in one batch: each window's logits
     for its real candidates equal those of its room's table alone, padded ones are masked out,
-    and the gaze features do not depend on the padding."""
+    and the gaze features (also which candidate the gaze meets best) do not depend on the padding."""
     torch.manual_seed(0)
-    scorer = SurfaceScorer(SurfaceConfig(gaze=True)).eval()
+    scorer = SurfaceScorer(SurfaceConfig(gaze=True, gaze_rank=rank)).eval()
     hist, otype = torch.randn(3, 10, 6, 3), torch.eye(4)[:3]
     gaze = torch.nn.functional.normalize(torch.randn(3, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
     eyes, on = torch.randn(3, 20, 3) + torch.tensor([0.0, 0.0, 1.6]), torch.tensor([True, True, False])

@@ -109,6 +109,32 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     return torch.cat([feats, on.expand(b, s, 1)], -1)
 
 
+#: A candidate counts as the one the gaze points at best while its cosine is within this of the
+#: best candidate's (levels of one shelf, seen from afar, share the direction).
+GAZE_RANK_TOL = 0.02
+
+
+def gaze_rank_features(cos: torch.Tensor, gaze_on: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Which candidate the gaze points at best, over time: the cosines of ``surface_gaze_features``
+    (B, S, T), presence (B,), real candidates (B, S) (None: all) -> (B, S, n), for each span of
+    newest steps in ``PLACE_GAZE_SPANS`` (within T) the share of its steps at which the candidate's
+    cosine is within ``GAZE_RANK_TOL`` of the best real candidate's. A head that scores each
+    candidate alone sees how well the gaze meets it, not whether another is met better (the eyes
+    on a shelf behind the table meet the table's far edge well, too). Zero without gaze."""
+    if mask is not None:
+        cos = cos.masked_fill(~mask[..., None], -2.0)
+    best = cos >= cos.max(1, keepdim=True).values - GAZE_RANK_TOL                     # (B, S, T)
+    if mask is not None:
+        best = best & mask[..., None]
+    t = cos.shape[-1]
+    shares = [best[..., -k:].float().mean(-1) for k in sorted({min(k, t) for k in PLACE_GAZE_SPANS})]
+    return torch.stack(shares, -1) * gaze_on[:, None, None]
+
+
+def gaze_rank_dim(steps: int) -> int:
+    return len({min(k, steps) for k in PLACE_GAZE_SPANS})
+
+
 #: How far outside a surface's edges a gaze hit is still read as a place (m).
 PLACE_GAZE_REACH_M = 0.3
 #: The spans of newest gaze steps the placeability MDN summarises (``place_gaze_features``):

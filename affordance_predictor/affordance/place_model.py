@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, history_dim,
+from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, gaze_rank_dim,
+                     gaze_rank_features, history_dim,
                      history_features, newest_gaze, place_gaze_dim, place_gaze_features, surface_descriptor,
                      surface_gaze_features, to_surface_frame)
 
@@ -275,6 +276,9 @@ class SurfaceConfig:
     #: Also read where the eyes point within the head over the history's steps
     #: (``frames.gaze_in_head_features``), with ``gaze``.
     gaze_in_head: bool = False
+    #: Also read, over the newest 0.5 s, 1 s and 2 s, how often the gaze points at the candidate
+    #: better than at any other (``frames.gaze_rank_features``), with ``gaze``.
+    gaze_rank: bool = False
     #: Read the room left on each candidate for the carried object (``data.history.free_share``).
     free: bool = False
     #: Read where the carried object was picked up and where the last object was put down
@@ -336,6 +340,7 @@ class SurfaceScorer(nn.Module):
         self.config = config
         extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0)
                  + (gaze_in_head_dim(config.steps) if config.gaze and config.gaze_in_head else 0)
+                 + (gaze_rank_dim(config.gaze_steps) if config.gaze and config.gaze_rank else 0)
                  + (1 if config.free else 0)
                  + (N_CONTEXT if config.context else 0))
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
@@ -367,6 +372,9 @@ class SurfaceScorer(nn.Module):
             parts.append(feats.reshape(b * s, -1))
             if self.config.gaze_in_head:
                 parts.append(gaze_in_head_features(hist_world, gaze, on).repeat_interleave(s, 0))
+            if self.config.gaze_rank:
+                steps = self.config.gaze_steps
+                parts.append(gaze_rank_features(feats[..., steps:2 * steps], on, mask).reshape(b * s, -1))
         if self.config.free:
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
