@@ -122,6 +122,13 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
     assert not (plain / "place_surface_gaze.pt").exists() and not (plain / "grasp_object_gaze.pt").exists()
     with pytest.raises(ValueError, match="surface_plain"):
         train_heads(default, plain, ("surfaces",))
+    # The head with gaze that also reads which candidate the gaze meets best, in its place.
+    ranked = tmp_path / "ranked"
+    assert main(["train", "heads", "--data", str(default), "--out", str(ranked), "--epochs", "1", "--threads", "1",
+                 "--variants", "surface_rank", "--rooms", *extra]) == 0
+    head = load_model(ranked / "place_surface_gaze.pt")
+    assert head.config.gaze and head.config.gaze_rank and head.config.gaze_in_head
+    assert not load_model(models / "place_surface_gaze.pt").config.gaze_rank
     for what in ("contact", "stance", "path"):
         assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                      "--extra-data", *extra]) == 0
