@@ -433,10 +433,10 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
         return np.split(stamps, np.nonzero(np.diff(stamps) < 0)[0] + 1)
 
     try:
-        # Three passes of 3 s: wait until the third has begun (the player's start-up takes
-        # seconds on a loaded machine), at most 40 s.
-        deadline = time.monotonic() + 40.0
-        while len(passes()) < 3 and time.monotonic() < deadline:
+        # Passes of 3 s: wait until the fourth has begun (the player's start-up takes seconds on
+        # a loaded machine), at most 50 s.
+        deadline = time.monotonic() + 50.0
+        while len(passes()) < 4 and time.monotonic() < deadline:
             time.sleep(0.25)
     finally:
         stop(proc)
@@ -445,14 +445,18 @@ def test_a_looped_bag_keeps_producing_predictions_on_every_pass(graph, tmp_path)
     got = passes()
     assert len(got) >= 3, [len(p) for p in got]
     # Every later pass starts a new timeline (its stamps jump back; the first one too where a test
-    # before streamed later stamps than the bag's), so each whole pass (the last is cut short by
-    # the stop) must keep getting predictions. Their count is the machine's: about 40 from 1 s of
-    # history on an idle one, 18 on a loaded CI machine, and passes of one run differed by up to
-    # 26 against 15 there, so the test compares the passes, not a rate. A suite that refused the
-    # stamps of a pass after the jump would publish none for it, or only a few.
-    assert len(got[0]) >= 5, [len(p) for p in got]
-    for p in got[1:-1]:
-        assert len(p) >= 0.3 * len(got[0]), [len(p) for p in got]
+    # before streamed later stamps than the bag's), so each whole pass must keep getting
+    # predictions. The first pass may be cut short at its start (the suite's first window needs
+    # 1 s of history, and the player's and the suite's start-up eat into the 3 s: one prediction
+    # on a loaded CI machine) and the last at its end (the stop), so the passes between them are
+    # compared. Their count is the machine's: about 40 from 1 s of history on an idle one, 18 on a
+    # loaded CI machine, and passes of one run differed by up to 26 against 15 there, so the test
+    # compares the passes, not a rate. A suite that refused the stamps of a pass after the jump
+    # would publish none for it, or only a few.
+    whole = got[1:-1]
+    assert max(len(p) for p in whole) >= 5, [len(p) for p in got]
+    for p in whole:
+        assert len(p) >= 0.3 * max(len(q) for q in whole), [len(p) for p in got]
     assert diagnostics_value(probe, "predictor_node", "time jumps back (new timelines)") >= 1
 
 
