@@ -126,13 +126,12 @@ def gaze_rank_features(cos: torch.Tensor, gaze_on: torch.Tensor, mask: torch.Ten
     best = cos >= cos.max(1, keepdim=True).values - GAZE_RANK_TOL                     # (B, S, T)
     if mask is not None:
         best = best & mask[..., None]
-    t = cos.shape[-1]
-    shares = [best[..., -k:].float().mean(-1) for k in sorted({min(k, t) for k in PLACE_GAZE_SPANS})]
+    shares = [best[..., -k:].float().mean(-1) for k in place_gaze_spans(cos.shape[-1])]
     return torch.stack(shares, -1) * gaze_on[:, None, None]
 
 
 def gaze_rank_dim(steps: int) -> int:
-    return len({min(k, steps) for k in PLACE_GAZE_SPANS})
+    return len(place_gaze_spans(steps))
 
 
 #: How far outside a surface's edges a gaze hit is still read as a place (m).

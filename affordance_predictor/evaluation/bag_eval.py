@@ -298,13 +298,12 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             s, v = bag["objects"][place.carried]
             rest = carry_end(contacts, place.carried, newest)
             if rest is not None:
-                rest = [rest]
-                est, final = place.estimate, v[_nearest(s, np.array([rest[0]]))[0]]
+                est, final = place.estimate, v[_nearest(s, np.array([rest]))[0]]
                 place_err.append(float(np.sum((est.place_point[:2] - final[:2]) ** 2)))
                 surface = scene.surfaces[est.surface]
                 place_valid.append(fits(scene, surface, scene.object(place.carried),
                                         surface.to_surface(est.place_point[:2]), window.poses))
-                place_by_time.append((max(rest[0] - newest, 0.0), place_err[-1], scene.surface_of(final) is surface,
+                place_by_time.append((max(rest - newest, 0.0), place_err[-1], scene.surface_of(final) is surface,
                                       place_valid[-1]))
         if grasp.estimate is not None:
             # Grasp error: the predicted wrist point of the object grasped next, against the
