@@ -429,13 +429,46 @@ def test_gaze_rank_says_which_candidate_the_eyes_meet_best():
     assert torch.equal(gaze_rank_features(cos, torch.zeros(1), mask), torch.zeros(1, 4, 3))
 
 
-@pytest.mark.parametrize("rank", [False, True])
-def test_surface_head_scores_each_windows_own_candidates(rank):
+def test_gaze_reach_says_where_the_gaze_comes_down():
+    """Per step, the closeness of the point where the gaze ray meets a candidate's plane from above
+    to its rectangle (1 inside, falling to 0 at GAZE_REACH_CAP_M), and that less the best other
+    real candidate's: eyes passing over a big table towards a shelf behind it come down beyond the
+    table's far edge and on the shelf, so the shelf reads nearer; a padded candidate, a plane the
+    ray does not come down on, and a window without gaze read zero."""
+    from affordance_predictor.affordance.frames import GAZE_REACH_CAP_M, gaze_reach_features
+
+    # x y yaw height size_u size_v is_table: a 2 x 1 m table at 0.7 m, a shelf level at 0.3 m
+    # whose front edge is 1.5 m beyond the table's far edge, and a level above the eyes.
+    table = [0.0, 0.0, 0.0, 0.7, 2.0, 1.0, 1.0]
+    shelf = [2.5 + 0.2, 0.0, 0.0, 0.3, 0.4, 1.0, 0.0]
+    high = [2.7, 0.0, 0.0, 1.9, 0.4, 1.0, 0.0]
+    surfaces = torch.tensor([[table, shelf, high, table]])
+    mask = torch.tensor([[True, True, True, False]])
+    eyes = torch.tensor([[[-1.5, 0.0, 1.6]]])
+    aim = torch.tensor([2.55, 0.0, 0.3]) - eyes[0, 0]          # a point 0.05 m inside the shelf's front edge
+    gaze = (aim / aim.norm())[None, None]
+    f = gaze_reach_features(eyes, gaze, torch.ones(1), surfaces, mask)
+    assert f.shape == (1, 4, 2)
+    # Where the ray crosses the table's height: the eyes' height above it over the descent per metre.
+    x_table = -1.5 + (1.6 - 0.7) / (1.3 / 4.05)
+    assert torch.allclose(f[0, 0, 0], torch.tensor(1.0 - (x_table - 1.0) / GAZE_REACH_CAP_M), atol=1e-4)
+    assert f[0, 1, 0] == 1.0 and f[0, 2, 0] == 0.0 and torch.equal(f[0, 3], torch.zeros(2))
+    assert torch.allclose(f[0, 1, 1], 1.0 - f[0, 0, 0]) and torch.allclose(f[0, 0, 1], f[0, 0, 0] - 1.0)
+    assert torch.allclose(f[0, 2, 1], torch.tensor(-1.0))
+    assert torch.equal(gaze_reach_features(eyes, gaze, torch.zeros(1), surfaces, mask), torch.zeros(1, 4, 2))
+    # One room's surfaces for every window, no padding: the padded copy of the table is a candidate.
+    g = gaze_reach_features(eyes, gaze, torch.ones(1), surfaces[0])
+    assert torch.allclose(g[0, 3], g[0, 0])
+
+
+@pytest.mark.parametrize("extra", [{}, {"gaze_rank": True}, {"gaze_reach": True}])
+def test_surface_head_scores_each_windows_own_candidates(extra):
     """Windows of rooms with different numbers of surfaces go in one batch: each window's logits
     for its real candidates equal those of its room's table alone, padded ones are masked out,
-    and the gaze features (also which candidate the gaze meets best) do not depend on the padding."""
+    and the gaze features (also which candidate the gaze meets best, and how near to each it comes
+    down) do not depend on the padding."""
     torch.manual_seed(0)
-    scorer = SurfaceScorer(SurfaceConfig(gaze=True, gaze_rank=rank)).eval()
+    scorer = SurfaceScorer(SurfaceConfig(gaze=True, **extra)).eval()
     hist, otype = torch.randn(3, 10, 6, 3), torch.eye(4)[:3]
     gaze = torch.nn.functional.normalize(torch.randn(3, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
     eyes, on = torch.randn(3, 20, 3) + torch.tensor([0.0, 0.0, 1.6]), torch.tensor([True, True, False])

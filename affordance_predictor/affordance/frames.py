@@ -134,6 +134,56 @@ def gaze_rank_dim(steps: int) -> int:
     return len(place_gaze_spans(steps))
 
 
+#: Beyond this distance from a candidate's edges, a gaze ray meeting its plane is read as missing it (m).
+GAZE_REACH_CAP_M = 2.0
+
+
+def gaze_reach_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surfaces: torch.Tensor,
+                        mask: torch.Tensor | None = None) -> torch.Tensor:
+    """How near to each candidate the gaze lands: eyes (B, T, 3) and unit gaze (B, T, 3) in the
+    world, presence (B,), surfaces (S, 7) or per window (B, S, 7), real candidates (B, S) (None:
+    all) -> (B, S, 2T): at each step the closeness 1 - d / ``GAZE_REACH_CAP_M`` (0 beyond it),
+    where d is the distance from the point where the ray meets the candidate's plane from above
+    to the candidate's rectangle (0 inside it; a ray that does not meet the plane from above has
+    closeness 0), and that closeness less the best of the other real candidates'. The cosine to
+    a candidate's nearest point (``surface_gaze_features``) is high for a big table whose far
+    edge the eyes pass on their way to a shelf behind it; where the ray comes down tells them
+    apart, and the difference to the others says which one it is nearest. Zero without gaze."""
+    b, t = eyes.shape[:2]
+    s = surfaces.shape[-2]
+    col = (lambda k: surfaces[:, k]) if surfaces.dim() == 2 else (lambda k: surfaces[:, None, :, k])
+    c, sn = torch.cos(col(2)), torch.sin(col(2))
+    dx = eyes[:, :, None, 0] - col(0)
+    dy = eyes[:, :, None, 1] - col(1)
+    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - col(3)   # (B, T, S)
+    gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
+    gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
+    gz = gaze[:, :, None, 2].expand(b, t, s)
+    down = (gz < -1e-3) & (ez > 0)
+    dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.zeros_like(gz)).clamp(max=50.0)
+    hu, hv = eu + dist * gu, ev + dist * gv
+    off = torch.sqrt((hu.abs() - col(4) / 2).clamp_min(0.0) ** 2 + (hv.abs() - col(5) / 2).clamp_min(0.0) ** 2)
+    near = torch.where(down, 1.0 - off.clamp(max=GAZE_REACH_CAP_M) / GAZE_REACH_CAP_M, torch.zeros_like(off))
+    near = near.permute(0, 2, 1)                                                       # (B, S, T)
+    if mask is not None:
+        near = near.masked_fill(~mask[..., None], 0.0)
+    if s > 1:
+        ranked = near if mask is None else near.masked_fill(~mask[..., None], -1.0)
+        top, idx = ranked.topk(2, dim=1)                                               # (B, 2, T)
+        first = torch.arange(s)[None, :, None] == idx[:, :1]                           # (B, S, T)
+        others = torch.where(first, top[:, 1:2], top[:, :1]).clamp_min(0.0)
+    else:
+        others = torch.zeros_like(near)
+    rel = near - others
+    if mask is not None:
+        rel = rel.masked_fill(~mask[..., None], 0.0)
+    return torch.cat([near, rel], -1) * gaze_on[:, None, None]
+
+
+def gaze_reach_dim(steps: int) -> int:
+    return 2 * steps
+
+
 #: How far outside a surface's edges a gaze hit is still read as a place (m).
 PLACE_GAZE_REACH_M = 0.3
 #: The spans of newest gaze steps the placeability MDN summarises (``place_gaze_features``):

@@ -165,11 +165,13 @@ def _has_gaze(arrays: Arrays) -> bool:
     return "gaze_on" in arrays.data and bool(np.asarray(arrays["gaze_on"]).any())
 
 
-def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool, rank: bool = False) -> float:
+def _surface(scene, train, val, epochs, seed, device, out, resume, log, gaze: bool, rank: bool = False,
+             reach: bool = False) -> float:
     """The surface head without gaze (``place_surface.pt``) or reading it (``place_surface_gaze.pt``;
-    with ``rank`` also which candidate the gaze meets best, ``SurfaceConfig.gaze_rank``)."""
-    cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze, gaze_rank=rank, free=True,
-                        context=True)
+    with ``rank`` also which candidate the gaze meets best, ``SurfaceConfig.gaze_rank``; with
+    ``reach`` also how near to each candidate the gaze comes down, ``SurfaceConfig.gaze_reach``)."""
+    cfg = SurfaceConfig(n_types=len(scene.object_types), gaze=gaze, gaze_in_head=gaze, gaze_rank=rank,
+                        gaze_reach=reach, free=True, context=True)
     torch.manual_seed(seed)
     name = SURFACE_GAZE_FILE if gaze else "place_surface.pt"
     return _train_one(build_place_model("place_surface", asdict(cfg)), surface_loss, train, val, epochs,
@@ -222,7 +224,7 @@ def _head_samples(data: Path, scene, kind: str, build_tensors, seed: int, extra,
 
 #: What ``train_heads`` trains: the surface and object heads that read the eye gaze, and the
 #: surface head without gaze (``place_surface.pt``, which ``train_place`` also trains, on its data).
-HEAD_VARIANTS = ("surface", "surface_plain", "surface_rank", "object")
+HEAD_VARIANTS = ("surface", "surface_plain", "surface_rank", "surface_reach", "object")
 
 
 def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 0, device: str = "cpu",
@@ -244,6 +246,7 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
             ("place", "surface", room_place_tensors, _surface, SURFACE_EPOCHS, True),
             ("place", "surface_plain", room_place_tensors, _surface, SURFACE_EPOCHS, False),
             ("place", "surface_rank", room_place_tensors, partial(_surface, rank=True), SURFACE_EPOCHS, True),
+            ("place", "surface_reach", room_place_tensors, partial(_surface, reach=True), SURFACE_EPOCHS, True),
             ("grasp", "object", grasp_tensors, _object, GRASP_EPOCHS, True)):
         if name not in which:
             continue

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, gaze_rank_dim,
-                     gaze_rank_features, history_dim,
+                     gaze_rank_features, gaze_reach_dim, gaze_reach_features, history_dim,
                      history_features, newest_gaze, place_gaze_dim, place_gaze_features, surface_descriptor,
                      surface_gaze_features, to_surface_frame)
 
@@ -279,6 +279,9 @@ class SurfaceConfig:
     #: Also read, over the newest 0.5 s, 1 s and 2 s, how often the gaze points at the candidate
     #: better than at any other (``frames.gaze_rank_features``), with ``gaze``.
     gaze_rank: bool = False
+    #: Also read, at each gaze step, how near to the candidate the gaze ray comes down and how
+    #: much nearer than to any other (``frames.gaze_reach_features``), with ``gaze``.
+    gaze_reach: bool = False
     #: Read the room left on each candidate for the carried object (``data.history.free_share``).
     free: bool = False
     #: Read where the carried object was picked up and where the last object was put down
@@ -341,6 +344,7 @@ class SurfaceScorer(nn.Module):
         extra = ((gaze_dim(config.gaze_steps) if config.gaze else 0)
                  + (gaze_in_head_dim(config.steps) if config.gaze and config.gaze_in_head else 0)
                  + (gaze_rank_dim(config.gaze_steps) if config.gaze and config.gaze_rank else 0)
+                 + (gaze_reach_dim(config.gaze_steps) if config.gaze and config.gaze_reach else 0)
                  + (1 if config.free else 0)
                  + (N_CONTEXT if config.context else 0))
         self.net = _mlp([history_dim(config.steps, config.points) + config.n_types + 4 + N_CUES + extra,
@@ -375,6 +379,8 @@ class SurfaceScorer(nn.Module):
             if self.config.gaze_rank:
                 steps = self.config.gaze_steps
                 parts.append(gaze_rank_features(feats[..., steps:2 * steps], on, mask).reshape(b * s, -1))
+            if self.config.gaze_reach:
+                parts.append(gaze_reach_features(gaze_eyes, gaze, on, surfaces, mask).reshape(b * s, -1))
         if self.config.free:
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
