@@ -39,7 +39,7 @@ from ..data.history import (HISTORY, HORIZON, MOCAP_HZ, STEP, WRIST, gaze_inputs
 from ..data.windows import SessionView  # noqa: E402
 from ..models import load_model  # noqa: E402
 from ..online.cycle import GraspCycle, PlaceCycle, PredictorCycle  # noqa: E402
-from ..online.estimators import optional_model  # noqa: E402
+from ..online.estimators import for_gaze, optional_model  # noqa: E402
 from ..online.window import Window  # noqa: E402
 from .data import dataset_people, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
@@ -76,7 +76,7 @@ class AffordanceGoals:
                         surface_index)
         x = place_inputs(stack_rows([row]), self.scene)
         gaze, eyes, on = view.gaze_window(frame)
-        model = self.place_gaze if on and self.place_gaze is not None else self.place
+        model = for_gaze(self.place, self.place_gaze, bool(on))
         g = gaze_inputs(gaze[None], eyes[None], np.array([float(on)]), 1) if model.config.gaze else {}
         logits, mu, _ = model(x["hist"], x["otype"], x["surface"], x["plane"], x["radius"], x["others"], **g)
         w = torch.softmax(logits, -1)[0]

@@ -64,12 +64,19 @@ def optional_model(models: Path, name: str, kind: str):
     return load_model(path, kind) if path.is_file() else None
 
 
+def for_gaze(plain, with_gaze, has_gaze: bool):
+    """The model for a window: ``with_gaze`` (the one that reads the eye gaze) where the window
+    has gaze and the models folder has such a model, else ``plain``."""
+    return with_gaze if has_gaze and with_gaze is not None else plain
+
+
 def _head_logits(plain, with_gaze, gaze: np.ndarray | None, gaze_eyes: np.ndarray | None, *inputs, **more
                  ) -> torch.Tensor:
     """A candidate head's logits on ``inputs`` (and keywords ``more``): from ``with_gaze`` (the
     head that reads the eye gaze) where the window has gaze (40, 3) and there is such a head,
-    else from ``plain``."""
-    if gaze is None or with_gaze is None:
+    else from ``plain`` (``for_gaze``)."""
+    head = for_gaze(plain, with_gaze, gaze is not None)
+    if head is plain:
         return plain(*inputs, **more)
     g = gaze_inputs(gaze[None], gaze_eyes[None], None, 1)
     return with_gaze(*inputs, g["gaze"], g["gaze_on"], g["gaze_eyes"], **more)
@@ -275,8 +282,7 @@ class PlaceEstimator:
                                 x["surface"], free=x["free"][None],
                                 context=torch.tensor([context], dtype=torch.int64))
         probs = torch.softmax(logits_s, -1)[0]                                     # (S,)
-        # The MDN that reads the gaze for a window with gaze, where there is one.
-        mdn = self.gaze_mdn if gaze is not None and self.gaze_mdn is not None else self.mdn
+        mdn = for_gaze(self.mdn, self.gaze_mdn, gaze is not None)
         g = {}
         if gaze is not None and mdn.config.gaze:
             # The window's gaze for every surface's row.
