@@ -75,6 +75,24 @@ def gaze_gate(gaze_on: torch.Tensor, training: bool, dropout: float) -> torch.Te
     return gaze_on
 
 
+def _gaze_in_surface_frames(eyes: torch.Tensor, gaze: torch.Tensor, surfaces: torch.Tensor):
+    """Eyes (B, T, 3) and unit gaze (B, T, 3) in the world, in the frame of each candidate: one
+    room's surfaces (S, 7) or each window's own (B, S, 7) -> the eyes' u, v and height above
+    the surface, the gaze's u, v, z (each (B, T, S)), and the half sizes u, v ((S,) or (B, 1, S))."""
+    b, t = eyes.shape[:2]
+    s = surfaces.shape[-2]
+    # Columns as (S,) or (B, 1, S), so that they broadcast over (B, T, S).
+    col = (lambda k: surfaces[:, k]) if surfaces.dim() == 2 else (lambda k: surfaces[:, None, :, k])
+    c, sn = torch.cos(col(2)), torch.sin(col(2))
+    dx = eyes[:, :, None, 0] - col(0)
+    dy = eyes[:, :, None, 1] - col(1)
+    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - col(3)
+    gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
+    gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
+    gz = gaze[:, :, None, 2].expand(b, t, s)
+    return eu, ev, ez, gu, gv, gz, col(4) / 2, col(5) / 2
+
+
 def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.Tensor, surfaces: torch.Tensor,
                           training: bool = False, dropout: float = 0.0) -> torch.Tensor:
     """Where the gaze lands, per candidate surface: eyes (B, T, 3) and unit gaze (B, T, 3) in the
@@ -82,18 +100,9 @@ def surface_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch
     is the first one the gaze ray meets (within its edges plus ``GAZE_HIT_MARGIN_M``), and the
     cosine between the gaze and the direction to the surface's nearest point; then the
     presence flag. Zero without gaze."""
-    b, t = eyes.shape[:2]
+    b = eyes.shape[0]
     s = surfaces.shape[-2]
-    # One room's surfaces (S, 7), or each window's own (B, S, 7): columns as (1, S) or (B, 1, S).
-    col = (lambda k: surfaces[:, k]) if surfaces.dim() == 2 else (lambda k: surfaces[:, None, :, k])
-    c, sn = torch.cos(col(2)), torch.sin(col(2))
-    dx = eyes[:, :, None, 0] - col(0)
-    dy = eyes[:, :, None, 1] - col(1)
-    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - col(3)   # (B, T, S)
-    gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
-    gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
-    gz = gaze[:, :, None, 2].expand(b, t, s)
-    half_u, half_v = col(4) / 2, col(5) / 2
+    eu, ev, ez, gu, gv, gz, half_u, half_v = _gaze_in_surface_frames(eyes, gaze, surfaces)     # (B, T, S)
     down = gz < -1e-3
     dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.full_like(ez, float("inf")))
     hu, hv = eu + dist.clamp(max=50.0) * gu, ev + dist.clamp(max=50.0) * gv
@@ -149,20 +158,12 @@ def gaze_reach_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.T
     a candidate's nearest point (``surface_gaze_features``) is high for a big table whose far
     edge the eyes pass on their way to a shelf behind it; where the ray comes down tells them
     apart, and the difference to the others says which one it is nearest. Zero without gaze."""
-    b, t = eyes.shape[:2]
     s = surfaces.shape[-2]
-    col = (lambda k: surfaces[:, k]) if surfaces.dim() == 2 else (lambda k: surfaces[:, None, :, k])
-    c, sn = torch.cos(col(2)), torch.sin(col(2))
-    dx = eyes[:, :, None, 0] - col(0)
-    dy = eyes[:, :, None, 1] - col(1)
-    eu, ev, ez = c * dx + sn * dy, -sn * dx + c * dy, eyes[:, :, None, 2] - col(3)   # (B, T, S)
-    gu = c * gaze[:, :, None, 0] + sn * gaze[:, :, None, 1]
-    gv = -sn * gaze[:, :, None, 0] + c * gaze[:, :, None, 1]
-    gz = gaze[:, :, None, 2].expand(b, t, s)
+    eu, ev, ez, gu, gv, gz, half_u, half_v = _gaze_in_surface_frames(eyes, gaze, surfaces)     # (B, T, S)
     down = (gz < -1e-3) & (ez > 0)
     dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.zeros_like(gz)).clamp(max=50.0)
     hu, hv = eu + dist * gu, ev + dist * gv
-    off = torch.sqrt((hu.abs() - col(4) / 2).clamp_min(0.0) ** 2 + (hv.abs() - col(5) / 2).clamp_min(0.0) ** 2)
+    off = torch.sqrt((hu.abs() - half_u).clamp_min(0.0) ** 2 + (hv.abs() - half_v).clamp_min(0.0) ** 2)
     near = torch.where(down, 1.0 - off.clamp(max=GAZE_REACH_CAP_M) / GAZE_REACH_CAP_M, torch.zeros_like(off))
     near = near.permute(0, 2, 1)                                                       # (B, S, T)
     if mask is not None:
@@ -211,17 +212,12 @@ def place_gaze_features(eyes: torch.Tensor, gaze: torch.Tensor, gaze_on: torch.T
     the hand is going before it (``HUMAN_MOTION_FACTS.md``, eye-hand) and, while walking,
     alternate between the path and the goal: means over spans follow the goal without jumping
     at each saccade, as the newest hit alone would."""
-    local_eyes = to_surface_frame(eyes, surface)                                  # (B, T, 3)
-    c, s = torch.cos(surface[:, 2])[:, None], torch.sin(surface[:, 2])[:, None]
-    gu = c * gaze[..., 0] + s * gaze[..., 1]
-    gv = -s * gaze[..., 0] + c * gaze[..., 1]
-    gz = gaze[..., 2]
-    down = (gz < -1e-3) & (local_eyes[..., 2] > 0)
-    dist = torch.where(down, -local_eyes[..., 2] / torch.where(down, gz, -torch.ones_like(gz)),
-                       torch.zeros_like(gz)).clamp(max=20.0)
-    hu, hv = local_eyes[..., 0] + dist * gu, local_eyes[..., 1] + dist * gv
-    hit = (down & (hu.abs() <= surface[:, 4:5] / 2 + PLACE_GAZE_REACH_M)
-           & (hv.abs() <= surface[:, 5:6] / 2 + PLACE_GAZE_REACH_M)).float()
+    # Each window's one surface as a single candidate: (B, T, 1) -> (B, T).
+    eu, ev, ez, gu, gv, gz, half_u, half_v = (x[..., 0] for x in _gaze_in_surface_frames(eyes, gaze, surface[:, None]))
+    down = (gz < -1e-3) & (ez > 0)
+    dist = torch.where(down, -ez / torch.where(down, gz, -torch.ones_like(gz)), torch.zeros_like(gz)).clamp(max=20.0)
+    hu, hv = eu + dist * gu, ev + dist * gv
+    hit = (down & (hu.abs() <= half_u + PLACE_GAZE_REACH_M) & (hv.abs() <= half_v + PLACE_GAZE_REACH_M)).float()
     on = gaze_on[:, None]
     feats = []
     for k in place_gaze_spans(gaze.shape[1]):
