@@ -128,7 +128,14 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
                  "--variants", "surface_rank", "--rooms", *extra]) == 0
     head = load_model(ranked / "place_surface_gaze.pt")
     assert head.config.gaze and head.config.gaze_rank and head.config.gaze_in_head
-    assert not load_model(models / "place_surface_gaze.pt").config.gaze_rank
+    # And the one that reads how near to each candidate the gaze comes down.
+    reached = tmp_path / "reached"
+    assert main(["train", "heads", "--data", str(default), "--out", str(reached), "--epochs", "1", "--threads", "1",
+                 "--variants", "surface_reach", "--rooms", *extra]) == 0
+    head = load_model(reached / "place_surface_gaze.pt")
+    assert head.config.gaze and head.config.gaze_reach and not head.config.gaze_rank
+    shipped = load_model(models / "place_surface_gaze.pt").config
+    assert not shipped.gaze_rank and not shipped.gaze_reach
     for what in ("contact", "stance", "path"):
         assert main(["train", what, "--data", str(default), "--out", str(models), "--epochs", "1", "--threads", "1",
                      "--extra-data", *extra]) == 0
