@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -546,3 +547,41 @@ def test_surface_head_reads_the_task_context_and_serves_it_unknown():
     assert torch.equal(scorer(hist, otype, table, context=context), unknown)
     scorer.config.context_dropout = 0.0
     assert torch.equal(scorer(hist, otype, table, context=context), known)
+
+
+def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys):
+    """`train heads --average` writes one surface head whose probabilities are the mean of its
+    members' (padded candidates stay masked), which load_model rebuilds like any surface head;
+    heads that read different inputs, or an average of averages, are refused."""
+    from affordance_predictor.cli.main import main
+    from affordance_predictor.models import load_model, save_checkpoint
+
+    torch.manual_seed(0)
+    heads = [SurfaceScorer(SurfaceConfig(gaze=True, gaze_in_head=True)).eval(),
+             SurfaceScorer(SurfaceConfig(gaze=True, gaze_in_head=True, gaze_rank=True)).eval()]
+    paths = []
+    for i, h in enumerate(heads):
+        paths.append(tmp_path / f"m{i}" / "place_surface_gaze.pt")
+        save_checkpoint(paths[-1], "place_surface", asdict(h.config), h.state_dict())
+    assert main(["train", "heads", "--average", *map(str, paths), "--out", str(tmp_path / "mean")]) == 0
+    mean = load_model(tmp_path / "mean" / "place_surface_gaze.pt", "place_surface")
+    assert mean.config.gaze and not mean.config.gaze_rank            # what it reads: the first member's config
+    hist, otype = torch.randn(2, 10, 6, 3), torch.eye(4)[:2]
+    gaze = torch.nn.functional.normalize(torch.randn(2, 20, 3) - torch.tensor([0.0, 0.0, 1.0]), dim=-1)
+    eyes, on = torch.randn(2, 20, 3) + torch.tensor([0.0, 0.0, 1.6]), torch.tensor([True, False])
+    surfaces = torch.rand(2, 5, 7)
+    mask = torch.tensor([[True, True, True, True, True], [True, True, True, False, False]])
+    with torch.no_grad():
+        want = torch.stack([torch.softmax(h(hist, otype, surfaces, gaze, on, eyes, mask=mask), -1) for h in heads])
+        got = mean(hist, otype, surfaces, gaze, on, eyes, mask=mask)
+    assert torch.allclose(torch.softmax(got, -1), want.mean(0), atol=1e-6)
+    assert (got[1, 3:] < -1e3).all() and not torch.allclose(want[0], want[1])
+    plain = tmp_path / "plain.pt"
+    save_checkpoint(plain, "place_surface", asdict(SurfaceConfig()), SurfaceScorer(SurfaceConfig()).state_dict())
+    capsys.readouterr()
+    assert main(["train", "heads", "--average", str(paths[0]), str(plain), "--out", str(tmp_path / "bad")]) != 0
+    assert "read different inputs cannot be averaged: ['gaze']" in capsys.readouterr().err
+    assert main(["train", "heads", "--average", str(tmp_path / "mean" / "place_surface_gaze.pt"), str(paths[0]),
+                 "--out", str(tmp_path / "bad")]) != 0
+    assert "an average of surface heads already" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()

@@ -260,6 +260,32 @@ def train_heads(data: Path, out: Path, which=("surface", "object"), seed: int = 
     return timings
 
 
+def average_heads(paths: list[Path], out: Path, log=print) -> Path:
+    """One surface head from trained ones (``place_surface`` checkpoints that read the same
+    inputs): ``SurfaceEnsemble``, whose probabilities are the mean of theirs, written to ``out``
+    (a file, or a folder that gets the first one's file name). Each member keeps its weights and
+    config; the nodes and the evaluations load it as any surface head."""
+    from ..models.checkpoint import load_checkpoint
+
+    if len(paths) < 2:
+        raise ValueError(f"average at least two surface heads, not {len(paths)}")
+    ckpts = [load_checkpoint(p, "place_surface") for p in paths]
+    members = []
+    for p, c in zip(paths, ckpts):
+        if "members" in c["config"]:
+            raise ValueError(f"{p}: is an average of surface heads already; average its members instead")
+        members.append(c["config"])
+    model = build_place_model("place_surface", {"members": members})
+    for member, c in zip(model.members, ckpts):
+        member.load_state_dict(c["state_dict"])
+    out = Path(out)
+    path = out / Path(paths[0]).name if out.is_dir() or not out.suffix else out
+    save_checkpoint(path, "place_surface", {"members": members}, model.state_dict(),
+                    averaged=[str(p) for p in paths], best_val=[c.get("best_val") for c in ckpts])
+    log(f"{path}: the mean of {len(paths)} surface heads ({', '.join(str(p) for p in paths)})")
+    return path
+
+
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,
                 device: str = "cpu", resume: bool = False, log=print, rooms=()) -> dict:
     """The graspability models on the training people of ``data``, and also on every person of the

@@ -392,3 +392,36 @@ class SurfaceScorer(nn.Module):
             parts.append(context_features(context, surfaces, b).reshape(b * s, N_CONTEXT))
         logits = self.net(torch.cat(parts, 1)).view(b, s)
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)
+
+
+class SurfaceEnsemble(nn.Module):
+    """Surface heads that read the same inputs, with their probabilities averaged: the logits
+    are the log of the members' mean softmax (a softmax of them is that mean; padded candidates
+    keep ``MASKED_LOGIT``). Called as a ``SurfaceScorer``; its ``config`` is the first member's,
+    which says what it reads (gaze, room left, task context)."""
+
+    #: What every member must read alike, since they are called on the same inputs.
+    SHARED = ("n_types", "steps", "points", "gaze", "gaze_steps", "free", "context")
+
+    def __init__(self, members: list[SurfaceConfig]):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"an ensemble of surface heads needs at least two members, not {len(members)}")
+        for c in members[1:]:
+            differ = [k for k in self.SHARED if getattr(c, k) != getattr(members[0], k)]
+            if differ:
+                raise ValueError(f"surface heads that read different inputs cannot be averaged: {differ} differ")
+        self.members = nn.ModuleList(SurfaceScorer(c) for c in members)
+
+    @property
+    def config(self) -> SurfaceConfig:
+        return self.members[0].config
+
+    def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
+                gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
+                gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None,
+                free: torch.Tensor | None = None, context: torch.Tensor | None = None) -> torch.Tensor:
+        probs = torch.stack([torch.softmax(m(hist_world, otype_onehot, surfaces, gaze, gaze_on, gaze_eyes, mask=mask,
+                                             free=free, context=context), -1) for m in self.members]).mean(0)
+        logits = torch.log(probs.clamp_min(1e-30))
+        return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)

@@ -46,6 +46,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rooms", type=Path, nargs="+", default=(),
                    help="heads: dataset folders of other rooms (each with its scene.yaml and eye gaze) whose "
                         "people all train the gaze heads too")
+    p.add_argument("--average", type=Path, nargs="+", default=None, metavar="CHECKPOINT",
+                   help="heads: train nothing; write the mean of these trained surface heads (place_surface "
+                        "checkpoints reading the same inputs, e.g. place_surface_gaze.pt of two variants) to "
+                        "--out, a file or a folder that gets the first one's file name")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +68,11 @@ def run(args: argparse.Namespace) -> int:
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
                               args.resume, surface_epochs=args.epochs, rooms=args.extra_data,
                               surface=not args.no_surface)
+    elif args.what == "heads" and args.average:
+        from ..affordance.pipeline import average_heads
+
+        average_heads(args.average, args.out)
+        return 0
     elif args.what == "heads":
         from ..affordance.pipeline import train_heads
 

@@ -17,11 +17,17 @@ from .checkpoint import CheckpointError, load_checkpoint, load_trained, save_che
 
 def _place(kind: str) -> Callable[[dict], nn.Module]:
     from ..affordance.place_model import (AutoencoderConfig, MapAutoencoder, PlaceConfig, PlaceMDN, SurfaceConfig,
-                                          SurfaceScorer)
+                                          SurfaceEnsemble, SurfaceScorer)
+
+    def surface(c: dict) -> nn.Module:
+        # An ensemble's config lists its members' configs (``SurfaceEnsemble``).
+        if "members" in c:
+            return SurfaceEnsemble([SurfaceConfig(**m) for m in c["members"]])
+        return SurfaceScorer(SurfaceConfig(**c))
 
     return {"place_mdn": lambda c: PlaceMDN(PlaceConfig(**c)),
             "place_autoencoder": lambda c: MapAutoencoder(AutoencoderConfig(**c)),
-            "place_surface": lambda c: SurfaceScorer(SurfaceConfig(**c))}[kind]
+            "place_surface": surface}[kind]
 
 
 def _grasp(kind: str) -> Callable[[dict], nn.Module]:
