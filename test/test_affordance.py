@@ -10,6 +10,7 @@ import pytest
 import torch
 from scipy import integrate, stats
 
+from affordance_predictor.affordance import place_model
 from affordance_predictor.affordance.densities import (
     bilinear_sample, gaussian_log_prob, mdn_log_prob, vmf_log_normaliser, vmf_log_prob,
 )
@@ -549,7 +550,7 @@ def test_surface_head_reads_the_task_context_and_serves_it_unknown():
     assert torch.equal(scorer(hist, otype, table, context=context), known)
 
 
-def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys):
+def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys, monkeypatch):
     """`train heads --average` writes one surface head whose probabilities are the mean of its
     members' (padded candidates stay masked), which load_model rebuilds like any surface head;
     heads that read different inputs, or an average of averages, are refused."""
@@ -576,6 +577,19 @@ def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys):
         got = mean(hist, otype, surfaces, gaze, on, eyes, mask=mask)
     assert torch.allclose(torch.softmax(got, -1), want.mean(0), atol=1e-6)
     assert (got[1, 3:] < -1e3).all() and not torch.allclose(want[0], want[1])
+    # The features the members read alike are computed once a call, the rank columns once too.
+    calls = {"gaze": 0, "rank": 0}
+
+    def counted(name, fn):
+        def wrapped(*a, **k):
+            calls[name] += 1
+            return fn(*a, **k)
+        return wrapped
+    monkeypatch.setattr(place_model, "surface_gaze_features", counted("gaze", place_model.surface_gaze_features))
+    monkeypatch.setattr(place_model, "gaze_rank_features", counted("rank", place_model.gaze_rank_features))
+    with torch.no_grad():
+        again = mean(hist, otype, surfaces, gaze, on, eyes, mask=mask)
+    assert calls == {"gaze": 1, "rank": 1} and torch.equal(again, got)
     plain = tmp_path / "plain.pt"
     save_checkpoint(plain, "place_surface", asdict(SurfaceConfig()), SurfaceScorer(SurfaceConfig()).state_dict())
     capsys.readouterr()

@@ -353,7 +353,8 @@ class SurfaceScorer(nn.Module):
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
                 gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None,
-                free: torch.Tensor | None = None, context: torch.Tensor | None = None) -> torch.Tensor:
+                free: torch.Tensor | None = None, context: torch.Tensor | None = None,
+                shared: dict | None = None) -> torch.Tensor:
         """hist_world (B, T, P, 3), otype (B, n), the candidates: one room's surfaces (S, 7) or
         each window's own (B, S, 7) with ``mask`` (B, S) true where a candidate is real (rooms
         differ in their number of surfaces; padded ones get a logit of ``MASKED_LOGIT``), and
@@ -361,35 +362,57 @@ class SurfaceScorer(nn.Module):
         (B, G, 3) (None: no gaze); with ``config.free`` the share of each candidate where the
         carried object fits, (B, S) or (S,) (``data.history.free_share``); with ``config.context``
         the surface the carried object came from and that of the last placement, (B, 2) indices
-        (-1 or None: not known; ``context_features``) -> logits (B, S)."""
+        (-1 or None: not known; ``context_features``) -> logits (B, S).
+
+        ``shared``: a dict that heads called on the same inputs pass alike, so that a feature
+        one of them computed is reused by the next (``SurfaceEnsemble``); None computes all."""
         b, s = hist_world.shape[0], surfaces.shape[-2]
-        hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
-        surf = surfaces.expand(b, s, 7).reshape(b * s, 7)
-        local = to_surface_frame(hist, surf)
-        parts = [history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
-                 surface_cues(local, surf)]
-        if self.config.gaze:
-            gaze, gaze_eyes, gaze_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
+        memo = {} if shared is None else shared
+
+        def part(name, make):
+            if name not in memo:
+                memo[name] = make()
+            return memo[name]
+
+        def base():
+            hist = hist_world[:, None].expand(b, s, *hist_world.shape[1:]).reshape(b * s, *hist_world.shape[1:])
+            surf = surfaces.expand(b, s, 7).reshape(b * s, 7)
+            local = to_surface_frame(hist, surf)
+            return [history_features(local), otype_onehot.repeat_interleave(s, 0), surface_descriptor(surf),
+                    surface_cues(local, surf)]
+
+        def gazed():
+            g, eyes, g_on = newest_gaze(gaze, gaze_eyes, gaze_on, b, self.config.gaze_steps)
             # One draw of the dropped windows for every gaze cue.
-            on = gaze_gate(gaze_on, self.training, self.config.gaze_dropout)
-            feats = surface_gaze_features(gaze_eyes, gaze, on, surfaces)
+            on = gaze_gate(g_on, self.training, self.config.gaze_dropout)
+            return g, eyes, on, surface_gaze_features(eyes, g, on, surfaces)
+
+        parts = list(part("base", base))
+        if self.config.gaze:
+            g, eyes, on, feats = part("gaze", gazed)
             parts.append(feats.reshape(b * s, -1))
             if self.config.gaze_in_head:
-                parts.append(gaze_in_head_features(hist_world, gaze, on).repeat_interleave(s, 0))
+                parts.append(part("gaze_in_head",
+                                  lambda: gaze_in_head_features(hist_world, g, on).repeat_interleave(s, 0)))
             if self.config.gaze_rank:
                 steps = self.config.gaze_steps
-                parts.append(gaze_rank_features(feats[..., steps:2 * steps], on, mask).reshape(b * s, -1))
+                parts.append(part("gaze_rank", lambda: gaze_rank_features(feats[..., steps:2 * steps], on,
+                                                                          mask).reshape(b * s, -1)))
             if self.config.gaze_reach:
-                parts.append(gaze_reach_features(gaze_eyes, gaze, on, surfaces, mask).reshape(b * s, -1))
+                parts.append(part("gaze_reach", lambda: gaze_reach_features(eyes, g, on, surfaces,
+                                                                            mask).reshape(b * s, -1)))
         if self.config.free:
             if free is None:
                 raise ValueError("this surface head reads the room left on each candidate: pass free (B, S)")
             parts.append(free.expand(b, s).reshape(b * s, 1))
         if self.config.context:
-            if context is not None and self.training and self.config.context_dropout > 0:
-                hide = torch.rand(context.shape) < self.config.context_dropout
-                context = context.masked_fill(hide, -1)
-            parts.append(context_features(context, surfaces, b).reshape(b * s, N_CONTEXT))
+            def task():
+                c = context
+                if c is not None and self.training and self.config.context_dropout > 0:
+                    hide = torch.rand(c.shape) < self.config.context_dropout
+                    c = c.masked_fill(hide, -1)
+                return context_features(c, surfaces, b).reshape(b * s, N_CONTEXT)
+            parts.append(part("context", task))
         logits = self.net(torch.cat(parts, 1)).view(b, s)
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)
 
@@ -421,7 +444,11 @@ class SurfaceEnsemble(nn.Module):
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,
                 gaze_eyes: torch.Tensor | None = None, mask: torch.Tensor | None = None,
                 free: torch.Tensor | None = None, context: torch.Tensor | None = None) -> torch.Tensor:
+        # The features the members read alike are computed once (in training each member keeps
+        # its own draws of the hidden gaze and context).
+        shared = None if self.training else {}
         probs = torch.stack([torch.softmax(m(hist_world, otype_onehot, surfaces, gaze, gaze_on, gaze_eyes, mask=mask,
-                                             free=free, context=context), -1) for m in self.members]).mean(0)
+                                             free=free, context=context, shared=shared), -1)
+                             for m in self.members]).mean(0)
         logits = torch.log(probs.clamp_min(1e-30))
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)
