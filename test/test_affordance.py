@@ -598,4 +598,7 @@ def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys, monkeypatc
     assert main(["train", "heads", "--average", str(tmp_path / "mean" / "place_surface_gaze.pt"), str(paths[0]),
                  "--out", str(tmp_path / "bad")]) != 0
     assert "an average of surface heads already" in capsys.readouterr().err
+    assert main(["train", "heads", "--average", *map(str, paths), "--variants", "surface", "--out",
+                 str(tmp_path / "bad")]) != 0
+    assert "--average trains nothing, so --variants would do nothing" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()

@@ -72,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "heads" and args.average:
         from ..affordance.pipeline import average_heads
 
+        ignored = [flag for flag, value in (("--variants", args.variants), ("--epochs", args.epochs),
+                                            ("--seed", args.seed), ("--resume", args.resume),
+                                            ("--extra-data", args.extra_data), ("--rooms", args.rooms)) if value]
+        if ignored:
+            raise ValueError(f"--average trains nothing, so {' '.join(ignored)} would do nothing: leave "
+                             f"{'it' if len(ignored) == 1 else 'them'} out, or train the members first")
         average_heads(args.average, args.out)
         return 0
     elif args.what == "heads":
