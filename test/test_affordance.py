@@ -553,7 +553,7 @@ def test_surface_head_reads_the_task_context_and_serves_it_unknown():
 def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys, monkeypatch):
     """`train heads --average` writes one surface head whose probabilities are the mean of its
     members' (padded candidates stay masked), which load_model rebuilds like any surface head;
-    heads that read different inputs, or an average of averages, are refused."""
+    an average given counts as its members; heads that read different inputs are refused."""
     from affordance_predictor.cli.main import main
     from affordance_predictor.models import load_model, save_checkpoint
 
@@ -595,9 +595,18 @@ def test_surface_heads_averaged_into_one_checkpoint(tmp_path, capsys, monkeypatc
     capsys.readouterr()
     assert main(["train", "heads", "--average", str(paths[0]), str(plain), "--out", str(tmp_path / "bad")]) != 0
     assert "read different inputs cannot be averaged: ['gaze']" in capsys.readouterr().err
-    assert main(["train", "heads", "--average", str(tmp_path / "mean" / "place_surface_gaze.pt"), str(paths[0]),
-                 "--out", str(tmp_path / "bad")]) != 0
-    assert "an average of surface heads already" in capsys.readouterr().err
+    # An average among those given counts as its members: the mean of two and a third head make a mean of three.
+    third = SurfaceScorer(SurfaceConfig(gaze=True, gaze_in_head=True, gaze_rank=True, hidden=32)).eval()
+    save_checkpoint(tmp_path / "m2.pt", "place_surface", asdict(third.config), third.state_dict())
+    assert main(["train", "heads", "--average", str(tmp_path / "mean" / "place_surface_gaze.pt"),
+                 str(tmp_path / "m2.pt"), "--out", str(tmp_path / "three.pt")]) == 0
+    three = load_model(tmp_path / "three.pt", "place_surface")
+    assert len(three.members) == 3 and three.members[2].config.hidden == 32
+    with torch.no_grad():
+        want3 = torch.cat([want, torch.softmax(third(hist, otype, surfaces, gaze, on, eyes, mask=mask), -1)[None]])
+        got3 = three(hist, otype, surfaces, gaze, on, eyes, mask=mask)
+    assert torch.allclose(torch.softmax(got3, -1), want3.mean(0), atol=1e-6)
+    assert not torch.allclose(got3, got, atol=1e-4)
     assert main(["train", "heads", "--average", *map(str, paths), "--variants", "surface", "--out",
                  str(tmp_path / "bad")]) != 0
     assert "--average trains nothing, so --variants would do nothing" in capsys.readouterr().err

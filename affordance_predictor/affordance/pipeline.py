@@ -264,25 +264,36 @@ def average_heads(paths: list[Path], out: Path, log=print) -> Path:
     """One surface head from trained ones (``place_surface`` checkpoints that read the same
     inputs): ``SurfaceEnsemble``, whose probabilities are the mean of theirs, written to ``out``
     (a file, or a folder that gets the first one's file name). Each member keeps its weights and
-    config; the nodes and the evaluations load it as any surface head."""
+    config; the nodes and the evaluations load it as any surface head. An average among
+    ``paths`` is taken apart: each of its members counts as one head (so a shipped mean of two
+    and one more head make a mean of three)."""
     from ..models.checkpoint import load_checkpoint
 
-    if len(paths) < 2:
-        raise ValueError(f"average at least two surface heads, not {len(paths)}")
-    ckpts = [load_checkpoint(p, "place_surface") for p in paths]
-    members = []
-    for p, c in zip(paths, ckpts):
+    members, states, sources, best = [], [], [], []
+    for p in paths:
+        c = load_checkpoint(p, "place_surface")
         if "members" in c["config"]:
-            raise ValueError(f"{p}: is an average of surface heads already; average its members instead")
-        members.append(c["config"])
+            for i, m in enumerate(c["config"]["members"]):
+                prefix = f"members.{i}."
+                members.append(m)
+                states.append({k[len(prefix):]: v for k, v in c["state_dict"].items() if k.startswith(prefix)})
+                sources.append(c.get("averaged", [f"{p} member {i}"] * len(c["config"]["members"]))[i])
+                best.append((c.get("best_val") or [None] * len(c["config"]["members"]))[i])
+        else:
+            members.append(c["config"])
+            states.append(c["state_dict"])
+            sources.append(str(p))
+            best.append(c.get("best_val"))
+    if len(members) < 2:
+        raise ValueError(f"average at least two surface heads, not {len(members)}")
     model = build_place_model("place_surface", {"members": members})
-    for member, c in zip(model.members, ckpts):
-        member.load_state_dict(c["state_dict"])
+    for member, state in zip(model.members, states):
+        member.load_state_dict(state)
     out = Path(out)
     path = out / Path(paths[0]).name if out.is_dir() or not out.suffix else out
-    save_checkpoint(path, "place_surface", {"members": members}, model.state_dict(),
-                    averaged=[str(p) for p in paths], best_val=[c.get("best_val") for c in ckpts])
-    log(f"{path}: the mean of {len(paths)} surface heads ({', '.join(str(p) for p in paths)})")
+    save_checkpoint(path, "place_surface", {"members": members}, model.state_dict(), averaged=sources,
+                    best_val=best)
+    log(f"{path}: the mean of {len(members)} surface heads ({', '.join(sources)})")
     return path
 
 

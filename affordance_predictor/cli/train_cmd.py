@@ -50,7 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--average", type=Path, nargs="+", default=None, metavar="CHECKPOINT",
                    help="heads: train nothing; write the mean of these trained surface heads (place_surface "
                         "checkpoints reading the same inputs, e.g. place_surface_gaze.pt of two variants) to "
-                        "--out, a file or a folder that gets the first one's file name")
+                        "--out, a file or a folder that gets the first one's file name; an average among them counts as "
+                        "its members, e.g. the shipped place_surface_gaze.pt and one more head make a mean of three)")
 
 
 def run(args: argparse.Namespace) -> int:
