@@ -273,12 +273,13 @@ def average_heads(paths: list[Path], out: Path, log=print) -> Path:
     for p in paths:
         c = load_checkpoint(p, "place_surface")
         if "members" in c["config"]:
+            n = len(c["config"]["members"])
+            sources += c.get("averaged") or [f"{p} member {i}" for i in range(n)]
+            best += c.get("best_val") or [None] * n
             for i, m in enumerate(c["config"]["members"]):
                 prefix = f"members.{i}."
                 members.append(m)
                 states.append({k[len(prefix):]: v for k, v in c["state_dict"].items() if k.startswith(prefix)})
-                sources.append(c.get("averaged", [f"{p} member {i}"] * len(c["config"]["members"]))[i])
-                best.append((c.get("best_val") or [None] * len(c["config"]["members"]))[i])
         else:
             members.append(c["config"])
             states.append(c["state_dict"])
