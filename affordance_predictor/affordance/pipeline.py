@@ -276,10 +276,10 @@ def average_heads(paths: list[Path], out: Path, log=print) -> Path:
             n = len(c["config"]["members"])
             sources += c.get("averaged") or [f"{p} member {i}" for i in range(n)]
             best += c.get("best_val") or [None] * n
-            for i, m in enumerate(c["config"]["members"]):
-                prefix = f"members.{i}."
-                members.append(m)
-                states.append({k[len(prefix):]: v for k, v in c["state_dict"].items() if k.startswith(prefix)})
+            average = build_place_model("place_surface", c["config"])
+            average.load_state_dict(c["state_dict"])
+            members += c["config"]["members"]
+            states += [m.state_dict() for m in average.members]
         else:
             members.append(c["config"])
             states.append(c["state_dict"])
