@@ -13,7 +13,10 @@ one grasped next. Nobody trained on a room of a seed that is not in the Makefile
 (``data/rooms``, ``data/rooms2`` ... ``data/rooms9`` are room seeds 1 to 9), so these rows
 are what a user in a new room gets. Without ``--motion`` the predictor runs unconditioned
 (``max_iterations=0``): the affordance cycles do not read its output, so their numbers are the
-same and the run is faster. ``--no-gaze`` leaves the bags' eye gaze out (the heads without gaze).
+same and the run is faster; with it, it also prints ours / VRED per room (every tick 1.5 s ahead,
+and the wrist at the next contact). ``--no-gaze`` leaves the bags' eye gaze out (the heads without
+gaze). The evaluations go to ``OUT/eval`` (``OUT/eval_no_gaze``): two runs at once need two
+``--out`` folders (links to one run's ``data`` and ``bags`` reuse them).
 """
 
 from __future__ import annotations
@@ -46,6 +49,15 @@ def _table(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def motion_ratios(out: Path, name: str) -> tuple[float, float, float]:
+    """Ours / VRED from one room's ``evaluate`` tables: the 9 key joints and the right wrist 1.5 s
+    ahead (every scored tick), and the right wrist at the moment of the next contact."""
+    last = {(r["prediction"], r["joints"]): float(r["1500 ms"]) for r in _table(out / f"{name}_motion.csv")}
+    contact = {r["prediction"]: float(r["right wrist at contact (m)"]) for r in _table(out / f"{name}_at_contact.csv")}
+    return (last["ours", "9 key joints (sum)"] / last["VRED", "9 key joints (sum)"],
+            last["ours", "right wrist"] / last["VRED", "right wrist"], contact["ours"] / contact["VRED"])
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rooms", type=int, default=6)
@@ -75,7 +87,7 @@ def main() -> None:
     extra += ["--no-gaze"] if args.no_gaze else []
     extra += [a for item in args.set for a in ("--set", item)]
     extra += ["--models", args.models] if args.models else []
-    rows, by_time = [], {}
+    rows, by_time, motion = [], {}, []
     for room in sorted(data.glob("room_*")):
         bag = work / "bags" / room.name
         if not bag.exists():
@@ -87,6 +99,8 @@ def main() -> None:
         rows.append((room.name, float(aff[PLACE_MSE]["value"]), int(aff[PLACE_MSE]["samples"]),
                      float(aff["valid-placement rate"]["value"]), float(aff["grasp MSE (m^2)"]["value"]),
                      float(aff[NEXT_OBJECT]["value"])))
+        if args.motion:
+            motion.append((room.name, *motion_ratios(out, room.name)))
         for r in _table(out / f"{room.name}_place_by_time.csv"):
             b = by_time.setdefault(r["time to placement (s)"], [])
             b.append((int(r["cycles"]), float(r["place MSE (m^2)"]), float(r["surface right"])))
@@ -107,6 +121,13 @@ def main() -> None:
         mse = float((n * [x[1] for x in parts]).sum() / n.sum())
         right = float((n * [x[2] for x in parts]).sum() / n.sum())
         print(f"  {label:>8s} s {int(n.sum()):6d} {mse:10.4f} {right:8.3f}")
+    if motion:
+        print("\nours / VRED, 1.5 s ahead on every scored tick, and the right wrist at the next contact:")
+        print(f"{'room':10s} {'9 key joints':>13s} {'right wrist':>12s} {'at contact':>11s}")
+        for name, *r in motion:
+            print(f"{name:10s} {r[0]:13.3f} {r[1]:12.3f} {r[2]:11.3f}")
+        m = np.array([r[1:] for r in motion], dtype=float).mean(0)
+        print(f"{'mean':10s} {m[0]:13.3f} {m[1]:12.3f} {m[2]:11.3f}")
 
 
 if __name__ == "__main__":

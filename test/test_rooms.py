@@ -177,3 +177,19 @@ def test_the_new_room_benchmark_refuses_every_training_room_seed():
                      re.findall(r"simulate --out (\S+) --rooms \d+ --room-seed (\d+)", (root / "Makefile").read_text()))
     assert len(generated) >= 9
     assert generated == bench.TRAINING_ROOM_SEEDS
+
+
+def test_the_new_room_benchmark_reads_ours_over_vred_from_the_evaluate_tables(tmp_path):
+    # bench_rooms.py --motion prints ours / VRED per room from each room's evaluate tables: the
+    # 1.5 s column of the 9 key joints and of the right wrist, and the wrist at the next contact.
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("bench_rooms", root / "benchmarks" / "bench_rooms.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    head = "prediction,joints,250 ms,500 ms,750 ms,1000 ms,1250 ms,1500 ms\n"
+    rows = [("VRED", "9 key joints (sum)", 2.5), ("VRED", "right wrist", 0.4), ("ours", "9 key joints (sum)", 1.25),
+            ("ours", "right wrist", 0.3), ("oracle goal", "right wrist", 0.01)]
+    (tmp_path / "room_07_motion.csv").write_text(head + "".join(f"{p},{j},9,9,9,9,9,{v}\n" for p, j, v in rows))
+    (tmp_path / "room_07_at_contact.csv").write_text(
+        "prediction,right wrist at contact (m),predictions\nVRED,0.2,40\nours,0.05,40\noracle goal,0.1,40\n")
+    assert bench.motion_ratios(tmp_path, "room_07") == pytest.approx((0.5, 0.75, 0.25))
