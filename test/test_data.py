@@ -275,3 +275,21 @@ def test_place_samples_carry_the_task_context_the_online_cycle_tracks(written):
             assert context.of(s["object"]) == (s["came_from"], s["last_placed"]), (frame, s["object"])
             checked += 1
     assert checked == len(places)
+
+
+def test_dataset_stats_counts_carries_taken_through_a_shelf_board():
+    """An object lifted inside the shelf past the level above its own goes through that board; one
+    drawn out of the shelf first and lifted outside it does not; the carry's own levels never count."""
+    from affordance_predictor.cli.stats_cmd import through_boards
+
+    scene = load_scene(None)
+    low, mid = scene.surface("big_shelf_1"), scene.surface("big_shelf_2")
+    start = np.array([*low.to_world(np.array([0.1, 0.0]))[:2], low.height])
+    out = np.array([*low.to_world(np.array([0.1, -0.5]))[:2], low.height])     # in front of the shelf
+    z = np.linspace(low.height, mid.height + 0.15, 20)
+    inside = np.column_stack([np.repeat(start[None, :2], 20, 0), z])
+    outside = np.vstack([np.linspace(start, out, 10), np.column_stack([np.repeat(out[None, :2], 20, 0), z])])
+    assert through_boards(scene, inside, [low]) == ["big_shelf_2"]
+    assert through_boards(scene, outside, [low]) == []
+    assert through_boards(scene, inside, [low, mid]) == []          # lifted onto its target level
+    assert through_boards(scene, inside[:12], [low]) == []          # stays below the next board

@@ -27,6 +27,32 @@ def _percentiles(values, unit: str) -> str:
     return f"median {p50:.2f} {unit} (5-95 %: {p5:.2f}-{p95:.2f}), n={len(v)}"
 
 
+#: How far above and below a board an object must be, inside the shelf, to count as taken through it (m).
+BOARD_MARGIN_M = 0.02
+
+
+def through_boards(scene, positions: np.ndarray, skip=()) -> list[str]:
+    """The shelf levels whose board a carried object's positions (N, >= 3: x, y, z of its base,
+    in order) pass through: within one stretch inside the level's rectangle the object is both
+    more than ``BOARD_MARGIN_M`` above the board and as much below it. Levels in ``skip`` (the
+    carry's source and target) are left out; tables have nothing above or below to pass."""
+    positions = np.asarray(positions, dtype=float)
+    crossed = []
+    for level in scene.surfaces:
+        if level.kind == "table" or level in skip:
+            continue
+        inside = level.contains(level.to_surface(positions[:, :2]))
+        above = positions[:, 2] > level.height + BOARD_MARGIN_M
+        below = positions[:, 2] < level.height - BOARD_MARGIN_M
+        # Stretches inside: cut where the object is outside the rectangle.
+        cuts = np.flatnonzero(np.diff(inside.astype(int))) + 1
+        for part in np.split(np.arange(len(positions)), cuts):
+            if len(part) and inside[part[0]] and above[part].any() and below[part].any():
+                crossed.append(level.name)
+                break
+    return crossed
+
+
 def session_stats(view) -> dict:
     """Counts and kinematic figures of one session (a ``SessionView``)."""
     from ..data.history import HISTORY_LINKS, WRIST
@@ -39,7 +65,7 @@ def session_stats(view) -> dict:
     wrist_speed = np.linalg.norm(np.gradient(wrist - pelvis, axis=0), axis=1) * session.fps
     pelvis_speed = np.linalg.norm(np.gradient(pelvis[:, :2], axis=0), axis=1) * session.fps
     out = {"events": events, "place_counts": Counter(), "grasp_counts": Counter(), "place_points": [],
-           "carry_s": [], "reach_peak_mps": [], "walk_peak_mps": []}
+           "carry_s": [], "reach_peak_mps": [], "walk_peak_mps": [], "through_boards": []}
     for e in events:
         track = session.objects.get(e.obj)
         if track is None:
@@ -52,6 +78,9 @@ def session_stats(view) -> dict:
             out["place_counts"][(spec_type, name)] += 1
             out["place_points"].append((spec_type, name, final[:2]))
             out["carry_s"].append((e.segment[1] - e.segment[0]) / session.fps)
+            source = scene.surface_of(track[max(e.segment[0] - 1, 0)], z_tol=0.05)
+            out["through_boards"].append(through_boards(scene, track[e.segment[0]:e.segment[1] + 1, :3],
+                                                        [x for x in (source, surface) if x is not None]))
         else:
             before = track[max(e.frame - 1, 0)]
             surface = scene.surface_of(before, z_tol=0.05)
@@ -142,6 +171,10 @@ def run(args: argparse.Namespace) -> int:
     print("  peak wrist speed per reach (relative to the pelvis):", _percentiles([v for s in stats for v in s["reach_peak_mps"]], "m/s"))
     print("  peak walking speed per bout:", _percentiles([v for s in stats for v in s["walk_peak_mps"]], "m/s"))
     print("  carry duration:", _percentiles([v for s in stats for v in s["carry_s"]], "s"))
+    crossed = [c for s in stats for c in s["through_boards"]]
+    if any(x.kind != "table" for x in scene.surfaces):
+        print(f"  carries that take the object through a shelf board (not its source or target level, "
+              f"by more than {100 * BOARD_MARGIN_M:.0f} cm inside the shelf): {sum(map(bool, crossed))} of {len(crossed)}")
     leads = [g for s in stats for g in s["gaze"]]
     if leads:
         print("\neye gaze (first within 10 degrees of the landmark, after the previous grasp or placement):")
