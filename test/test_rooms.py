@@ -20,6 +20,8 @@ from affordance_predictor.scene.procedural import (SHELF_TOP_MAX_M, TABLE_HEIGHT
                                                    scene_mapping)
 from affordance_predictor.sim.tasks import initial_layout
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 @pytest.mark.parametrize("seed", range(25))
 def test_drawn_rooms_are_sound(seed):
@@ -166,15 +168,20 @@ def test_training_across_rooms_of_other_layouts(tmp_path):
     assert np.allclose(both[:1], footprint_features(scenes[0], goals[:1], np.zeros(1)))
 
 
+def _bench_rooms():
+    """benchmarks/bench_rooms.py as a module (the benchmarks are scripts, not a package)."""
+    spec = importlib.util.spec_from_file_location("bench_rooms", ROOT / "benchmarks" / "bench_rooms.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return bench
+
+
 def test_the_new_room_benchmark_refuses_every_training_room_seed():
     # bench_rooms.py scores rooms no model trained on: every room seed that a Makefile target
     # generates training rooms from must be one it refuses, with that target's folder.
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("bench_rooms", root / "benchmarks" / "bench_rooms.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = _bench_rooms()
     generated = dict((int(seed), out) for out, seed in
-                     re.findall(r"simulate --out (\S+) --rooms \d+ --room-seed (\d+)", (root / "Makefile").read_text()))
+                     re.findall(r"simulate --out (\S+) --rooms \d+ --room-seed (\d+)", (ROOT / "Makefile").read_text()))
     assert len(generated) >= 9
     assert generated == bench.TRAINING_ROOM_SEEDS
 
@@ -182,10 +189,7 @@ def test_the_new_room_benchmark_refuses_every_training_room_seed():
 def test_the_new_room_benchmark_reads_ours_over_vred_from_the_evaluate_tables(tmp_path):
     # bench_rooms.py --motion prints ours / VRED per room from each room's evaluate tables: the
     # 1.5 s column of the 9 key joints and of the right wrist, and the wrist at the next contact.
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("bench_rooms", root / "benchmarks" / "bench_rooms.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = _bench_rooms()
     head = "prediction,joints,250 ms,500 ms,750 ms,1000 ms,1250 ms,1500 ms\n"
     rows = [("VRED", "9 key joints (sum)", 2.5), ("VRED", "right wrist", 0.4), ("ours", "9 key joints (sum)", 1.25),
             ("ours", "right wrist", 0.3), ("oracle goal", "right wrist", 0.01)]
