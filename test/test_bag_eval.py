@@ -59,16 +59,21 @@ def test_two_runs_give_identical_numbers(bag, tmp_path):
 
 
 def test_attribution_rows_replace_one_estimate_and_leave_the_suite_alone(bag, tmp_path):
-    """--attribution adds two rows to the wrist-at-contact tables, from two more predictor cycles
-    (one given the true time to the next contact, one the true wrist there as its goal); the
-    suite's own rows are the same as without them, and the rows by kind and time average to
-    the table's, row by row."""
+    """--attribution adds two rows to the wrist-at-contact tables and to the every-tick table,
+    from two more predictor cycles (one given the true time to the next contact, one the true
+    wrist there as its goal); the suite's own rows are the same as without them, and the rows
+    by kind and time average to the table's, row by row."""
     from affordance_predictor.evaluation.bag_eval import ATTRIBUTION_ROWS
 
     scene, path, _ = bag
     a = evaluate_bag(path, scene, weights_dir(), tmp_path / "a", stride=4, log=lambda *_: None)
     b = evaluate_bag(path, scene, weights_dir(), tmp_path / "b", stride=4, log=lambda *_: None, attribution=True)
-    assert b["rows"] == a["rows"] and b["at_contact"][:len(a["at_contact"])] == a["at_contact"]
+    assert b["rows"][:len(a["rows"])] == a["rows"] and b["at_contact"][:len(a["at_contact"])] == a["at_contact"]
+    # Every tick: each attribution row's body and wrist, scored on the same ticks as the others.
+    every = b["rows"][len(a["rows"]):]
+    assert [(r["prediction"], r["joints"]) for r in every] == [
+        (name, part) for name in ATTRIBUTION_ROWS for part in ("9 key joints (sum)", "right wrist")]
+    assert all(np.isfinite(r["1500 ms"]) and r["1500 ms"] > 0 for r in every)
     assert b["before_contact"] == a["before_contact"] and b["at_contact_by_time"][0]["ours (m)"] == (
         a["at_contact_by_time"][0]["ours (m)"])
     extra = {r["prediction"]: r for r in b["at_contact"][len(a["at_contact"]):]}

@@ -197,10 +197,10 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
                  log=print, use_gaze: bool = True, attribution: bool = False) -> dict:
     """Scores three ways: every ``stride``-th cycle; the cycles 1.5 s before each contact (the
     Table III protocol); and the right wrist at the moment of contact, for every scored cycle
-    whose next contact lies within the horizon. With ``attribution`` the wrist at contact also
-    for ``ATTRIBUTION_ROWS``: two more predictor cycles, each with its own warm start, run on
-    every tick with the suite's goal and the true time to the next contact or the true wrist
-    there (what each estimate costs)."""
+    whose next contact lies within the horizon. With ``attribution`` the wrist at contact and
+    every tick's error by horizon also for ``ATTRIBUTION_ROWS``: two more predictor cycles,
+    each with its own warm start, run on every tick with the suite's goal and the true time to
+    the next contact or the true wrist there (what each estimate costs)."""
     from tqdm import tqdm
 
     torch.set_num_threads(TORCH_THREADS)          # as the nodes: the same sums, the same predictions
@@ -215,7 +215,7 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
     contact_times = np.array([c[0] for c in contacts])
     attributed = ([PredictorCycle(suite.body, models, config, scene) for _ in ATTRIBUTION_ROWS]
                   if attribution else [])
-    errors = {r: {"body": [], "wrist": []} for r in ROWS}
+    errors = {r: {"body": [], "wrist": []} for r in ROWS + (ATTRIBUTION_ROWS if attribution else ())}
     errors_before = {r: {"body": [], "wrist": []} for r in ROWS}
     at_contact: list[AtContact] = []
     place_err, place_valid, grasp_err, grasp_right = [], [], [], []
@@ -273,6 +273,11 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             if before:
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
+        if scored:
+            for row, fut in zip(ATTRIBUTION_ROWS, attributed_futures):
+                d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
+                errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
+                errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
         wrist_attributed = ()
         if wrist_at and attributed_futures:
             wrist_attributed = tuple(

@@ -28,8 +28,9 @@ def main(argv=None) -> int:
     p.add_argument("--no-gaze", action="store_true",
                    help="offline: leave the bag's /mocap/gaze out (as for a stream without eye gaze)")
     p.add_argument("--attribution", action="store_true",
-                   help="offline: also the wrist at the next contact with the true time to it, and with the true "
-                        "goal point, in place of the estimates (what each costs; two more solves a tick)")
+                   help="offline: also the wrist at the next contact and every tick's error with the true time to "
+                        "the next contact, and with the true goal point, in place of the estimates (what each "
+                        "costs; two more solves a tick)")
     p.add_argument("--live", action="store_true",
                    help="also replay each bag in lock-step through the running suite and score its answers")
     p.add_argument("--use-running", action="store_true",
