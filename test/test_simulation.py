@@ -202,3 +202,35 @@ def test_gaze_follows_the_eye_hand_facts_and_leaves_the_body_as_it_was():
         assert len(first) and first[0] >= contacts[i - 1] + 0.1 * 120 - 1, (i, first[:1], contacts[i - 1])
     # While walking, fixations alternate between the path and the goal.
     assert (gaze.landmark == -1).mean() > 0.05 and (gaze.landmark >= 0).mean() > 0.5
+
+
+def test_clear_boards_takes_objects_out_of_and_into_shelves_level_with_them():
+    """With ``clear_boards`` no carry takes the object through a shelf board on its way (the
+    check of ``dataset-stats``), where the same person without it does; grasps and placements
+    still land where the actions say, and the object stays rigid in the hand."""
+    from affordance_predictor.cli.stats_cmd import through_boards
+
+    scene = load_scene()
+    person = sample_people(3, 5150)[0]
+    body = HumanBody.for_height(person.height_m)          # the generator's body of that person
+
+    def crossings(session):
+        out = []
+        for g, p in zip(session.actions[0::2], session.actions[1::2]):
+            track = session.objects[g["object"]][g["contact"]:p["contact"] + 1, :3]
+            out.append(through_boards(scene, track, [scene.surface(g["surface"]), scene.surface(p["surface"])]))
+        return out
+
+    before = simulate_session(scene, person, 3.0, seed=5150, gaze=False)
+    after = simulate_session(scene, person, 3.0, seed=5150, gaze=False, clear_boards=True)
+    assert sum(bool(c) for c in crossings(before)) >= 3
+    carries = crossings(after)
+    assert len(carries) >= 15 and not any(carries), carries
+    # The hand still reaches each contact, and the object moves with it while carried.
+    for a in after.actions:
+        assert np.linalg.norm(np.asarray(a["wrist"]) - np.asarray(a["wrist_target"])) < 0.02
+    for g, p in zip(after.actions[0::2], after.actions[1::2]):
+        frames = np.arange(g["contact"], p["contact"] + 1, 6)
+        wrist = body.positions(after.q[frames], ["rWrist"])[:, 0]
+        dist = np.linalg.norm(after.objects[g["object"]][frames, :3] - wrist, axis=1)
+        assert dist.std() < 0.004, (g["object"], dist.std())

@@ -22,9 +22,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "OUT/room_00, OUT/room_01, ..., each with its scene.yaml and its own people (seed "
                         "SEED + room index); 0 = one dataset in the --scene room")
     p.add_argument("--room-seed", type=int, default=0, help="random seed of the procedural rooms")
+    p.add_argument("--clear-boards", action="store_true",
+                   help="take objects out of a shelf level, and put them in, level with its board, moving them up "
+                        "or down only in front of the shelf (without it the move between the reach and carry "
+                        "postures may take an object through the board above or below; the shipped weights were "
+                        "trained on data made without it)")
 
 
-def _one(scene_path: str | None, person, minutes: float, seed: int, out: str) -> dict:
+def _one(scene_path: str | None, person, minutes: float, seed: int, out: str, clear_boards: bool = False) -> dict:
     import torch
 
     from ..data import write_session
@@ -34,7 +39,7 @@ def _one(scene_path: str | None, person, minutes: float, seed: int, out: str) ->
     torch.set_num_threads(1)
     scene = load_scene(scene_path)
     t0 = time.perf_counter()
-    session = simulate_session(scene, person, minutes, seed)
+    session = simulate_session(scene, person, minutes, seed, clear_boards=clear_boards)
     write_session(out, session)
     return {"person": person.index, "frames": session.frames, "actions": len(session.actions),
             "seconds": time.perf_counter() - t0}
@@ -102,7 +107,7 @@ def _dataset(args: argparse.Namespace, scene, out: Path, seed: int, scene_path: 
     t0 = time.perf_counter()
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futures = [pool.submit(_one, scene_path, p, args.minutes, seed, str(out)) for p in people]
+        futures = [pool.submit(_one, scene_path, p, args.minutes, seed, str(out), args.clear_boards) for p in people]
         for fut in tqdm(as_completed(futures), total=len(futures), desc="people", unit="person"):
             results.append(fut.result())
     results.sort(key=lambda r: r["person"])

@@ -39,6 +39,12 @@ LEGS = ("lHip", "lKnee", "lAnkle", "rHip", "rKnee", "rAnkle")
 MAX_IK_ERROR_M = 0.012
 #: Third entry of the gaze's random seed (its stream is independent of the body's).
 GAZE_STREAM = 0x6A7E
+#: With ``clear_boards``: how far in front of a shelf level's front edge the object's side is
+#: when it is drawn out or about to go in, and how much it is lifted off the board for it.
+FRONT_CLEARANCE_M = 0.03
+LIFT_OFF_M = 0.02
+#: The neck and head columns of the upper-body posture (in ``UPPER`` order).
+HEAD_COLS = slice(6, 12)
 
 
 @dataclass
@@ -118,10 +124,40 @@ class _Timeline:
         return {k: np.concatenate(v) for k, v in self.chunks.items()}
 
 
+def front_of(surface, uv: np.ndarray, spot: np.ndarray, radius_m: float) -> np.ndarray:
+    """The point (u, v) in front of ``surface`` straight out from ``uv`` towards where the person
+    stands (``spot``, world x, y), with an object of ``radius_m`` just clear of the front edge."""
+    half = np.asarray(surface.size, dtype=float) / 2.0
+    person = surface.to_surface(np.asarray(spot, dtype=float))
+    axis = int(np.argmax(np.abs(person) / half))         # the side of the rectangle that faces the person
+    out = np.array(uv, dtype=float)
+    out[axis] = math.copysign(half[axis] + radius_m + FRONT_CLEARANCE_M, person[axis])
+    return out
+
+
+def _first_clear(xy: np.ndarray, yaw: np.ndarray, held: list[np.ndarray], surface, radius_m: float) -> int | None:
+    """The first frame of a walk (pelvis ``xy`` (N, 2), ``yaw`` (N,)) at which every point of
+    ``held`` (body frame x, y) lies outside ``surface``'s rectangle, an object of ``radius_m``
+    with ``FRONT_CLEARANCE_M`` to spare; None if none does."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    ok = np.ones(len(xy), bool)
+    for h in held:
+        world = xy + np.stack([c * h[0] - s * h[1], s * h[0] + c * h[1]], -1)
+        ok &= ~surface.contains(surface.to_surface(world), -(radius_m + FRONT_CLEARANCE_M))
+    hits = np.flatnonzero(ok)
+    return int(hits[0]) if len(hits) else None
+
+
 class SessionBuilder:
-    def __init__(self, scene: Scene, person: PersonParams, seed: int):
+    """Builds one session. ``clear_boards``: an object is taken off a storage level (a shelf
+    level, a sideboard's top) and put onto one level with it, moving up or down only in front
+    of it, once the person holds it clear of the shelf (otherwise the move between the reach and
+    carry postures, in joint space, may take the object through the board above or below)."""
+
+    def __init__(self, scene: Scene, person: PersonParams, seed: int, clear_boards: bool = False):
         self.scene = scene
         self.person = person
+        self.clear_boards = clear_boards
         self.rng = np.random.default_rng([person.seed, seed])
         self.body = HumanBody.for_height(person.height_m)
         names = self.body.joint_names
@@ -138,6 +174,12 @@ class SessionBuilder:
         self.carry = self._posture({"rElbowRotY": -1.45, "lElbowRotY": -0.2, "rShoulderRotX": -0.12,
                                     "lShoulderRotX": 0.08, "rShoulderRotY": -0.35, "lShoulderRotY": -0.05,
                                     "rElbowRotZ": 0.3, "rWristRotX": -0.2})
+
+    def _held(self, upper: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """Where an object held with ``upper`` (the wrist-to-object ``offset`` of its grasp, body
+        frame) is, in the frame of the standing person (x forward, y left): (x, y)."""
+        wrist = self.body.positions(self._full(upper, np.zeros(2), 0.0), ["rWrist"])[0, 0]
+        return wrist[:2] + np.asarray(offset[:2], dtype=float)
 
     def _posture(self, values: dict[str, float]) -> np.ndarray:
         q = np.zeros(len(self.names))
@@ -262,20 +304,51 @@ class SessionBuilder:
             return undo()
         r0, c_grasp, res_g = reach
         hold = int(rng.uniform(0.12, 0.22) * FPS)
-        lift = int(_move_time(keys[-1].upper, self.carry, rng.uniform(0.45, 0.7) + 1.5 * res_g.crouch_m) * FPS)
         keys.append(_Keyframe(c_grasp + hold, keys[-1].upper.copy(), res_g.crouch_m))
-        keys.append(_Keyframe(c_grasp + hold + lift, self.carry.copy(), 0.0))
+        out_frames = 0
+        if self.clear_boards and move.source.kind != "table":
+            # Out of the shelf first, level with the board (then up or down in front of it).
+            out_uv = front_of(move.source, src_uv, g_spot, spec.footprint.bounding_radius)
+            shift = move.source.to_world(out_uv)[:2] - obj_pose[:2]
+            out_wrist = res_g.wrist + np.array([shift[0], shift[1], LIFT_OFF_M])
+            res_o = self.solver.solve(self._full(res_g.q[self.upper_idx], g_spot, g_face), out_wrist)
+            if res_o.error_m > MAX_IK_ERROR_M:
+                return undo()
+            upper_o = res_o.q[self.upper_idx]
+            upper_o[HEAD_COLS] = keys[-1].upper[HEAD_COLS]        # the eyes stay where they were
+            out_frames = max(1, int(_move_time(keys[-1].upper, upper_o, rng.uniform(0.25, 0.4)) * FPS))
+            keys.append(_Keyframe(c_grasp + hold + out_frames, upper_o, res_o.crouch_m))
+        lift = int(_move_time(keys[-1].upper, self.carry, rng.uniform(0.45, 0.7) + 1.5 * keys[-1].crouch) * FPS)
+        keys.append(_Keyframe(c_grasp + hold + out_frames + lift, self.carry.copy(), 0.0))
         # Object offset from the wrist in the body frame at the grasp.
         c, s = math.cos(-g_face), math.sin(-g_face)
         d = obj_pose[:3] - res_g.wrist
         offset = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]])
         grasp = {"type": "grasp", "object": spec.body_name, "object_type": spec.type, "kind": move.kind,
                  "surface": move.source.name, "start": int(r0), "contact": int(c_grasp),
-                 "end": int(c_grasp + hold + lift), "wrist_target": wrist_target.tolist(),
+                 "end": int(c_grasp + hold + out_frames + lift), "wrist_target": wrist_target.tolist(),
                  "object_pose": obj_pose.tolist(), "stand_xy": g_spot.tolist(), "facing": float(g_face)}
 
-        walk2 = c_grasp + hold + int((0.1 + (0.3 if res_g.crouch_m > 0.08 else 0.0)) * FPS)
+        walk2 = c_grasp + hold + out_frames + int((0.1 + (0.3 if res_g.crouch_m > 0.08 else 0.0)) * FPS)
         ws2, we2 = self._walk(tl, walk2, p_spot, p_face)
+        if out_frames:
+            # Level with the board until the body has taken the object clear of the shelf, then up
+            # or down to the carry (the carry posture holds it where the shelf is, seen from there).
+            held = [self._held(keys[-2].upper, offset), self._held(self.carry, offset)]
+            clear = _first_clear(tl.chunks["xy"][-1], tl.chunks["yaw"][-1], held, move.source,
+                                 spec.footprint.bounding_radius)
+            if clear is None:
+                # Never clear of it (a move between two levels of one shelf): no carry posture,
+                # the object stays in front of the shelf until it goes in again.
+                keys.pop()
+                grasp["end"] = int(keys[-1].frame)
+            elif ws2 + clear > keys[-2].frame:
+                start = ws2 + clear
+                carry_key = keys.pop()
+                lift = carry_key.frame - keys[-1].frame
+                keys.append(_Keyframe(start, keys[-1].upper.copy(), keys[-1].crouch))
+                keys.append(_Keyframe(start + lift, carry_key.upper, carry_key.crouch))
+                grasp["end"] = int(start + lift)
         target_xyz = move.target.to_world(move.target_uv)
         c2, s2 = math.cos(p_face), math.sin(p_face)
         offset_world = np.array([c2 * offset[0] - s2 * offset[1], s2 * offset[0] + c2 * offset[1], offset[2]])
@@ -284,6 +357,29 @@ class SessionBuilder:
         if reach2 is None:
             return undo()
         r1, c_place, res_p = reach2
+        if self.clear_boards and move.target.kind != "table":
+            # In front of the shelf first, level with the board, then straight in.
+            in_uv = front_of(move.target, move.target_uv, p_spot, spec.footprint.bounding_radius)
+            shift = move.target.to_world(in_uv)[:2] - target_xyz[:2]
+            in_wrist = res_p.wrist + np.array([shift[0], shift[1], LIFT_OFF_M])
+            res_i = self.solver.solve(self._full(res_p.q[self.upper_idx], p_spot, p_face), in_wrist)
+            if res_i.error_m > MAX_IK_ERROR_M:
+                return undo()
+            upper_i = res_i.q[self.upper_idx]
+            upper_i[HEAD_COLS] = keys[-1].upper[HEAD_COLS]        # the eyes on the target already
+            in_frames = max(1, int(_move_time(upper_i, keys[-1].upper, rng.uniform(0.25, 0.4)) * FPS))
+            # Level with the board before the object, held as carried or as in front of the shelf,
+            # comes over the shelf (the last frame of the walk with both clear), and at the latest
+            # half way between the reach's start and its contact.
+            held = [self._held(self.carry, offset), self._held(upper_i, offset)]
+            walk_xy, walk_yaw = tl.chunks["xy"][-1], tl.chunks["yaw"][-1]
+            rev = _first_clear(walk_xy[::-1], walk_yaw[::-1], held, move.target, spec.footprint.bounding_radius)
+            last_clear = ws2 + len(walk_xy) - 1 - rev if rev is not None else ws2
+            at = min(c_place - in_frames, last_clear, (keys[-2].frame + c_place) // 2)
+            at = max(at, keys[-2].frame + 1)
+            if not at < c_place:
+                return undo()
+            keys.insert(len(keys) - 1, _Keyframe(at, upper_i, res_i.crouch_m))
         # The object lands where the hand really put it (IK error is below a centimetre).
         landed_xy = res_p.wrist[:2] + offset_world[:2]
         target_uv = move.target.to_surface(landed_xy)
@@ -436,10 +532,11 @@ def segments_from_moves(moves: list[tuple[int, int, str]], n: int) -> list[tuple
 
 
 def simulate_session(scene: Scene, person: PersonParams, minutes: float, seed: int = 0,
-                     gaze: bool = True) -> Session:
+                     gaze: bool = True, clear_boards: bool = False) -> Session:
     """One session; with ``gaze`` also the eye gaze (``sim.gaze``), drawn from a random stream
-    of its own so that the body motion of a seed does not depend on it."""
-    builder = SessionBuilder(scene, person, seed)
+    of its own so that the body motion of a seed does not depend on it. ``clear_boards``: see
+    ``SessionBuilder``."""
+    builder = SessionBuilder(scene, person, seed, clear_boards)
     session = builder.build(minutes)
     if gaze:
         from .gaze import simulate_gaze
