@@ -2,7 +2,7 @@
 
     python benchmarks/bench_rooms.py [--rooms 6] [--room-seed 9001] [--seed 9100] [--minutes 3]
                                      [--start 60] [--duration 90] [--models DIR] [--out DIR] [--motion]
-                                     [--no-gaze]
+                                     [--no-gaze] [--clear-boards]
 
 It generates ``--rooms`` procedural rooms from a room seed (``simulate --rooms N --room-seed S``,
 one person each), records a bag of each person (``record-bag``), and scores the place and grasp
@@ -15,7 +15,7 @@ are what a user in a new room gets. Without ``--motion`` the predictor runs unco
 (``max_iterations=0``): the affordance cycles do not read its output, so their numbers are the
 same and the run is faster; with it, it also prints ours / VRED per room (every tick 1.5 s ahead,
 and the wrist at the next contact). ``--no-gaze`` leaves the bags' eye gaze out (the heads without
-gaze). The evaluations go to ``OUT/eval`` (``OUT/eval_no_gaze``): two runs at once need two
+gaze); ``--clear-boards`` makes the people with ``simulate --clear-boards``. The evaluations go to ``OUT/eval`` (``OUT/eval_no_gaze``): two runs at once need two
 ``--out`` folders (links to one run's ``data`` and ``bags`` reuse them).
 """
 
@@ -70,6 +70,8 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=None, help="keep the data, bags and tables here")
     p.add_argument("--motion", action="store_true", help="also run the goal solves (motion tables; slower)")
     p.add_argument("--no-gaze", action="store_true", help="leave the bags' eye gaze out (the heads without gaze)")
+    p.add_argument("--clear-boards", action="store_true",
+                   help="generate the rooms' people with simulate --clear-boards (objects kept clear of shelf boards)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a predictor setting for every room's evaluation (evaluate --set), repeatable")
     args = p.parse_args()
@@ -81,7 +83,8 @@ def main() -> None:
     data = work / "data"
     if not data.exists():
         _run(BIN / "affordance-predictor", "simulate", "--out", data, "--rooms", args.rooms,
-             "--room-seed", args.room_seed, "--seed", args.seed, "--participants", 1, "--minutes", args.minutes)
+             "--room-seed", args.room_seed, "--seed", args.seed, "--participants", 1, "--minutes", args.minutes,
+             *(["--clear-boards"] if args.clear_boards else []))
     # The same evaluate options for every room.
     extra = [] if args.motion else ["--set", "max_iterations=0"]
     extra += ["--no-gaze"] if args.no_gaze else []
