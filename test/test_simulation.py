@@ -234,3 +234,19 @@ def test_clear_boards_takes_objects_out_of_and_into_shelves_level_with_them():
         wrist = body.positions(after.q[frames], ["rWrist"])[:, 0]
         dist = np.linalg.norm(after.objects[g["object"]][frames, :3] - wrist, axis=1)
         assert dist.std() < 0.004, (g["object"], dist.std())
+
+
+def test_simulate_clear_boards_says_so_in_people_json(tmp_path):
+    """``simulate --clear-boards`` writes the option into each person of people.json; without it
+    people.json is as it always was."""
+    import json
+
+    from affordance_predictor.cli.main import main
+
+    for flag, out in ((["--clear-boards"], tmp_path / "on"), ([], tmp_path / "off")):
+        assert main(["simulate", "--out", str(out), "--participants", "1", "--minutes", "0.3", "--seed", "3",
+                     "--jobs", "1", *flag]) == 0
+    on = json.loads((tmp_path / "on" / "people.json").read_text())
+    off = json.loads((tmp_path / "off" / "people.json").read_text())
+    assert [p.get("clear_boards") for p in on] == [True] and "clear_boards" not in off[0]
+    assert {k: v for k, v in on[0].items() if k != "clear_boards"} == off[0]

@@ -103,7 +103,9 @@ def _dataset(args: argparse.Namespace, scene, out: Path, seed: int, scene_path: 
     people = sample_people(args.participants, seed)
     out.mkdir(parents=True, exist_ok=True)
     scene.save(out / "scene.yaml")
-    (out / "people.json").write_text(json.dumps([p.to_dict() for p in people], indent=1))
+    # How the people were made, where it is not the default (so a folder says it of itself).
+    made = {"clear_boards": True} if args.clear_boards else {}
+    (out / "people.json").write_text(json.dumps([{**p.to_dict(), **made} for p in people], indent=1))
     t0 = time.perf_counter()
     results = []
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
