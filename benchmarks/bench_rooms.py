@@ -15,8 +15,9 @@ are what a user in a new room gets. Without ``--motion`` the predictor runs unco
 (``max_iterations=0``): the affordance cycles do not read its output, so their numbers are the
 same and the run is faster; with it, it also prints ours / VRED per room (every tick 1.5 s ahead,
 and the wrist at the next contact). ``--no-gaze`` leaves the bags' eye gaze out (the heads without
-gaze); ``--clear-boards`` makes the people with ``simulate --clear-boards``. The evaluations go to ``OUT/eval`` (``OUT/eval_no_gaze``): two runs at once need two
-``--out`` folders (links to one run's ``data`` and ``bags`` reuse them).
+gaze); ``--clear-boards`` makes the people with ``simulate --clear-boards``. The evaluations go
+to ``OUT/eval`` (``OUT/eval_no_gaze``): two runs at once need two ``--out`` folders (links to
+one run's ``data`` and ``bags`` reuse them).
 """
 
 from __future__ import annotations

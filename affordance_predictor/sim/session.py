@@ -175,6 +175,20 @@ class SessionBuilder:
                                     "lShoulderRotX": 0.08, "rShoulderRotY": -0.35, "lShoulderRotY": -0.05,
                                     "rElbowRotZ": 0.3, "rWristRotX": -0.2})
 
+    def _in_front(self, surface, uv: np.ndarray, spot, facing: float, reach, spec, eyes: np.ndarray):
+        """(upper, crouch): the posture that holds an object standing at ``uv`` on ``surface``,
+        reached with ``reach`` from ``spot``, straight out in front of the level (``front_of``)
+        and ``LIFT_OFF_M`` above its board, the eyes as in ``eyes``; None where out of reach."""
+        front = front_of(surface, uv, spot, spec.footprint.bounding_radius)
+        shift = surface.to_world(front)[:2] - surface.to_world(uv)[:2]
+        wrist = reach.wrist + np.array([shift[0], shift[1], LIFT_OFF_M])
+        res = self.solver.solve(self._full(reach.q[self.upper_idx], spot, facing), wrist)
+        if res.error_m > MAX_IK_ERROR_M:
+            return None
+        upper = res.q[self.upper_idx]
+        upper[HEAD_COLS] = eyes[HEAD_COLS]
+        return upper, res.crouch_m
+
     def _held(self, upper: np.ndarray, offset: np.ndarray) -> np.ndarray:
         """Where an object held with ``upper`` (the wrist-to-object ``offset`` of its grasp, body
         frame) is, in the frame of the standing person (x forward, y left): (x, y)."""
@@ -308,16 +322,12 @@ class SessionBuilder:
         out_frames = 0
         if self.clear_boards and move.source.kind != "table":
             # Out of the shelf first, level with the board (then up or down in front of it).
-            out_uv = front_of(move.source, src_uv, g_spot, spec.footprint.bounding_radius)
-            shift = move.source.to_world(out_uv)[:2] - obj_pose[:2]
-            out_wrist = res_g.wrist + np.array([shift[0], shift[1], LIFT_OFF_M])
-            res_o = self.solver.solve(self._full(res_g.q[self.upper_idx], g_spot, g_face), out_wrist)
-            if res_o.error_m > MAX_IK_ERROR_M:
+            front = self._in_front(move.source, src_uv, g_spot, g_face, res_g, spec, keys[-1].upper)
+            if front is None:
                 return undo()
-            upper_o = res_o.q[self.upper_idx]
-            upper_o[HEAD_COLS] = keys[-1].upper[HEAD_COLS]        # the eyes stay where they were
+            upper_o, crouch_o = front
             out_frames = max(1, int(_move_time(keys[-1].upper, upper_o, rng.uniform(0.25, 0.4)) * FPS))
-            keys.append(_Keyframe(c_grasp + hold + out_frames, upper_o, res_o.crouch_m))
+            keys.append(_Keyframe(c_grasp + hold + out_frames, upper_o, crouch_o))
         lift = int(_move_time(keys[-1].upper, self.carry, rng.uniform(0.45, 0.7) + 1.5 * keys[-1].crouch) * FPS)
         keys.append(_Keyframe(c_grasp + hold + out_frames + lift, self.carry.copy(), 0.0))
         # Object offset from the wrist in the body frame at the grasp.
@@ -359,14 +369,10 @@ class SessionBuilder:
         r1, c_place, res_p = reach2
         if self.clear_boards and move.target.kind != "table":
             # In front of the shelf first, level with the board, then straight in.
-            in_uv = front_of(move.target, move.target_uv, p_spot, spec.footprint.bounding_radius)
-            shift = move.target.to_world(in_uv)[:2] - target_xyz[:2]
-            in_wrist = res_p.wrist + np.array([shift[0], shift[1], LIFT_OFF_M])
-            res_i = self.solver.solve(self._full(res_p.q[self.upper_idx], p_spot, p_face), in_wrist)
-            if res_i.error_m > MAX_IK_ERROR_M:
+            front = self._in_front(move.target, move.target_uv, p_spot, p_face, res_p, spec, keys[-1].upper)
+            if front is None:
                 return undo()
-            upper_i = res_i.q[self.upper_idx]
-            upper_i[HEAD_COLS] = keys[-1].upper[HEAD_COLS]        # the eyes on the target already
+            upper_i, crouch_i = front
             in_frames = max(1, int(_move_time(upper_i, keys[-1].upper, rng.uniform(0.25, 0.4)) * FPS))
             # Level with the board before the object, held as carried or as in front of the shelf,
             # comes over the shelf (the last frame of the walk with both clear), and at the latest
@@ -379,7 +385,7 @@ class SessionBuilder:
             at = max(at, keys[-2].frame + 1)
             if not at < c_place:
                 return undo()
-            keys.insert(len(keys) - 1, _Keyframe(at, upper_i, res_i.crouch_m))
+            keys.insert(len(keys) - 1, _Keyframe(at, upper_i, crouch_i))
         # The object lands where the hand really put it (IK error is below a centimetre).
         landed_xy = res_p.wrist[:2] + offset_world[:2]
         target_uv = move.target.to_surface(landed_xy)
