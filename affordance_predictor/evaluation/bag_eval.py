@@ -273,16 +273,15 @@ def evaluate_bag(path: Path, scene, models: Path, out: Path, stride: int = 2, co
             if before:
                 errors_before[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors_before[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
+        attributed_at = []                               # the attribution rows' wrist at the next contact
         if scored:
             for row, fut in zip(ATTRIBUTION_ROWS, attributed_futures):
                 d = np.linalg.norm(body.positions(fut, KEY_JOINTS) - tk, axis=-1)
                 errors[row]["body"].append(d.sum(-1)[HORIZON_STEPS])
                 errors[row]["wrist"].append(d[HORIZON_STEPS, KEY_WRIST])
-        wrist_attributed = ()
-        if wrist_at and attributed_futures:
-            wrist_attributed = tuple(
-                float(np.linalg.norm(body.positions(f[contact_step - 1:contact_step], ["rWrist"])[0, 0]
-                                     - tk[contact_step - 1, KEY_WRIST])) for f in attributed_futures)
+                if wrist_at:
+                    attributed_at.append(float(d[contact_step - 1, KEY_WRIST]))
+        wrist_attributed = tuple(attributed_at)
         if wrist_at:
             kind = contacts[nxt[0]][1]
             at_contact.append(AtContact(kind, contact_times[nxt[0]] - newest,

@@ -268,9 +268,8 @@ class SessionBuilder:
         contact = max(r0 + int(duration * FPS), walk_end + int(0.08 * FPS))
         # Gaze leads: the eyes (here the head) settle on the target 0.5-1.2 s before the hand
         # arrives (Land & Hayhoe 2001), turning there over about 0.3 s.
-        head_cols = slice(6, 12)                 # neck and head in UPPER order
         gaze_upper = start_upper.copy()
-        gaze_upper[head_cols] = self.solver.look_at(q_start, target)[self.upper_idx][head_cols]
+        gaze_upper[HEAD_COLS] = self.solver.look_at(q_start, target)[self.upper_idx][HEAD_COLS]
         on_target = contact - int(rng.uniform(0.5, 1.2) * FPS)
         turn_start = on_target - int(0.3 * FPS)
         crouch_now = keys[-1].crouch
