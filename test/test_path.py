@@ -117,3 +117,45 @@ def test_the_shipped_model_corrects_the_base_of_an_unseen_person(unseen):
     x["gaze"] = torch.zeros_like(x["gaze"])
     blind = path_errors(load_model(weights_dir() / "motion_path.pt", "motion_path"), x)
     assert blind["corrected base m"] < 0.9 * blind["VRED base m"], blind
+
+
+def test_a_window_without_gaze_gets_the_path_model_trained_without_it(unseen, tmp_path):
+    """Where the models folder has ``motion_path_plain.pt``, a window without gaze gets its
+    correction (and the diagnostics say so); a window with gaze still gets ``motion_path.pt``'s."""
+    from dataclasses import asdict
+
+    from affordance_predictor.models.checkpoint import save_checkpoint
+    from affordance_predictor.motion.path_model import PLAIN_FILE, PathConfig, PathNet
+
+    scene, view, samples = unseen
+    for f in weights_dir().glob("*.pt"):
+        (tmp_path / f.name).symlink_to(f)
+    torch.manual_seed(3)
+    blind = PathNet(PathConfig(gaze_dropout=1.0))
+    save_checkpoint(tmp_path / PLAIN_FILE, "motion_path", asdict(blind.config), blind.state_dict())
+    cycle = PredictorCycle(HumanBody.from_urdf(), tmp_path, DEFAULTS, scene)
+    shipped = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS, scene)
+    assert cycle.path_model_plain is not None and shipped.path_model_plain is None
+    x = _tensors([samples], "train")
+    k = 5
+    end = 2 * HISTORY + 4 * k
+    q_window = view.session.q[::STEP][end - HISTORY:end]
+    gaze, eyes, _ = view.gaze_window((end - 1) * STEP)
+    ref = reference(q_window[-1:])
+    vred = to_local(PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS).step(q_window, None).future[None],
+                    ref)[0]
+    one = {n: v[k:k + 1] for n, v in x.items()}
+    no_gaze = {**one, "gaze": torch.zeros_like(one["gaze"]), "gaze_on": torch.zeros_like(one["gaze_on"])}
+    with torch.no_grad():
+        blind_correction = run_path(cycle.path_model_plain.eval(), no_gaze)[0].numpy()
+        gaze_correction = run_path(cycle.path_model.eval(), one)[0].numpy()
+    without = cycle.step(q_window, None)
+    assert without.path and without.path_plain
+    np.testing.assert_allclose(without.future, to_world(apply_path(vred, blind_correction)[None], ref)[0],
+                               atol=1e-5, rtol=0)
+    assert not np.allclose(without.future, shipped.step(q_window, None).future, atol=1e-4)
+    with_gaze = cycle.step(q_window, None, gaze=gaze, gaze_eyes=eyes)
+    assert with_gaze.path and not with_gaze.path_plain
+    np.testing.assert_allclose(with_gaze.future, to_world(apply_path(vred, gaze_correction)[None], ref)[0],
+                               atol=1e-5, rtol=0)
+    np.testing.assert_array_equal(with_gaze.future, shipped.step(q_window, None, gaze=gaze, gaze_eyes=eyes).future)

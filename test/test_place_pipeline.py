@@ -92,6 +92,19 @@ def test_train_motion_trains_vred_contact_and_stance(tiny_data):
     assert sorted(p.name for p in vred_only.glob("*.pt")) == ["motion_vred.pt", "motion_vred.state.pt"]
 
 
+def test_train_path_plain_trains_the_path_model_without_gaze(tiny_data):
+    """``train path --variants plain`` writes the path model for streams without gaze alone,
+    trained with every window's gaze left out; an unknown variant is refused."""
+    data, models = tiny_data / "data", tiny_data / "path_plain"
+    assert main(["train", "path", "--variants", "plain", "--data", str(data), "--out", str(models), "--epochs", "1",
+                 "--threads", "1"]) == 0
+    assert sorted(p.name for p in models.glob("*.pt")) == ["motion_path_plain.pt", "motion_path_plain.state.pt"]
+    assert load_checkpoint(models / "motion_path_plain.pt")["config"]["gaze_dropout"] == 1.0
+    record = json.loads((models / "path_plain_training.json").read_text())
+    assert record["epochs"] == 1 and record["validation"]["corrected base m"] > 0
+    assert main(["train", "path", "--variants", "blind", "--data", str(data), "--out", str(models)]) != 0
+
+
 def _train_twice(train, names, tiny_data, tag):
     """Train twice, from two different global random states; -> the two runs' state dicts."""
     import torch

@@ -29,7 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "contact: plain gate plain_gaze gate_gaze (default plain; gate: the gated model, "
                         "motion_contact_gate.pt; plain_gaze: the plain model that reads the eye gaze, "
                         "motion_contact_gaze.pt; gate_gaze: the gated model that reads it, "
-                        "motion_contact_gate_gaze.pt)")
+                        "motion_contact_gate_gaze.pt); "
+                        "path: gaze plain (default gaze: motion_path.pt, one model for streams with and without "
+                        "gaze; plain: motion_path_plain.pt, trained without gaze, for streams without it)")
     p.add_argument("--epochs", type=int, default=None, help="epochs (default: per model family)")
     p.add_argument("--seed", type=int, default=None,
                    help="random seed (default: per model family; VRED's was chosen on validation loss)")
@@ -118,7 +120,12 @@ def run(args: argparse.Namespace) -> int:
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume, rooms=args.extra_data))
         if args.what in ("motion", "path"):
-            timings.update(train_path(args.data, args.out, (own and args.epochs) or PATH_EPOCHS, seed,
-                                      args.device, args.resume, rooms=args.extra_data))
+            kinds = (args.variants or ["gaze"]) if args.what == "path" else ["gaze"]
+            unknown = set(kinds) - {"gaze", "plain"}
+            if unknown:
+                raise ValueError(f"unknown path variants {sorted(unknown)}; choose from gaze plain")
+            for kind in kinds:
+                timings.update(train_path(args.data, args.out, (own and args.epochs) or PATH_EPOCHS, seed,
+                                          args.device, args.resume, rooms=args.extra_data, plain=kind == "plain"))
     print("training time: " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
     return 0

@@ -36,7 +36,7 @@ from ..training import TrainConfig, fit, save_checkpoint
 from .data import dataset_people, session_people
 from .frames import reference, to_local
 from .contact import training_views
-from .path_model import PathConfig, PathNet, apply_path, predict_path, run_path  # noqa: F401
+from .path_model import PLAIN_FILE, PathConfig, PathNet, apply_path, predict_path, run_path  # noqa: F401
 
 PATH_EPOCHS = 30
 SAMPLE_STRIDE = 4            # 20 Hz steps between samples (0.2 s)
@@ -106,6 +106,11 @@ def path_loss(model: PathNet, batch: dict):
     return loss, {"base error m": float(err[:, -1, :2].norm(dim=-1).mean().detach())}
 
 
+def without_gaze(x: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The same tensors with every window's gaze left out (as a stream without gaze gives them)."""
+    return {**x, "gaze": torch.zeros_like(x["gaze"]), "gaze_on": torch.zeros_like(x["gaze_on"])}
+
+
 @torch.no_grad()
 def path_errors(model: PathNet, x: dict[str, torch.Tensor]) -> dict[str, float]:
     """Mean base (x, y) and heading error 1.5 s ahead, VRED's and corrected."""
@@ -128,9 +133,11 @@ def path_vred(out: Path):
 
 
 def train_path(data: Path, out: Path, epochs: int = PATH_EPOCHS, seed: int = 0, device: str = "cpu",
-               resume: bool = False, log=print, rooms=()) -> dict:
+               resume: bool = False, log=print, rooms=(), plain: bool = False) -> dict:
     """The path model on the training people of ``data`` and on every person of the dataset
-    folders ``rooms`` (other rooms, each window with its own room's furniture)."""
+    folders ``rooms`` (other rooms, each window with its own room's furniture). ``plain``: the
+    model for streams without gaze (``PLAIN_FILE``): it never sees the gaze in training, and its
+    epoch is chosen on the validation windows without gaze."""
     vred_path = path_vred(out)
     vred = load_model(vred_path, "motion_vred")
     train_people, _ = session_people(data)
@@ -140,23 +147,27 @@ def train_path(data: Path, out: Path, epochs: int = PATH_EPOCHS, seed: int = 0, 
     train, val = _tensors(sessions, "train"), _tensors(sessions, "val")
     log(f"path: {len(train['target'])} training / {len(val['target'])} validation windows "
         f"({len(sessions)} sessions, {1 + len(rooms)} rooms), correcting {vred_path}")
-    cfg = PathConfig()
+    cfg = PathConfig(gaze_dropout=1.0) if plain else PathConfig()
+    if plain:
+        val = without_gaze(val)
     torch.manual_seed(seed)
     model = PathNet(cfg)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "motion_path.pt"
+    path = out / (PLAIN_FILE if plain else "motion_path.pt")
     tcfg = TrainConfig(epochs=epochs, batch_size=256, lr=1e-3, weight_decay=1e-4, seed=seed, device=device)
-    result = fit(model, path_loss, train, val, tcfg, checkpoint=path.with_name("motion_path.state.pt"),
+    result = fit(model, path_loss, train, val, tcfg, checkpoint=path.with_suffix(".state.pt"),
                  kind="motion_path", model_config=asdict(cfg), resume=resume)
     save_checkpoint(path, "motion_path", asdict(cfg), model.state_dict(), train_config=asdict(tcfg),
                     best_val=result["best_val"], history=result["history"])
     errors = path_errors(model, val)
     log(f"  {path.name}: best validation loss {result['best_val']:.4f} in {result['seconds']:.0f} s; base 1.5 s "
         f"ahead off by {errors['VRED base m']:.3f} m (VRED) -> {errors['corrected base m']:.3f} m, heading "
-        f"{errors['VRED heading rad']:.3f} -> {errors['corrected heading rad']:.3f} rad")
-    (out / "path_training.json").write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs,
-                                                       "validation": errors}, indent=1))
-    return {"path": result["seconds"]}
+        f"{errors['VRED heading rad']:.3f} -> {errors['corrected heading rad']:.3f} rad"
+        + (" (validation windows without gaze)" if plain else ""))
+    name = "path_plain_training.json" if plain else "path_training.json"
+    (out / name).write_text(json.dumps({"seconds": result["seconds"], "epochs": epochs, "validation": errors}, indent=1))
+    return {"path_plain" if plain else "path": result["seconds"]}
 
 
-__all__ = ["PathConfig", "PathNet", "apply_path", "path_inputs", "path_samples", "predict_path", "train_path"]
+__all__ = ["PLAIN_FILE", "PathConfig", "PathNet", "apply_path", "path_inputs", "path_samples", "predict_path",
+           "train_path", "without_gaze"]

@@ -20,6 +20,10 @@ from ..affordance.frames import gaze_gate
 from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
 from ..scene.model import Scene
 
+#: The path model trained without gaze (every gaze window dropped, ``train_path(plain=True)``),
+#: for windows without a gaze stream; ``motion_path.pt``, trained with 30 % of the windows' gaze
+#: dropped, serves both where a models folder lacks it.
+PLAIN_FILE = "motion_path_plain.pt"
 SURFACE_FEATURES = 8
 MASKED = -1e4
 

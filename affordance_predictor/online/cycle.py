@@ -33,7 +33,7 @@ from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, 
                                     time_to_contact)
 from ..motion.frames import point_to_local, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
-from ..motion.path_model import apply_path, predict_path
+from ..motion.path_model import PLAIN_FILE as PATH_PLAIN_FILE, apply_path, predict_path
 from ..motion.stance_model import predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
@@ -279,6 +279,7 @@ class Prediction:
     seconds: float
     cut: bool = False           # the optimiser's time budget ended its updates early
     path: bool = False          # the base path is the path model's (``motion.path``; after the goal step, if conditioned)
+    path_plain: bool = False    # ... the one trained without gaze (``PATH_PLAIN_FILE``)
 
 
 @dataclass
@@ -306,7 +307,9 @@ class PredictorCycle:
     unconditioned. An unconditioned prediction gets its base path (x, y, heading) from the
     path model (``motion.path``), which sees the room and the gaze, where the models folder has
     one and the cycle has the scene (``path_weight`` says how much of it); a conditioned one gets
-    the same correction after its goal step (``path_after_goal``).
+    the same correction after its goal step (``path_after_goal``). On a window without gaze the
+    path model trained without it (``motion_path_plain.pt``) takes its place where the folder
+    has one.
 
     Where the models folder also has the gated time-to-contact model (``motion_contact_gate.pt``),
     the plain model still decides whether the goal conditions the prediction (a wrong goal reads
@@ -332,6 +335,8 @@ class PredictorCycle:
                              if scene is not None else None)
         #: Where the body goes when no goal conditions the prediction (the scene is its input).
         self.path_model = optional_model(models, "motion_path.pt", "motion_path") if scene is not None else None
+        #: ... and the one trained without gaze, for windows without it, where the folder has one.
+        self.path_model_plain = optional_model(models, PATH_PLAIN_FILE, "motion_path") if scene is not None else None
         #: Real-time budget of one goal solve (s); None (offline, lock-step) for no limit.
         self.budget_s: float | None = None
         self._delta: torch.Tensor | None = None
@@ -372,6 +377,7 @@ class PredictorCycle:
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
             self.step(q, None, gaze=gaze, gaze_eyes=eyes)
+            self.step(q, None)
         self._delta = self._jacobian = None
         self.budget_cuts = 0
 
@@ -477,7 +483,8 @@ class PredictorCycle:
         else:
             message = f"no fresh goal: {plain}"
         values = {"optimiser iterations": pred.iterations, "optimiser cost": round(pred.objective, 6),
-                  "goal": goal.kind if used else "none", "path model": "on" if pred.path else "off",
+                  "goal": goal.kind if used else "none",
+                  "path model": ("on, trained without gaze" if pred.path_plain else "on") if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
                   "goal moved to the arriving wrist": round(arrival, 3),
                   "time to contact model": plain_name,
@@ -501,16 +508,18 @@ class PredictorCycle:
         ref = reference(q_window[-1:])
         local = to_local(q_window[None], ref)[0]
         hist = torch.from_numpy(local).float()
+        plain = gaze is None and self.path_model_plain is not None
+        path_model = self.path_model_plain if plain else self.path_model
         if goal_world is None:
             t0 = time.perf_counter()
             future = self.optimizer.predict(hist).numpy()
             self._delta = self._jacobian = None
-            path = self.path_model is not None and self.config.path_weight > 0
+            path = path_model is not None and self.config.path_weight > 0
             if path:
-                correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
+                correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
                 future = apply_path(future, self.config.path_weight * correction)
             return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0,
-                              path=path)
+                              path=path, path_plain=path and plain)
         goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
                               torch.from_numpy(ref).float())[0]
         warm = None
@@ -528,11 +537,11 @@ class PredictorCycle:
         # The last linearisation, for the next cycle's first update (no adjoint pass where it fits).
         self._jacobian = None if res.jacobian is None else (res.index, res.jacobian)
         future = res.future.numpy()
-        path = self.path_model is not None and self.config.path_after_goal > 0 and step < len(future)
+        path = path_model is not None and self.config.path_after_goal > 0 and step < len(future)
         if path:
             # After the goal step nothing holds the body: the path model corrects the base from
             # there on, reading the solved prediction (the warm start keeps the solver's own).
-            correction = predict_path(self.path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
+            correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
             future = apply_path(future, self.config.path_after_goal * correction, after=step)
         return Prediction(to_world(future[None], ref)[0], True, step, res.objective, res.iterations,
-                          res.seconds, res.cut, path=path)
+                          res.seconds, res.cut, path=path, path_plain=path and plain)
