@@ -45,7 +45,7 @@ data: $(STAMP)
 # place_surface_gaze.pt is the mean of two surface heads with gaze (`train heads --average`): the
 # one of `--variants surface` and the one of `--variants surface_rank`, which also reads which
 # candidate the gaze meets best; each trained by its call below with two threads.
-SHIPPED = place_mlp_penalty_free place_mlp_penalty_free_gaze place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path
+SHIPPED = place_mlp_penalty_free place_mlp_penalty_free_gaze place_surface place_surface_gaze grasp_gaussian grasp_vmf grasp_object grasp_object_gaze motion_vred motion_contact motion_contact_gate motion_stance motion_path motion_path_plain
 # Twenty more generated people (seed 1) for the gaze heads and the path, time-to-contact and stance
 # models: none of them is a test person.
 data-extra: $(STAMP)
@@ -109,6 +109,7 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models
+	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/cosine
 	$(BIN)/affordance-predictor train heads --variants surface_rank --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/rank
 	$(BIN)/affordance-predictor train heads --average models/surface_members/cosine/place_surface_gaze.pt models/surface_members/rank/place_surface_gaze.pt --out models/place_surface_gaze.pt

@@ -120,21 +120,26 @@ def test_the_shipped_model_corrects_the_base_of_an_unseen_person(unseen):
 
 
 def test_a_window_without_gaze_gets_the_path_model_trained_without_it(unseen, tmp_path):
-    """Where the models folder has ``motion_path_plain.pt``, a window without gaze gets its
-    correction (and the diagnostics say so); a window with gaze still gets ``motion_path.pt``'s."""
+    """Where the models folder has ``motion_path_plain.pt`` (here an untrained one), a window
+    without gaze gets its correction; a window with gaze gets ``motion_path.pt``'s, as it does
+    from a folder without the plain file, which serves windows without gaze too."""
     from dataclasses import asdict
 
     from affordance_predictor.models.checkpoint import save_checkpoint
     from affordance_predictor.motion.path_model import PLAIN_FILE, PathConfig, PathNet
 
     scene, view, samples = unseen
-    for f in weights_dir().glob("*.pt"):
-        (tmp_path / f.name).symlink_to(f)
+    with_plain, without = tmp_path / "with", tmp_path / "without"
+    for folder in (with_plain, without):
+        folder.mkdir()
+        for f in weights_dir().glob("*.pt"):
+            if f.name != PLAIN_FILE:
+                (folder / f.name).symlink_to(f)
     torch.manual_seed(3)
     blind = PathNet(PathConfig(gaze_dropout=1.0))
-    save_checkpoint(tmp_path / PLAIN_FILE, "motion_path", asdict(blind.config), blind.state_dict())
-    cycle = PredictorCycle(HumanBody.from_urdf(), tmp_path, DEFAULTS, scene)
-    shipped = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS, scene)
+    save_checkpoint(with_plain / PLAIN_FILE, "motion_path", asdict(blind.config), blind.state_dict())
+    cycle = PredictorCycle(HumanBody.from_urdf(), with_plain, DEFAULTS, scene)
+    shipped = PredictorCycle(HumanBody.from_urdf(), without, DEFAULTS, scene)
     assert cycle.path_model_plain is not None and shipped.path_model_plain is None
     x = _tensors([samples], "train")
     k = 5
@@ -149,13 +154,28 @@ def test_a_window_without_gaze_gets_the_path_model_trained_without_it(unseen, tm
     with torch.no_grad():
         blind_correction = run_path(cycle.path_model_plain.eval(), no_gaze)[0].numpy()
         gaze_correction = run_path(cycle.path_model.eval(), one)[0].numpy()
-    without = cycle.step(q_window, None)
-    assert without.path and without.path_plain
-    np.testing.assert_allclose(without.future, to_world(apply_path(vred, blind_correction)[None], ref)[0],
+    no_gaze = cycle.step(q_window, None)
+    assert no_gaze.path and no_gaze.path_plain
+    np.testing.assert_allclose(no_gaze.future, to_world(apply_path(vred, blind_correction)[None], ref)[0],
                                atol=1e-5, rtol=0)
-    assert not np.allclose(without.future, shipped.step(q_window, None).future, atol=1e-4)
+    one_model = shipped.step(q_window, None)
+    assert one_model.path and not one_model.path_plain
+    assert not np.allclose(no_gaze.future, one_model.future, atol=1e-4)
     with_gaze = cycle.step(q_window, None, gaze=gaze, gaze_eyes=eyes)
     assert with_gaze.path and not with_gaze.path_plain
     np.testing.assert_allclose(with_gaze.future, to_world(apply_path(vred, gaze_correction)[None], ref)[0],
                                atol=1e-5, rtol=0)
     np.testing.assert_array_equal(with_gaze.future, shipped.step(q_window, None, gaze=gaze, gaze_eyes=eyes).future)
+
+
+def test_the_shipped_plain_path_model_corrects_the_base_without_gaze(unseen):
+    """The shipped path model trained without gaze, on an unseen person's windows with the gaze
+    left out: much closer to the true base 1.5 s ahead than VRED."""
+    from affordance_predictor.motion.path import without_gaze
+    from affordance_predictor.motion.path_model import PLAIN_FILE
+
+    _, _, samples = unseen
+    x = without_gaze(_tensors([samples], "train"))
+    errors = path_errors(load_model(weights_dir() / PLAIN_FILE, "motion_path"), x)
+    assert errors["corrected base m"] < 0.8 * errors["VRED base m"], errors
+    assert errors["corrected heading rad"] < 0.9 * errors["VRED heading rad"], errors
