@@ -114,6 +114,10 @@ predictor_node:
     # the wrist is now, linearly in the time to contact: the hand arriving at the object says where
     # it grasps better than the model's centimetres (0 = the model's point to the end) [live]
     arrival_blend_s: 0.25
+    # share of the heading change that the previous prediction expects by a placement turning the
+    # wrist's offset from the carried object in the placement's wrist goal (the object turns with
+    # the body; 0 = the offset as it is now) [live]
+    place_turn: 0.0
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

@@ -151,3 +151,44 @@ def test_the_correction_follows_the_newest_contacts():
     assert timing.correction(PLACE) == pytest.approx(0.4)
     timing.misses[PLACE].extend([0.0] * timing_mod.KEEP_CONTACTS)      # the person changed pace
     assert timing.correction(PLACE) == pytest.approx(0.0)
+
+
+def test_place_turn_turns_the_wrist_offset_by_the_expected_heading_change():
+    """``place_turn``: a placement's wrist goal keeps the place point (goal less the wrist's
+    offset from the carried object) and turns the offset about the vertical by the share of the
+    heading change that the previous cycle's prediction has at the expected arrival; with no
+    object at the hand, no recent prediction or the setting at 0 the goal is left alone."""
+    from affordance_predictor.body import HumanBody
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.online.cycle import PredictorCycle
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.resources import weights_dir
+    from affordance_predictor.scene import load_scene
+
+    q, links, _ = warm_up_window(load_scene(), HumanBody.from_urdf())
+    wrist = links[-1, WRIST]
+    offset = np.array([0.1, 0.0, -0.05])                       # the wrist 10 cm along x from the object
+    poses = {"cup": np.r_[wrist - offset, 0.0, 0.0, 0.0, 1.0], "far": np.r_[wrist + 2.0, 0.0, 0.0, 0.0, 1.0]}
+    w = Window(10.0, 200, q, links, window_times(10.0), poses)
+    goal = np.array([2.0, 1.0, 0.9])
+    place = goal - offset
+    future = np.repeat(q[-1:], 30, 0).astype(float)
+    future[:, 5] = q[-1, 5] + np.linspace(0.0, np.pi, 30)      # turning by pi over the horizon
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(place_turn=1.0), load_scene())
+    predictor._previous = (10.0 - STEP_S, future)
+    tau = 0.5                                                  # arrival 0.55 s after the previous stamp: its step 11
+    turn = future[10, 5] - q[-1, 5]
+    c, s = np.cos(turn), np.sin(turn)
+    expected = place + np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, tau), expected, atol=1e-9)
+    predictor.configure(GoalConfig(place_turn=0.5))
+    c, s = np.cos(turn / 2), np.sin(turn / 2)
+    half = place + np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, tau), half, atol=1e-9)
+    away = Window(10.0, 200, q, links, window_times(10.0), {"far": poses["far"]})
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, away, tau), goal)
+    predictor._previous = (10.0 - 0.5, future)                 # too old
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, tau), goal)
+    predictor.reset()
+    assert predictor._previous is None
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, tau), goal)

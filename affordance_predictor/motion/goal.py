@@ -119,6 +119,10 @@ class GoalConfig:
                                             "contact: the hand arriving at the object says where it grasps better "
                                             "than the model's centimetres (0 = the model's point to the end)",
                                       low=0.0, high=2.0)
+    place_turn: float = _setting(0.0, "share of the heading change that the previous prediction expects by a "
+                                      "placement turning the wrist's offset from the carried object in the "
+                                      "placement's wrist goal (the object turns with the body; 0 = the offset as "
+                                      "it is now)", low=0.0, high=1.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)

@@ -269,6 +269,12 @@ class GoalBoard:
         return best
 
 
+#: ``place_turn``: the carried object is the one nearest the wrist within this (m) ...
+TURN_OBJECT_M = 0.35
+#: ... and the heading change is read from a prediction at most this old (s).
+TURN_PREVIOUS_S = 0.12
+
+
 @dataclass
 class Prediction:
     future: np.ndarray          # (30, 66) world states
@@ -344,6 +350,8 @@ class PredictorCycle:
         self.budget_cuts = 0
         #: The person's own timing, learnt from the contacts seen (``timing_max_s``, ``timing_prior``).
         self.timing = ContactTiming(config.timing_prior, config.timing_max_s, config.grasp_hold_s)
+        #: The last cycle's stamp and world prediction (``place_turn`` reads its heading).
+        self._previous: tuple[float, np.ndarray] | None = None
 
     def configure(self, config: GoalConfig) -> None:
         """New settings; the optimiser is rebuilt when the objective changed."""
@@ -355,8 +363,9 @@ class PredictorCycle:
         self.timing.hold_s = config.grasp_hold_s
 
     def reset(self) -> None:
-        """Forget the warm start and the person's timing (a new timeline)."""
+        """Forget the warm start, the last prediction and the person's timing (a new timeline)."""
         self._delta = self._jacobian = None
+        self._previous = None
         self.timing.reset()
 
     def warm_up(self, q: np.ndarray, links: np.ndarray, poses: dict[str, np.ndarray]) -> None:
@@ -423,6 +432,32 @@ class PredictorCycle:
         share = 1.0 - max(tau_s, 0.0) / blend_s
         return (1.0 - share) * np.asarray(goal.point) + share * np.asarray(wrist), share
 
+    def turned_place_goal(self, point: np.ndarray, window: Window, tau_s: float) -> np.ndarray:
+        """A placement's wrist goal (the place point plus the wrist's offset from the carried object
+        now) with that offset turned about the vertical by ``place_turn`` of the heading change
+        that the previous cycle's prediction has at the expected arrival, ``tau_s`` ahead: the
+        object is rigid in the hand and turns with the body, so where the person still turns
+        before putting it down the offset at the arrival is not today's. The carried object is
+        the one nearest the wrist, within ``TURN_OBJECT_M`` (over topics the goal is a point
+        only); without one, or without a prediction of the last ``TURN_PREVIOUS_S``, the goal
+        stays as it is."""
+        if self._previous is None or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S:
+            return point
+        wrist = np.asarray(window.links[-1, WRIST], dtype=float)
+        near = [np.asarray(p[:3], dtype=float) for p in window.poses.values()]
+        if not near:
+            return point
+        obj = min(near, key=lambda p: float(np.linalg.norm(p - wrist)))
+        if float(np.linalg.norm(obj - wrist)) > TURN_OBJECT_M:
+            return point
+        stamp, future = self._previous
+        k = int(np.clip(round((window.stamp + tau_s - stamp) / STEP_S) - 1, 0, len(future) - 1))
+        turn = self.config.place_turn * float(np.angle(np.exp(1j * (future[k, 5] - window.q[-1, 5]))))
+        offset = wrist - obj
+        c, s = np.cos(turn), np.sin(turn)
+        turned = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+        return np.asarray(point, dtype=float) - offset + turned
+
     def run(self, window: Window, goal: Goal | None, contact_s: float | None = None,
             exact_goal: bool = False) -> PredictorOutput:
         """The cycle on one window with the goal the board gave (or None). ``contact_s``: a time
@@ -464,12 +499,15 @@ class PredictorCycle:
         point, arrival = (None, 0.0)
         if step is not None:
             point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
+            if goal.kind == PLACE and not exact_goal and self.config.place_turn > 0:
+                point = self.turned_place_goal(point, window, step_tau)
             # And where will the person stand then? (A grasp happening now, in its hold: where
             # they stand now; the stance model's answer would add only its error.)
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
         used = step is not None
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
+        self._previous = (window.stamp, pred.future)
         self.budget_cuts += pred.cut
         plain = "the path model's base path" if pred.path else "unconditioned network prediction"
         if used:
