@@ -31,7 +31,7 @@ from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
 from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, gated_time_to_contact, goal_step,
                                     time_to_contact)
-from ..motion.frames import point_to_local, reference, to_local, to_world
+from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import PLAIN_FILE as PATH_PLAIN_FILE, apply_path, predict_path
 from ..motion.stance_model import predict_stance
@@ -269,9 +269,7 @@ class GoalBoard:
         return best
 
 
-#: ``place_turn``: the carried object is the one nearest the wrist within this (m) ...
-TURN_OBJECT_M = 0.35
-#: ... and the heading change is read from a prediction at most this old (s).
+#: ``place_turn`` reads the heading change from a prediction at most this old (s).
 TURN_PREVIOUS_S = 0.12
 
 
@@ -386,7 +384,8 @@ class PredictorCycle:
         for _ in range(2):      # TorchScript optimises a function on its second call
             self.step(q, goal, self.optimizer.horizon, stance)
             self.step(q, None, gaze=gaze, gaze_eyes=eyes)
-            self.step(q, None)
+            if self.path_model_plain is not None:
+                self.step(q, None)                      # the path model for windows without gaze
         self._delta = self._jacobian = None
         self.budget_cuts = 0
 
@@ -438,24 +437,21 @@ class PredictorCycle:
         that the previous cycle's prediction has at the expected arrival, ``tau_s`` ahead: the
         object is rigid in the hand and turns with the body, so where the person still turns
         before putting it down the offset at the arrival is not today's. The carried object is
-        the one nearest the wrist, within ``TURN_OBJECT_M`` (over topics the goal is a point
-        only); without one, or without a prediction of the last ``TURN_PREVIOUS_S``, the goal
-        stays as it is."""
-        if self._previous is None or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S:
+        found in the window as the place cycle finds it (``carried_object``; over topics the goal
+        is a point only); without one (or a scene), or without a prediction of the last
+        ``TURN_PREVIOUS_S``, the goal stays as it is."""
+        if (self.scene is None or self._previous is None
+                or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S):
             return point
         wrist = np.asarray(window.links[-1, WRIST], dtype=float)
-        near = [np.asarray(p[:3], dtype=float) for p in window.poses.values()]
-        if not near:
-            return point
-        obj = min(near, key=lambda p: float(np.linalg.norm(p - wrist)))
-        if float(np.linalg.norm(obj - wrist)) > TURN_OBJECT_M:
+        held = carried_object(self.scene, window.poses, wrist, window.track)
+        if held is None:
             return point
         stamp, future = self._previous
         k = int(np.clip(round((window.stamp + tau_s - stamp) / STEP_S) - 1, 0, len(future) - 1))
         turn = self.config.place_turn * float(np.angle(np.exp(1j * (future[k, 5] - window.q[-1, 5]))))
-        offset = wrist - obj
-        c, s = np.cos(turn), np.sin(turn)
-        turned = np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+        offset = wrist - np.asarray(window.poses[held][:3], dtype=float)
+        turned = point_to_world(offset[None], np.array([[0.0, 0.0, turn]]))[0]
         return np.asarray(point, dtype=float) - offset + turned
 
     def run(self, window: Window, goal: Goal | None, contact_s: float | None = None,
