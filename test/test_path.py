@@ -15,7 +15,7 @@ from affordance_predictor.data.windows import SessionView
 from affordance_predictor.models import load_model
 from affordance_predictor.motion.frames import reference, to_local, to_world
 from affordance_predictor.motion.goal import DEFAULTS
-from affordance_predictor.motion.path import _tensors, path_errors, path_samples
+from affordance_predictor.motion.path import _tensors, path_errors, path_samples, without_gaze
 from affordance_predictor.motion.path_model import apply_path, path_profile, predict_path, run_path
 from affordance_predictor.online.cycle import PredictorCycle
 from affordance_predictor.resources import weights_dir
@@ -113,9 +113,7 @@ def test_the_shipped_model_corrects_the_base_of_an_unseen_person(unseen):
     assert errors["corrected base m"] < 0.75 * errors["VRED base m"], errors
     assert errors["corrected heading rad"] < 0.85 * errors["VRED heading rad"], errors
     # Without gaze it still helps (the room and the history alone).
-    x["gaze_on"] = torch.zeros_like(x["gaze_on"])
-    x["gaze"] = torch.zeros_like(x["gaze"])
-    blind = path_errors(load_model(weights_dir() / "motion_path.pt", "motion_path"), x)
+    blind = path_errors(load_model(weights_dir() / "motion_path.pt", "motion_path"), without_gaze(x))
     assert blind["corrected base m"] < 0.9 * blind["VRED base m"], blind
 
 
@@ -150,9 +148,8 @@ def test_a_window_without_gaze_gets_the_path_model_trained_without_it(unseen, tm
     vred = to_local(PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS).step(q_window, None).future[None],
                     ref)[0]
     one = {n: v[k:k + 1] for n, v in x.items()}
-    no_gaze = {**one, "gaze": torch.zeros_like(one["gaze"]), "gaze_on": torch.zeros_like(one["gaze_on"])}
     with torch.no_grad():
-        blind_correction = run_path(cycle.path_model_plain.eval(), no_gaze)[0].numpy()
+        blind_correction = run_path(cycle.path_model_plain.eval(), without_gaze(one))[0].numpy()
         gaze_correction = run_path(cycle.path_model.eval(), one)[0].numpy()
     no_gaze = cycle.step(q_window, None)
     assert no_gaze.path and no_gaze.path_plain
@@ -171,7 +168,6 @@ def test_a_window_without_gaze_gets_the_path_model_trained_without_it(unseen, tm
 def test_the_shipped_plain_path_model_corrects_the_base_without_gaze(unseen):
     """The shipped path model trained without gaze, on an unseen person's windows with the gaze
     left out: much closer to the true base 1.5 s ahead than VRED."""
-    from affordance_predictor.motion.path import without_gaze
     from affordance_predictor.motion.path_model import PLAIN_FILE
 
     _, _, samples = unseen

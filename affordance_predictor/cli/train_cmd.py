@@ -56,6 +56,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "its members, e.g. the shipped place_surface_gaze.pt and one more head make a mean of three)")
 
 
+def _variants(chosen, allowed, default, family: str) -> list[str]:
+    """The ``--variants`` given (or ``default``), each one of ``allowed``; else a ValueError that
+    names the family and the choices."""
+    variants = list(chosen or default)
+    unknown = set(variants) - set(allowed)
+    if unknown:
+        raise ValueError(f"unknown {family} variants {sorted(unknown)}; choose from {' '.join(allowed)}")
+    return variants
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -65,10 +75,7 @@ def run(args: argparse.Namespace) -> int:
         from ..affordance.pipeline import PLACE_EPOCHS, train_place
         from ..affordance.place import VARIANTS
 
-        variants = args.variants or list(VARIANTS)
-        unknown = set(variants) - set(VARIANTS)
-        if unknown:
-            raise ValueError(f"unknown variants {sorted(unknown)}; choose from {list(VARIANTS)}")
+        variants = _variants(args.variants, list(VARIANTS), list(VARIANTS), "place")
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
                               args.resume, surface_epochs=args.epochs, rooms=args.extra_data,
                               surface=not args.no_surface)
@@ -107,11 +114,8 @@ def run(args: argparse.Namespace) -> int:
                                    MOTION_SEED if args.seed is None else args.seed, args.device, args.resume)
         own = args.what not in ("motion", "vred")   # --epochs is for the model named, not for the ones after VRED
         if args.what in ("motion", "contact"):
-            kinds = (args.variants or ["plain"]) if args.what == "contact" else ["plain"]
-            unknown = set(kinds) - {"plain", "gate", "plain_gaze", "gate_gaze"}
-            if unknown:
-                raise ValueError(f"unknown contact variants {sorted(unknown)}; "
-                                 "choose from plain gate plain_gaze gate_gaze")
+            kinds = (_variants(args.variants, ("plain", "gate", "plain_gaze", "gate_gaze"), ["plain"], "contact")
+                     if args.what == "contact" else ["plain"])
             for kind in kinds:
                 timings.update(train_contact(args.data, args.out, (own and args.epochs) or CONTACT_EPOCHS, seed,
                                              args.device, args.resume, rooms=args.extra_data,
@@ -120,10 +124,7 @@ def run(args: argparse.Namespace) -> int:
             timings.update(train_stance(args.data, args.out, (own and args.epochs) or STANCE_EPOCHS, seed,
                                         args.device, args.resume, rooms=args.extra_data))
         if args.what in ("motion", "path"):
-            kinds = (args.variants or ["gaze"]) if args.what == "path" else ["gaze"]
-            unknown = set(kinds) - {"gaze", "plain"}
-            if unknown:
-                raise ValueError(f"unknown path variants {sorted(unknown)}; choose from gaze plain")
+            kinds = _variants(args.variants, ("gaze", "plain"), ["gaze"], "path") if args.what == "path" else ["gaze"]
             for kind in kinds:
                 timings.update(train_path(args.data, args.out, (own and args.epochs) or PATH_EPOCHS, seed,
                                           args.device, args.resume, rooms=args.extra_data, plain=kind == "plain"))
