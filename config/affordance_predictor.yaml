@@ -117,7 +117,7 @@ predictor_node:
     # share of the heading change that the previous prediction expects by a placement turning the
     # wrist's offset from the carried object in the placement's wrist goal (the object turns with
     # the body; 0 = the offset as it is now) [live]
-    place_turn: 0.0
+    place_turn: 1.0
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

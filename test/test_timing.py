@@ -185,6 +185,10 @@ def test_place_turn_turns_the_wrist_offset_by_the_expected_heading_change():
     c, s = np.cos(turn / 2), np.sin(turn / 2)
     half = place + np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
     np.testing.assert_allclose(predictor.turned_place_goal(goal, w, tau), half, atol=1e-9)
+    predictor.configure(GoalConfig(place_turn=0.0))
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, tau), goal)
+    predictor.configure(GoalConfig())                          # the default turns it all the way
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, tau), expected, atol=1e-9)
     away = Window(10.0, 200, q, links, window_times(10.0), {"far": poses["far"]})
     np.testing.assert_array_equal(predictor.turned_place_goal(goal, away, tau), goal)
     predictor._previous = (10.0 - 0.5, future)                 # too old

@@ -119,7 +119,7 @@ class GoalConfig:
                                             "contact: the hand arriving at the object says where it grasps better "
                                             "than the model's centimetres (0 = the model's point to the end)",
                                       low=0.0, high=2.0)
-    place_turn: float = _setting(0.0, "share of the heading change that the previous prediction expects by a "
+    place_turn: float = _setting(1.0, "share of the heading change that the previous prediction expects by a "
                                       "placement turning the wrist's offset from the carried object in the "
                                       "placement's wrist goal (the object turns with the body; 0 = the offset as "
                                       "it is now)", low=0.0, high=1.0)

@@ -439,8 +439,8 @@ class PredictorCycle:
         before putting it down the offset at the arrival is not today's. The carried object is
         found in the window as the place cycle finds it (``carried_object``; over topics the goal
         is a point only); without one (or a scene), or without a prediction of the last
-        ``TURN_PREVIOUS_S``, the goal stays as it is."""
-        if (self.scene is None or self._previous is None
+        ``TURN_PREVIOUS_S``, or with ``place_turn`` 0, the goal stays as it is."""
+        if (self.config.place_turn <= 0 or self.scene is None or self._previous is None
                 or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S):
             return point
         wrist = np.asarray(window.links[-1, WRIST], dtype=float)
@@ -495,7 +495,7 @@ class PredictorCycle:
         point, arrival = (None, 0.0)
         if step is not None:
             point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
-            if goal.kind == PLACE and not exact_goal and self.config.place_turn > 0:
+            if goal.kind == PLACE and not exact_goal:
                 point = self.turned_place_goal(point, window, step_tau)
             # And where will the person stand then? (A grasp happening now, in its hold: where
             # they stand now; the stance model's answer would add only its error.)
