@@ -106,6 +106,10 @@ predictor_node:
     # conditioned prediction, where the goal no longer holds the body (0 = the solved path; needs a
     # motion_path.pt and the scene) [live]
     path_after_goal: 1.0
+    # after the goal step of a conditioned prediction it goes over to the unconditioned one (the
+    # network's with the path model's base) linearly within this time: the goal says where the hand
+    # is at the contact, not where the body goes after it (0 = the solved path to the end) [live]
+    goal_release_s: 0.0
     # a grasp goal goes this much after the expected contact: the hand holds the object before it
     # moves it (0.25 s, the median on the generated training people), so the wrist stays at the
     # object until the object moves [live]

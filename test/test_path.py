@@ -105,6 +105,40 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     assert not off.path and np.array_equal(off.future, vred)
 
 
+def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_step(unseen):
+    """``goal_release_s``: up to the goal step the conditioned prediction is the solve's (with the
+    path model after it), from ``release`` steps after it on the unconditioned prediction's, and
+    linear in between, the heading by its wrapped difference; 0 leaves it as it was."""
+    from affordance_predictor.online.cycle import release_goal
+
+    solved = np.zeros((30, 66))
+    free = np.ones((30, 66))
+    solved[:, 5], free[:, 5] = np.pi - 0.1, -np.pi + 0.1              # headings 0.2 rad apart, across +-pi
+    out = release_goal(solved, free, 10, 4)
+    np.testing.assert_array_equal(out[:10], solved[:10])
+    assert out[11, 0] == pytest.approx(0.5) and out[13:, 0] == pytest.approx(1.0)
+    assert out[11, 5] == pytest.approx(np.pi) and out[13, 5] == pytest.approx(np.pi + 0.1)
+    scene, view, _ = unseen
+    cycle = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS.replace(goal_release_s=0.5), scene)
+    base = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS, scene)
+    end = 2 * HISTORY + 28
+    q_window = view.session.q[::STEP][end - HISTORY:end]
+    gaze, eyes, _ = view.gaze_window((end - 1) * STEP)
+    goal = view.links[(end - 1) * STEP, 9] + np.array([0.2, 0.1, 0.0])
+    released = cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future
+    held = base.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future
+    free = base.step(q_window, None, gaze=gaze, gaze_eyes=eyes).future
+    np.testing.assert_allclose(released[:12], held[:12], atol=1e-6, rtol=0)
+    np.testing.assert_allclose(released[22:], free[22:], atol=1e-5, rtol=0)
+    share = 0.5                                                        # step 17: half way over
+    np.testing.assert_allclose(released[16, :3], held[16, :3] + share * (free[16, :3] - held[16, :3]), atol=1e-5)
+    assert np.abs(released[-1, :2] - held[-1, :2]).max() > 1e-3
+    cycle.configure(DEFAULTS)
+    cycle.reset()
+    np.testing.assert_allclose(cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future, held,
+                               atol=1e-6, rtol=0)
+
+
 def test_the_shipped_model_corrects_the_base_of_an_unseen_person(unseen):
     """1.5 s ahead, the base (x, y) and the heading are much closer to the truth than VRED's."""
     _, _, samples = unseen

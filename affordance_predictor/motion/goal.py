@@ -110,6 +110,11 @@ class GoalConfig:
                                            "goal step of a conditioned prediction, where the goal no longer holds "
                                            "the body (0 = the solved path; needs a motion_path.pt and the scene)",
                                       low=0.0, high=1.0)
+    goal_release_s: float = _setting(0.0, "after the goal step of a conditioned prediction it goes over to the "
+                                          "unconditioned one (the network's with the path model's base) linearly "
+                                          "within this time: the goal says where the hand is at the contact, not "
+                                          "where the body goes after it (0 = the solved path to the end)",
+                                     low=0.0, high=1.5)
     grasp_hold_s: float = _setting(0.25, "a grasp goal goes this much after the expected contact: the hand holds the "
                                          "object before it moves it (0.25 s, the median on the generated training "
                                          "people), so the wrist stays at the object until the object moves",

@@ -273,6 +273,17 @@ class GoalBoard:
 TURN_PREVIOUS_S = 0.12
 
 
+def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) -> np.ndarray:
+    """A conditioned local prediction (T, 66) that goes over to the unconditioned one ``free``
+    linearly over the ``steps`` steps after the goal step ``step`` (1..T): the same up to the
+    goal step, ``free`` from ``step + steps`` on; the heading (and every angle) by its wrapped
+    difference."""
+    share = np.clip((np.arange(1, len(solved) + 1) - step) / steps, 0.0, 1.0)[:, None]
+    d = np.asarray(free, dtype=float) - solved
+    d[:, 3:6] = np.angle(np.exp(1j * d[:, 3:6]))
+    return (solved + share * d).astype(solved.dtype)
+
+
 @dataclass
 class Prediction:
     future: np.ndarray          # (30, 66) world states
@@ -531,6 +542,16 @@ class PredictorCycle:
                   "solves cut by the time budget": self.budget_cuts}
         return PredictorOutput(pred, goal, used, step_tau, step, stance, message, values)
 
+    def unconditioned(self, hist: torch.Tensor, local: np.ndarray, ref: np.ndarray, path_model,
+                      gaze: np.ndarray | None, gaze_eyes: np.ndarray | None) -> np.ndarray:
+        """The local prediction without a goal: the network's, its base path corrected by the
+        path model (``path_weight``) where there is one."""
+        future = self.optimizer.predict(hist).numpy()
+        if path_model is not None and self.config.path_weight > 0:
+            correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
+            future = apply_path(future, self.config.path_weight * correction)
+        return future
+
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
              stance_world: np.ndarray | None = None, gaze: np.ndarray | None = None,
              gaze_eyes: np.ndarray | None = None) -> Prediction:
@@ -546,12 +567,9 @@ class PredictorCycle:
         path_model = self.path_model_plain if plain else self.path_model
         if goal_world is None:
             t0 = time.perf_counter()
-            future = self.optimizer.predict(hist).numpy()
             self._delta = self._jacobian = None
             path = path_model is not None and self.config.path_weight > 0
-            if path:
-                correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
-                future = apply_path(future, self.config.path_weight * correction)
+            future = self.unconditioned(hist, local, ref, path_model, gaze, gaze_eyes)
             return Prediction(to_world(future[None], ref)[0], False, None, 0.0, 0, time.perf_counter() - t0,
                               path=path, path_plain=path and plain)
         goal = point_to_local(torch.from_numpy(np.asarray(goal_world, dtype=np.float32)[None]),
@@ -577,5 +595,9 @@ class PredictorCycle:
             # there on, reading the solved prediction (the warm start keeps the solver's own).
             correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
             future = apply_path(future, self.config.path_after_goal * correction, after=step)
+        release = int(round(self.config.goal_release_s / STEP_S))
+        if release > 0 and step < len(future):
+            future = release_goal(future, self.unconditioned(hist, local, ref, path_model, gaze, gaze_eyes),
+                                  step, release)
         return Prediction(to_world(future[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds, res.cut, path=path, path_plain=path and plain)
