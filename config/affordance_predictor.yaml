@@ -110,6 +110,9 @@ predictor_node:
     # network's with the path model's base) linearly within this time: the goal says where the hand
     # is at the contact, not where the body goes after it (0 = the solved path to the end) [live]
     goal_release_s: 0.0
+    # with goal_release_s, the solved path is kept this long after the goal step before the release
+    # begins (the expected contact may come late) [live]
+    goal_release_after_s: 0.25
     # a grasp goal goes this much after the expected contact: the hand holds the object before it
     # moves it (0.25 s, the median on the generated training people), so the wrist stays at the
     # object until the object moves [live]

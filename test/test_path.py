@@ -106,9 +106,10 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
 
 
 def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_step(unseen):
-    """``goal_release_s``: up to the goal step the conditioned prediction is the solve's (with the
-    path model after it), from ``release`` steps after it on the unconditioned prediction's, and
-    linear in between, the heading by its wrapped difference; 0 leaves it as it was."""
+    """``goal_release_s``: up to the goal step (plus ``goal_release_after_s``) the conditioned
+    prediction is the solve's (with the path model after it), from ``release`` steps after that
+    on the unconditioned prediction's, and linear in between, the heading by its wrapped
+    difference; 0 leaves it as it was."""
     from affordance_predictor.online.cycle import release_goal
 
     solved = np.zeros((30, 66))
@@ -119,7 +120,8 @@ def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_s
     assert out[11, 0] == pytest.approx(0.5) and out[13:, 0] == pytest.approx(1.0)
     assert out[11, 5] == pytest.approx(np.pi) and out[13, 5] == pytest.approx(np.pi + 0.1)
     scene, view, _ = unseen
-    cycle = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS.replace(goal_release_s=0.5), scene)
+    cycle = PredictorCycle(HumanBody.from_urdf(), weights_dir(),
+                           DEFAULTS.replace(goal_release_s=0.5, goal_release_after_s=0.0), scene)
     base = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS, scene)
     end = 2 * HISTORY + 28
     q_window = view.session.q[::STEP][end - HISTORY:end]
@@ -133,6 +135,11 @@ def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_s
     share = 0.5                                                        # step 17: half way over
     np.testing.assert_allclose(released[16, :3], held[16, :3] + share * (free[16, :3] - held[16, :3]), atol=1e-5)
     assert np.abs(released[-1, :2] - held[-1, :2]).max() > 1e-3
+    cycle.configure(DEFAULTS.replace(goal_release_s=0.5, goal_release_after_s=0.25))   # 5 steps later
+    cycle.reset()
+    later = cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future
+    np.testing.assert_allclose(later[:17], held[:17], atol=1e-6, rtol=0)
+    np.testing.assert_allclose(later[27:], free[27:], atol=1e-5, rtol=0)
     cycle.configure(DEFAULTS)
     cycle.reset()
     np.testing.assert_allclose(cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future, held,

@@ -115,6 +115,9 @@ class GoalConfig:
                                           "within this time: the goal says where the hand is at the contact, not "
                                           "where the body goes after it (0 = the solved path to the end)",
                                      low=0.0, high=1.5)
+    goal_release_after_s: float = _setting(0.25, "with goal_release_s, the solved path is kept this long after the "
+                                                 "goal step before the release begins (the expected contact "
+                                                 "may come late)", low=0.0, high=1.5)
     grasp_hold_s: float = _setting(0.25, "a grasp goal goes this much after the expected contact: the hand holds the "
                                          "object before it moves it (0.25 s, the median on the generated training "
                                          "people), so the wrist stays at the object until the object moves",

@@ -275,9 +275,9 @@ TURN_PREVIOUS_S = 0.12
 
 def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) -> np.ndarray:
     """A conditioned local prediction (T, 66) that goes over to the unconditioned one ``free``
-    linearly over the ``steps`` steps after the goal step ``step`` (1..T): the same up to the
-    goal step, ``free`` from ``step + steps`` on; the heading (and every angle) by its wrapped
-    difference."""
+    linearly over the ``steps`` steps after step ``step`` (1..T; the goal step plus
+    ``goal_release_after_s``): the same up to it, ``free`` from ``step + steps`` on; the heading
+    (and every angle) by its wrapped difference."""
     share = np.clip((np.arange(1, len(solved) + 1) - step) / steps, 0.0, 1.0)[:, None]
     d = np.asarray(free, dtype=float) - solved
     d[:, 3:6] = np.angle(np.exp(1j * d[:, 3:6]))
@@ -596,8 +596,9 @@ class PredictorCycle:
             correction = predict_path(path_model, self.scene, local, future, ref[0], gaze, gaze_eyes)
             future = apply_path(future, self.config.path_after_goal * correction, after=step)
         release = int(round(self.config.goal_release_s / STEP_S))
-        if release > 0 and step < len(future):
+        start = step + int(round(self.config.goal_release_after_s / STEP_S))
+        if release > 0 and start < len(future):
             future = release_goal(future, self.unconditioned(hist, local, ref, path_model, gaze, gaze_eyes),
-                                  step, release)
+                                  start, release)
         return Prediction(to_world(future[None], ref)[0], True, step, res.objective, res.iterations,
                           res.seconds, res.cut, path=path, path_plain=path and plain)
