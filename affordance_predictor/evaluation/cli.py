@@ -36,9 +36,9 @@ def main(argv=None) -> int:
     p.add_argument("--use-running", action="store_true",
                    help="with --live: use nodes already running with use_sim_time:=true instead of starting them")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a predictor setting other than its default (the predictor_node parameters alpha1, "
-                        "alpha2, alpha3, controls, max_iterations, goal_timeout_s, solve_budget_ms, tolerance_m, "
-                        "path_weight, contact_slack_s), e.g. --set "
+                   help="a predictor setting other than its default (any solver parameter of predictor_node, "
+                        "as config/affordance_predictor.yaml lists them: alpha3, path_weight, place_turn, "
+                        "goal_release_s, contact_slack_s ...), e.g. --set "
                         "alpha3=0; with --live it is passed to the started suite as a parameter too")
     args = p.parse_args(argv)
     from ..motion.goal import GoalConfig
