@@ -109,7 +109,7 @@ predictor_node:
     # after the goal step of a conditioned prediction it goes over to the unconditioned one (the
     # network's with the path model's base) linearly within this time: the goal says where the hand
     # is at the contact, not where the body goes after it (0 = the solved path to the end) [live]
-    goal_release_s: 0.0
+    goal_release_s: 0.5
     # with goal_release_s, the solved path is kept this long after the goal step before the release
     # begins (the expected contact may come late) [live]
     goal_release_after_s: 0.25
@@ -128,6 +128,11 @@ predictor_node:
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5
+    # a contact expected after the horizon (within contact_slack_s) puts the goal on the last step,
+    # where the person is still on the way: the base's target there moves this share of the way from
+    # the stance model's stance at the contact to the unconditioned prediction's base on that step
+    # (the network's, with the path model's correction; 0 = the stance at the contact) [live]
+    slack_path_base: 1.0
     # largest correction of the time-to-contact models by the person's own timing, learnt from the
     # contacts the object tracks showed so far (the mean miss per kind of contact against the models'
     # own target, the hand's arrival; 0 = off, the models' times as they are) [live]

@@ -56,8 +56,9 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     solve alone decides up to the goal step, and the model corrects the base after it."""
     scene, view, samples = unseen
     models = weights_dir()
-    cycle = PredictorCycle(HumanBody.from_urdf(), models, DEFAULTS, scene)
-    plain = PredictorCycle(HumanBody.from_urdf(), models, DEFAULTS)           # no scene: no path model
+    held = DEFAULTS.replace(goal_release_s=0.0)            # the solved path to the end (no release)
+    cycle = PredictorCycle(HumanBody.from_urdf(), models, held, scene)
+    plain = PredictorCycle(HumanBody.from_urdf(), models, held)               # no scene: no path model
     assert cycle.path_model is not None and plain.path_model is None
     x = _tensors([samples], "train")
     k = 7                                                   # a window well into the session
@@ -97,7 +98,7 @@ def test_the_cycle_computes_the_training_tensors_and_applies_the_model_without_a
     assert np.abs(early.future[-1, :2] - solved[-1, :2]).max() > 1e-3
     others = [j for j in range(solved.shape[1]) if j not in PATH_BASE]
     np.testing.assert_array_equal(early.future[:, others], solved[:, others])
-    cycle.configure(DEFAULTS.replace(path_after_goal=0.0))
+    cycle.configure(held.replace(path_after_goal=0.0))
     cycle.reset()
     assert not cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).path
     cycle.configure(DEFAULTS.replace(path_weight=0.0))
@@ -122,7 +123,7 @@ def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_s
     scene, view, _ = unseen
     cycle = PredictorCycle(HumanBody.from_urdf(), weights_dir(),
                            DEFAULTS.replace(goal_release_s=0.5, goal_release_after_s=0.0), scene)
-    base = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS, scene)
+    base = PredictorCycle(HumanBody.from_urdf(), weights_dir(), DEFAULTS.replace(goal_release_s=0.0), scene)
     end = 2 * HISTORY + 28
     q_window = view.session.q[::STEP][end - HISTORY:end]
     gaze, eyes, _ = view.gaze_window((end - 1) * STEP)
@@ -140,7 +141,7 @@ def test_goal_release_goes_over_to_the_unconditioned_prediction_after_the_goal_s
     later = cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future
     np.testing.assert_allclose(later[:17], held[:17], atol=1e-6, rtol=0)
     np.testing.assert_allclose(later[27:], free[27:], atol=1e-5, rtol=0)
-    cycle.configure(DEFAULTS)
+    cycle.configure(DEFAULTS.replace(goal_release_s=0.0))
     cycle.reset()
     np.testing.assert_allclose(cycle.step(q_window, goal, 12, gaze=gaze, gaze_eyes=eyes).future, held,
                                atol=1e-6, rtol=0)

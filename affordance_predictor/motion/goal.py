@@ -110,7 +110,7 @@ class GoalConfig:
                                            "goal step of a conditioned prediction, where the goal no longer holds "
                                            "the body (0 = the solved path; needs a motion_path.pt and the scene)",
                                       low=0.0, high=1.0)
-    goal_release_s: float = _setting(0.0, "after the goal step of a conditioned prediction it goes over to the "
+    goal_release_s: float = _setting(0.5, "after the goal step of a conditioned prediction it goes over to the "
                                           "unconditioned one (the network's with the path model's base) linearly "
                                           "within this time: the goal says where the hand is at the contact, not "
                                           "where the body goes after it (0 = the solved path to the end)",
@@ -134,6 +134,12 @@ class GoalConfig:
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)
+    slack_path_base: float = _setting(1.0, "a contact expected after the horizon (within contact_slack_s) puts the "
+                                           "goal on the last step, where the person is still on the way: the "
+                                           "base's target there moves this share of the way from the stance model's "
+                                           "stance at the contact to the unconditioned prediction's base on that step "
+                                           "(the network's, with the path model's correction; 0 = the stance at the "
+                                           "contact)", low=0.0, high=1.0)
     timing_max_s: float = _setting(0.3, "largest correction of the time-to-contact models by the person's own timing, "
                                         "learnt from the contacts the object tracks showed so far (the mean miss "
                                         "per kind of contact against the models' own target, the hand's arrival; "

@@ -477,6 +477,7 @@ class PredictorCycle:
         if self.config.max_iterations == 0:
             goal = None
         tau, step_tau, step, stance, gated, gate_name, plain_name = None, None, None, None, None, "none", "none"
+        stance_from = "none"
         correction = 0.0
         if goal is not None and contact_s is not None:
             tau = step_tau = float(contact_s)
@@ -512,6 +513,10 @@ class PredictorCycle:
             # they stand now; the stance model's answer would add only its error.)
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
+            if stance is not None and step_tau > self.optimizer.horizon * STEP_S:
+                stance, stance_from = self.on_the_way(window, stance), "on the way (contact after the horizon)"
+            elif stance is not None:
+                stance_from = "the stance at the contact"
         used = step is not None
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
         self._previous = (window.stamp, pred.future)
@@ -539,8 +544,32 @@ class PredictorCycle:
                   "gated time to contact model": gate_name,
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
+                  "stance is": stance_from,
                   "solves cut by the time budget": self.budget_cuts}
         return PredictorOutput(pred, goal, used, step_tau, step, stance, message, values)
+
+    def on_the_way(self, window: Window, stance: np.ndarray) -> np.ndarray:
+        """The base's target (x, y, world) on the horizon's last step for a contact expected after
+        it: ``slack_path_base`` of the way from ``stance`` (the stance model's, at the contact) to
+        the unconditioned prediction's base on that step. The person is still walking there when
+        the horizon ends; pinning the base to the stance at the contact pulls the whole body ahead
+        of time, and the network with the path model says where it is by then."""
+        share = self.config.slack_path_base
+        if share <= 0:
+            return stance
+        ref = reference(window.q[-1:])
+        local = to_local(window.q[None], ref)[0]
+        path_model, _ = self.path_model_for(window.gaze)
+        free = self.unconditioned(torch.from_numpy(local).float(), local, ref, path_model, window.gaze,
+                                  window.gaze_eyes)
+        base = to_world(free[-1:][None], ref)[0, 0, :2]
+        return (1.0 - share) * np.asarray(stance, dtype=float) + share * base.astype(float)
+
+    def path_model_for(self, gaze: np.ndarray | None):
+        """(path model, whether it is the one trained without gaze) for a window with or without
+        ``gaze``; the model is None where the folder has none (or there is no scene)."""
+        plain = gaze is None and self.path_model_plain is not None
+        return (self.path_model_plain if plain else self.path_model), plain
 
     def unconditioned(self, hist: torch.Tensor, local: np.ndarray, ref: np.ndarray, path_model,
                       gaze: np.ndarray | None, gaze_eyes: np.ndarray | None) -> np.ndarray:
@@ -563,8 +592,7 @@ class PredictorCycle:
         ref = reference(q_window[-1:])
         local = to_local(q_window[None], ref)[0]
         hist = torch.from_numpy(local).float()
-        plain = gaze is None and self.path_model_plain is not None
-        path_model = self.path_model_plain if plain else self.path_model
+        path_model, plain = self.path_model_for(gaze)
         if goal_world is None:
             t0 = time.perf_counter()
             self._delta = self._jacobian = None
