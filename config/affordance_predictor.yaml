@@ -129,9 +129,10 @@ predictor_node:
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5
     # a contact expected after the horizon (within contact_slack_s) puts the goal on the last step,
-    # where the person is still on the way: the base's target there moves this share of the way from
-    # the stance model's stance at the contact to the unconditioned prediction's base on that step
-    # (the network's, with the path model's correction; 0 = the stance at the contact) [live]
+    # where the person is still on the way: the base's target there moves from the stance model's
+    # stance at the contact towards the unconditioned prediction's base on that step (the network's,
+    # with the path model's correction), the further the later the contact: none of the way at the
+    # horizon, this share of it at the end of the slack (0 = the stance at the contact) [live]
     slack_path_base: 1.0
     # largest correction of the time-to-contact models by the person's own timing, learnt from the
     # contacts the object tracks showed so far (the mean miss per kind of contact against the models'

@@ -111,9 +111,10 @@ def test_a_given_time_to_contact_sets_the_goal_step():
 
 def test_a_contact_after_the_horizon_moves_the_base_target_on_the_way():
     """``slack_path_base``: a contact expected after the horizon (within the slack) puts the goal
-    on the last step with the unconditioned prediction's base there as the base's target (the
-    person is still walking), a share of it with a share below 1, and the stance model's stance
-    at 0; a contact within the horizon keeps the stance at the contact."""
+    on the last step with the base's target moved from the stance at the contact towards the
+    unconditioned prediction's base there (the person is still walking), linearly over the slack:
+    all of the way (times the setting) at its end, half at its middle; the stance model's stance at
+    0; a contact within the horizon keeps the stance at the contact."""
     from affordance_predictor.data.history import WRIST, window_times
     from affordance_predictor.motion.goal import GoalConfig
     from affordance_predictor.online.cycle import Goal, PredictorCycle
@@ -121,7 +122,7 @@ def test_a_contact_after_the_horizon_moves_the_base_target_on_the_way():
     from affordance_predictor.online.window import Window
 
     scene, body = load_scene(), HumanBody.from_urdf()
-    predictor = PredictorCycle(body, weights_dir(), GoalConfig(slack_path_base=1.0), scene)
+    predictor = PredictorCycle(body, weights_dir(), GoalConfig(slack_path_base=1.0, contact_slack_s=0.5), scene)
     q, links, poses = warm_up_window(scene, body)
     window = Window(10.0, 200, q, links, window_times(10.0), poses)
     goal = Goal("place", links[-1, WRIST] + np.array([0.9, 0.4, 0.0]), window.stamp)
@@ -129,18 +130,21 @@ def test_a_contact_after_the_horizon_moves_the_base_target_on_the_way():
     at_contact = predictor.stance(links, q, goal.point, carrying=True)
     assert np.linalg.norm(at_contact - free) > 0.05                # the two targets differ here
     predictor.reset()
-    out = predictor.run(window, goal, contact_s=1.8)               # after the horizon, within the slack
+    out = predictor.run(window, goal, contact_s=2.0)               # at the end of the slack
     assert out.used and out.step == 30
     np.testing.assert_allclose(out.stance, free, atol=1e-5)
     assert out.values["stance is"].startswith("on the way")
-    predictor.configure(GoalConfig(slack_path_base=0.25))
     predictor.reset()
-    out = predictor.run(window, goal, contact_s=1.8)
-    np.testing.assert_allclose(out.stance, 0.75 * at_contact + 0.25 * free, atol=1e-5)
-    predictor.configure(GoalConfig(slack_path_base=0.0))
+    out = predictor.run(window, goal, contact_s=1.75)              # half way through it
+    np.testing.assert_allclose(out.stance, 0.5 * at_contact + 0.5 * free, atol=1e-5)
+    predictor.configure(GoalConfig(slack_path_base=0.5, contact_slack_s=0.5))
     predictor.reset()
-    np.testing.assert_allclose(predictor.run(window, goal, contact_s=1.8).stance, at_contact, atol=1e-6)
-    predictor.configure(GoalConfig(slack_path_base=1.0))
+    out = predictor.run(window, goal, contact_s=2.0)
+    np.testing.assert_allclose(out.stance, 0.5 * at_contact + 0.5 * free, atol=1e-5)
+    predictor.configure(GoalConfig(slack_path_base=0.0, contact_slack_s=0.5))
+    predictor.reset()
+    np.testing.assert_allclose(predictor.run(window, goal, contact_s=2.0).stance, at_contact, atol=1e-6)
+    predictor.configure(GoalConfig(slack_path_base=1.0, contact_slack_s=0.5))
     predictor.reset()
     out = predictor.run(window, goal, contact_s=1.2)               # within the horizon
     assert out.step == 24 and out.values["stance is"] == "the stance at the contact"

@@ -514,7 +514,7 @@ class PredictorCycle:
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
             if stance is not None and step_tau > self.optimizer.horizon * STEP_S:
-                stance, stance_from = self.on_the_way(window, stance), "on the way (contact after the horizon)"
+                stance, stance_from = self.on_the_way(window, stance, step_tau), "on the way (contact after the horizon)"
             elif stance is not None:
                 stance_from = "the stance at the contact"
         used = step is not None
@@ -548,13 +548,17 @@ class PredictorCycle:
                   "solves cut by the time budget": self.budget_cuts}
         return PredictorOutput(pred, goal, used, step_tau, step, stance, message, values)
 
-    def on_the_way(self, window: Window, stance: np.ndarray) -> np.ndarray:
-        """The base's target (x, y, world) on the horizon's last step for a contact expected after
-        it: ``slack_path_base`` of the way from ``stance`` (the stance model's, at the contact) to
-        the unconditioned prediction's base on that step. The person is still walking there when
-        the horizon ends; pinning the base to the stance at the contact pulls the whole body ahead
-        of time, and the network with the path model says where it is by then."""
-        share = self.config.slack_path_base
+    def on_the_way(self, window: Window, stance: np.ndarray, tau_s: float) -> np.ndarray:
+        """The base's target (x, y, world) on the horizon's last step for a contact expected
+        ``tau_s`` ahead, after the horizon: from ``stance`` (the stance model's, at the contact)
+        towards the unconditioned prediction's base on that step, the further the later the
+        contact (none of the way at the horizon, ``slack_path_base`` of it from the horizon plus
+        ``contact_slack_s`` on). The person is still walking there when the horizon ends;
+        pinning the base to the stance at the contact pulls the whole body ahead of time, and the
+        network with the path model says where it is by then."""
+        late = tau_s - self.optimizer.horizon * STEP_S
+        slack = self.config.contact_slack_s
+        share = self.config.slack_path_base * (min(1.0, late / slack) if slack > 0 else 1.0)
         if share <= 0:
             return stance
         ref = reference(window.q[-1:])
