@@ -284,6 +284,14 @@ def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) ->
     return (solved + share * d).astype(solved.dtype)
 
 
+def local_window(q_window: np.ndarray) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+    """A (20, 66) window of joint values in the frame of its newest sample: the reference
+    (x, y, yaw), the local window and the same as the network's float tensor."""
+    ref = reference(q_window[-1:])
+    local = to_local(q_window[None], ref)[0]
+    return ref, local, torch.from_numpy(local).float()
+
+
 @dataclass
 class Prediction:
     future: np.ndarray          # (30, 66) world states
@@ -561,11 +569,9 @@ class PredictorCycle:
         share = self.config.slack_path_base * (min(1.0, late / slack) if slack > 0 else 1.0)
         if share <= 0:
             return stance
-        ref = reference(window.q[-1:])
-        local = to_local(window.q[None], ref)[0]
+        ref, local, hist = local_window(window.q)
         path_model, _ = self.path_model_for(window.gaze)
-        free = self.unconditioned(torch.from_numpy(local).float(), local, ref, path_model, window.gaze,
-                                  window.gaze_eyes)
+        free = self.unconditioned(hist, local, ref, path_model, window.gaze, window.gaze_eyes)
         base = to_world(free[-1:][None], ref)[0, 0, :2]
         return (1.0 - share) * np.asarray(stance, dtype=float) + share * base.astype(float)
 
@@ -593,9 +599,7 @@ class PredictorCycle:
         Without a goal: the network's prediction, its base path corrected by the path model
         where there is one (``gaze``, ``gaze_eyes`` (40, 3): the window's eye gaze, when there
         is a stream), and the warm start is cleared."""
-        ref = reference(q_window[-1:])
-        local = to_local(q_window[None], ref)[0]
-        hist = torch.from_numpy(local).float()
+        ref, local, hist = local_window(q_window)
         path_model, plain = self.path_model_for(gaze)
         if goal_world is None:
             t0 = time.perf_counter()
