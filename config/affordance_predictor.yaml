@@ -134,6 +134,15 @@ predictor_node:
     # with the path model's correction), the further the later the contact: none of the way at the
     # horizon, this share of it at the end of the slack (0 = the stance at the contact) [live]
     slack_path_base: 1.0
+    # a contact expected after the horizon (within contact_slack_s) puts the goal on the last step,
+    # though the later it is expected the likelier it comes after the horizon: the prediction goes
+    # over to the unconditioned one (the network's, with the path model's base), none of the way for a
+    # contact up to slack_release_after_s after the horizon, this share of it at the end of the slack
+    # (0 = the solved prediction) [live]
+    slack_release: 1.0
+    # with slack_release, a contact expected up to this long after the horizon keeps the solved
+    # prediction whole (the time to contact is off by a few tenths of a second there) [live]
+    slack_release_after_s: 0.3
     # largest correction of the time-to-contact models by the person's own timing, learnt from the
     # contacts the object tracks showed so far (the mean miss per kind of contact against the models'
     # own target, the hand's arrival; 0 = off, the models' times as they are) [live]

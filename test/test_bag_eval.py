@@ -151,6 +151,49 @@ def test_a_contact_after_the_horizon_moves_the_base_target_on_the_way():
     np.testing.assert_allclose(out.stance, at_contact, atol=1e-6)
 
 
+def test_a_contact_late_in_the_slack_goes_over_to_the_unconditioned_prediction():
+    """``slack_release``: a contact expected after the horizon keeps the solved prediction up to
+    ``slack_release_after_s`` past it, then goes over to the unconditioned one linearly, all the
+    way (times the setting) at the end of the slack; 0 keeps the solved prediction."""
+    from affordance_predictor.data.history import WRIST, window_times
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.online.cycle import Goal, PredictorCycle, blend_states
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.online.window import Window
+
+    scene, body = load_scene(), HumanBody.from_urdf()
+    config = GoalConfig(slack_release=1.0, slack_release_after_s=0.3, contact_slack_s=0.5)
+    predictor = PredictorCycle(body, weights_dir(), config, scene)
+    q, links, poses = warm_up_window(scene, body)
+    window = Window(10.0, 200, q, links, window_times(10.0), poses)
+    goal = Goal("place", links[-1, WRIST] + np.array([0.9, 0.4, 0.0]), window.stamp)
+    free = predictor.free_world(window)
+    np.testing.assert_allclose(free, predictor.step(q, None).future, atol=1e-6)
+
+    def run(contact_s, **changes):
+        predictor.configure(config.replace(**changes))
+        predictor.reset()
+        return predictor.run(window, goal, contact_s=contact_s)
+
+    solved = run(2.0, slack_release=0.0)
+    assert solved.used and solved.step == 30
+    assert np.abs(solved.prediction.future[-1, :3] - free[-1, :3]).max() > 0.02     # the goal bends it
+    key = "gone over to the unconditioned (contact after the horizon)"
+    assert solved.values[key] == 0.0
+    out = run(2.0)                                                # the end of the slack
+    assert out.used and out.step == 30 and out.values[key] == 1.0
+    np.testing.assert_allclose(out.prediction.future, free, atol=1e-5)
+    out = run(1.9)                                                # (0.4 - 0.3) / (0.5 - 0.3) of the way
+    np.testing.assert_allclose(out.prediction.future,
+                               blend_states(run(1.9, slack_release=0.0).prediction.future, free, 0.5), atol=1e-5)
+    assert run(1.9).values[key] == 0.5
+    out, kept = run(1.75), run(1.75, slack_release=0.0)           # 0.25 s late: within slack_release_after_s
+    np.testing.assert_allclose(out.prediction.future, kept.prediction.future, atol=1e-6)
+    assert out.values[key] == 0.0
+    out = run(2.0, slack_release=0.5)
+    np.testing.assert_allclose(out.prediction.future, blend_states(solved.prediction.future, free, 0.5), atol=1e-5)
+
+
 def test_too_short_bag(tmp_path):
     scene = load_scene()
     session = simulate_session(scene, sample_people(1, 5)[0], 0.1, seed=5)

@@ -141,6 +141,15 @@ class GoalConfig:
                                            "with the path model's correction), the further the later the contact: "
                                            "none of the way at the horizon, this share of it at the end of the slack "
                                            "(0 = the stance at the contact)", low=0.0, high=1.0)
+    slack_release: float = _setting(1.0, "a contact expected after the horizon (within contact_slack_s) puts the goal on "
+                                         "the last step, though the later it is expected the likelier it comes after "
+                                         "the horizon: the prediction goes over to the unconditioned one (the "
+                                         "network's, with the path model's base), none of the way for a contact up to "
+                                         "slack_release_after_s after the horizon, this share of it at the end of the "
+                                         "slack (0 = the solved prediction)", low=0.0, high=1.0)
+    slack_release_after_s: float = _setting(0.3, "with slack_release, a contact expected up to this long after the "
+                                                 "horizon keeps the solved prediction whole (the time to contact is "
+                                                 "off by a few tenths of a second there)", low=0.0, high=5.0)
     timing_max_s: float = _setting(0.3, "largest correction of the time-to-contact models by the person's own timing, "
                                         "learnt from the contacts the object tracks showed so far (the mean miss "
                                         "per kind of contact against the models' own target, the hand's arrival; "

@@ -273,15 +273,21 @@ class GoalBoard:
 TURN_PREVIOUS_S = 0.12
 
 
-def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) -> np.ndarray:
-    """A conditioned local prediction (T, 66) that goes over to the unconditioned one ``free``
-    linearly over the ``steps`` steps after step ``step`` (1..T; the goal step plus
-    ``goal_release_after_s``): the same up to it, ``free`` from ``step + steps`` on; the heading
-    (and every angle) by its wrapped difference."""
-    share = np.clip((np.arange(1, len(solved) + 1) - step) / steps, 0.0, 1.0)[:, None]
+def blend_states(solved: np.ndarray, free: np.ndarray, share) -> np.ndarray:
+    """``share`` (a number, or one per step (T, 1)) of the way from the states ``solved`` (T, 66)
+    to ``free`` (same frame, local or world): the heading (and every angle) by its wrapped
+    difference."""
     d = np.asarray(free, dtype=float) - solved
     d[:, 3:6] = np.angle(np.exp(1j * d[:, 3:6]))
     return (solved + share * d).astype(solved.dtype)
+
+
+def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) -> np.ndarray:
+    """A conditioned local prediction (T, 66) that goes over to the unconditioned one ``free``
+    linearly over the ``steps`` steps after step ``step`` (1..T; the goal step plus
+    ``goal_release_after_s``): the same up to it, ``free`` from ``step + steps`` on."""
+    share = np.clip((np.arange(1, len(solved) + 1) - step) / steps, 0.0, 1.0)[:, None]
+    return blend_states(solved, free, share)
 
 
 def local_window(q_window: np.ndarray) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
@@ -486,7 +492,7 @@ class PredictorCycle:
             goal = None
         tau, step_tau, step, stance, gated, gate_name, plain_name = None, None, None, None, None, "none", "none"
         stance_from = "none"
-        correction = 0.0
+        correction, free, released = 0.0, None, 0.0
         if goal is not None and contact_s is not None:
             tau = step_tau = float(contact_s)
             step = self.goal_step(tau, goal.kind)
@@ -521,12 +527,20 @@ class PredictorCycle:
             # they stand now; the stance model's answer would add only its error.)
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
-            if stance is not None and step_tau > self.optimizer.horizon * STEP_S:
-                stance, stance_from = self.on_the_way(window, stance, step_tau), "on the way (contact after the horizon)"
+            late = step_tau - self.optimizer.horizon * STEP_S
+            on_the_way = stance is not None and late > 0 and self.config.slack_path_base > 0
+            if late > 0 and (on_the_way or self.slack_release_share(late) > 0):
+                # A contact after the horizon: the unconditioned prediction says where the person
+                # is on the way there when the horizon ends (one pass for both of its uses).
+                free = self.free_world(window)
+            if stance is not None and late > 0:
+                stance, stance_from = self.on_the_way(stance, step_tau, free), "on the way (contact after the horizon)"
             elif stance is not None:
                 stance_from = "the stance at the contact"
         used = step is not None
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
+        if free is not None and (released := self.slack_release_share(step_tau - self.optimizer.horizon * STEP_S)) > 0:
+            pred.future = blend_states(pred.future, free, released)
         self._previous = (window.stamp, pred.future)
         self.budget_cuts += pred.cut
         plain = "the path model's base path" if pred.path else "unconditioned network prediction"
@@ -553,27 +567,45 @@ class PredictorCycle:
                   "goal is the coming contact p": "none" if gated is None else round(gated[1], 3),
                   "stance": "none" if stance is None else f"{stance[0]:.2f}, {stance[1]:.2f}",
                   "stance is": stance_from,
+                  "gone over to the unconditioned (contact after the horizon)": round(released, 3),
                   "solves cut by the time budget": self.budget_cuts}
         return PredictorOutput(pred, goal, used, step_tau, step, stance, message, values)
 
-    def on_the_way(self, window: Window, stance: np.ndarray, tau_s: float) -> np.ndarray:
+    def on_the_way(self, stance: np.ndarray, tau_s: float, free: np.ndarray) -> np.ndarray:
         """The base's target (x, y, world) on the horizon's last step for a contact expected
         ``tau_s`` ahead, after the horizon: from ``stance`` (the stance model's, at the contact)
-        towards the unconditioned prediction's base on that step, the further the later the
-        contact (none of the way at the horizon, ``slack_path_base`` of it from the horizon plus
-        ``contact_slack_s`` on). The person is still walking there when the horizon ends;
-        pinning the base to the stance at the contact pulls the whole body ahead of time, and the
-        network with the path model says where it is by then."""
+        towards the base of ``free`` (the unconditioned world prediction, ``free_world``) on that
+        step, the further the later the contact (none of the way at the horizon,
+        ``slack_path_base`` of it from the horizon plus ``contact_slack_s`` on). The person is
+        still walking there when the horizon ends; pinning the base to the stance at the contact
+        pulls the whole body ahead of time, and the network with the path model says where it is
+        by then."""
         late = tau_s - self.optimizer.horizon * STEP_S
         slack = self.config.contact_slack_s
         share = self.config.slack_path_base * (min(1.0, late / slack) if slack > 0 else 1.0)
         if share <= 0:
             return stance
+        return (1.0 - share) * np.asarray(stance, dtype=float) + share * free[-1, :2].astype(float)
+
+    def slack_release_share(self, late_s: float) -> float:
+        """How far a prediction whose contact is expected ``late_s`` after the horizon goes over
+        to the unconditioned one: none up to ``slack_release_after_s``, then linearly to
+        ``slack_release`` at the end of the slack (``contact_slack_s``); 0 within the horizon.
+        The later the contact is expected, the likelier it comes after the horizon, where a wrist
+        held at the goal on the last step pulls the body ahead of where it is then."""
+        after, slack = self.config.slack_release_after_s, self.config.contact_slack_s
+        if late_s <= after or self.config.slack_release <= 0 or slack <= after:
+            return 0.0
+        return self.config.slack_release * min(1.0, (late_s - after) / (slack - after))
+
+    def free_world(self, window: Window) -> np.ndarray:
+        """The unconditioned world prediction (T, 66) on ``window``: the network's, its base path
+        corrected by the path model where there is one (what ``step`` gives without a goal),
+        without touching the warm start."""
         ref, local, hist = local_window(window.q)
         path_model, _ = self.path_model_for(window.gaze)
         free = self.unconditioned(hist, local, ref, path_model, window.gaze, window.gaze_eyes)
-        base = to_world(free[-1:][None], ref)[0, 0, :2]
-        return (1.0 - share) * np.asarray(stance, dtype=float) + share * base.astype(float)
+        return to_world(free[None], ref)[0]
 
     def path_model_for(self, gaze: np.ndarray | None):
         """(path model, whether it is the one trained without gaze) for a window with or without
