@@ -182,6 +182,7 @@ def test_a_contact_late_in_the_slack_goes_over_to_the_unconditioned_prediction()
     assert solved.values[key] == 0.0
     out = run(2.0)                                                # the end of the slack
     assert out.used and out.step == 30 and out.values[key] == 1.0
+    assert "100 % gone over to the unconditioned prediction (contact expected 2.00 s ahead" in out.message
     np.testing.assert_allclose(out.prediction.future, free, atol=1e-5)
     out = run(1.9)                                                # (0.4 - 0.3) / (0.5 - 0.3) of the way
     np.testing.assert_allclose(out.prediction.future,
@@ -189,7 +190,7 @@ def test_a_contact_late_in_the_slack_goes_over_to_the_unconditioned_prediction()
     assert run(1.9).values[key] == 0.5
     out, kept = run(1.75), run(1.75, slack_release=0.0)           # 0.25 s late: within slack_release_after_s
     np.testing.assert_allclose(out.prediction.future, kept.prediction.future, atol=1e-6)
-    assert out.values[key] == 0.0
+    assert out.values[key] == 0.0 and out.message == "conditioned on the place goal at step 30"
     out = run(2.0, slack_release=0.5)
     np.testing.assert_allclose(out.prediction.future, blend_states(solved.prediction.future, free, 0.5), atol=1e-5)
 

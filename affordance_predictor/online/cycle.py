@@ -546,6 +546,9 @@ class PredictorCycle:
         plain = "the path model's base path" if pred.path else "unconditioned network prediction"
         if used:
             message = f"conditioned on the {goal.kind} goal at step {step}"
+            if released > 0:
+                message += (f", {100 * released:.0f} % gone over to the unconditioned prediction "
+                            f"(contact expected {step_tau:.2f} s ahead, after the horizon)")
         elif tau is not None and tau < 0.05:
             message = f"the hand is at the goal now: {plain}"
         elif tau is not None:
