@@ -147,6 +147,11 @@ predictor_node:
     # contacts the object tracks showed so far (the mean miss per kind of contact against the models'
     # own target, the hand's arrival; 0 = off, the models' times as they are) [live]
     timing_max_s: 0.3
+    # the person's timing correction is taken in full off a model time of at least this long and in
+    # proportion to the time below it, none at the contact: there the models see the hand at the
+    # object, and the whole shift would put the goal step where the hand cannot be yet (0 = in full at
+    # every time) [live]
+    timing_taper_s: 1.0
     # the person's timing correction is shrunk towards none as if this many more contacts had shown
     # no miss (how little one contact is trusted) [live]
     timing_prior: 2.0

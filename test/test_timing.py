@@ -98,7 +98,7 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
     q, links, _ = warm_up_window(load_scene(), HumanBody.from_urdf())
     late = lambda stamp: (REST_S if stamp < REST_S else REST_S + 6.0) - stamp + MODEL_AFTER_S[PLACE] + 0.3
 
-    def outputs(config):
+    def outputs(config, late=late):
         predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), config, load_scene())
         model_time = {}
         monkeypatch.setattr(predictor, "time_to_contact", lambda *a, **k: model_time["s"])
@@ -124,6 +124,17 @@ def test_the_predictor_takes_the_persons_correction_off_both_models(monkeypatch)
         assert o.values["contacts learnt from"] == 1 and o.step == predictor.goal_step(m - c, PLACE)
     _, off = outputs(GoalConfig(timing_max_s=0.0))
     assert all(o.time_to_contact_s == pytest.approx(m) for _, m, o in off)
+    # Near the contact the shift tapers off: in proportion to the model's time below timing_taper_s.
+    assert predictor.timing.correction(PLACE, 0.5) == pytest.approx(c / 2)
+    assert predictor.timing.correction(PLACE, 2.0) == pytest.approx(c) and predictor.timing.correction(PLACE, -0.1) == 0
+    near = lambda stamp: late(stamp) if stamp < REST_S + 4.0 else 0.4
+    predictor, outs = outputs(GoalConfig(), near)
+    for s, m, o in outs:
+        if s > REST_S + 4.0:
+            assert m == 0.4 and o.time_to_contact_s == pytest.approx(0.4 - 0.4 * c)
+            assert o.values["timing correction s"] == round(0.4 * c, 3)
+    predictor, outs = outputs(GoalConfig(timing_taper_s=0.0), near)
+    assert all(o.time_to_contact_s == pytest.approx(0.4 - c) for s, _, o in outs if s > REST_S + 4.0)
 
 
 def test_a_live_change_of_the_timing_settings_reaches_the_learnt_correction():

@@ -154,6 +154,11 @@ class GoalConfig:
                                         "learnt from the contacts the object tracks showed so far (the mean miss "
                                         "per kind of contact against the models' own target, the hand's arrival; "
                                         "0 = off, the models' times as they are)", low=0.0, high=2.0)
+    timing_taper_s: float = _setting(1.0, "the person's timing correction is taken in full off a model time of at least "
+                                          "this long and in proportion to the time below it, none at the contact: "
+                                          "there the models see the hand at the object, and the whole shift would put "
+                                          "the goal step where the hand cannot be yet (0 = in full at every time)",
+                                     low=0.0, high=5.0)
     timing_prior: float = _setting(2.0, "the person's timing correction is shrunk towards none as if this many "
                                         "more contacts had shown no miss (how little one contact is trusted)",
                                    low=0.0, high=100.0)

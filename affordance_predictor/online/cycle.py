@@ -372,7 +372,8 @@ class PredictorCycle:
         self._jacobian: tuple[int, torch.Tensor] | None = None
         self.budget_cuts = 0
         #: The person's own timing, learnt from the contacts seen (``timing_max_s``, ``timing_prior``).
-        self.timing = ContactTiming(config.timing_prior, config.timing_max_s, config.grasp_hold_s)
+        self.timing = ContactTiming(config.timing_prior, config.timing_max_s, config.grasp_hold_s,
+                                    config.timing_taper_s)
         #: The last cycle's stamp and world prediction (``place_turn`` reads its heading).
         self._previous: tuple[float, np.ndarray] | None = None
 
@@ -383,7 +384,7 @@ class PredictorCycle:
             self.optimizer = GoalOptimizer(self.vred, self.body, config)
         self.config = config
         self.timing.prior, self.timing.max_s = config.timing_prior, config.timing_max_s
-        self.timing.hold_s = config.grasp_hold_s
+        self.timing.hold_s, self.timing.taper_s = config.grasp_hold_s, config.timing_taper_s
 
     def reset(self) -> None:
         """Forget the warm start, the last prediction and the person's timing (a new timeline)."""
@@ -499,10 +500,11 @@ class PredictorCycle:
             gate_name = plain_name = "given"
         elif goal is not None:
             # When will the hand get there? Beyond the horizon (or right now) the goal is left out.
-            # Both models' times less the person's own timing correction (``ContactTiming``).
-            correction = self.timing.correction(goal.kind)
+            # Both models' times less the person's own timing correction (``ContactTiming``),
+            # tapered to none at the contact by the plain model's time (``timing_taper_s``).
             model_tau = self.time_to_contact(links, q, goal.point, goal.kind == PLACE, window.gaze,
                                              window.gaze_eyes)
+            correction = self.timing.correction(goal.kind, model_tau)
             tau = step_tau = model_tau - correction
             plain_name = "with gaze" if window.gaze is not None and self.contact_gaze is not None else "without gaze"
             step = self.goal_step(tau, goal.kind)

@@ -56,10 +56,13 @@ class ContactTiming:
     (model time less the true time; a grasp's true time is the object leaving less ``hold_s``,
     as the goal step adds it back; both plus ``MODEL_AFTER_S``, where the models' own target
     lies). ``correction(kind)`` is the sum of the newest ``KEEP_CONTACTS`` misses over
-    (their count + ``prior``), clipped to +-``max_s``; ``max_s`` = 0 switches it off."""
+    (their count + ``prior``), clipped to +-``max_s``; ``max_s`` = 0 switches it off. For a model
+    time under ``taper_s`` it is taken in proportion to that time (``correction(kind, model_s)``):
+    near the contact the models see the hand at the object, and the whole shift would put the
+    goal step where the hand cannot be yet (or already has been)."""
 
-    def __init__(self, prior: float = 2.0, max_s: float = 0.3, hold_s: float = 0.25):
-        self.prior, self.max_s, self.hold_s = prior, max_s, hold_s
+    def __init__(self, prior: float = 2.0, max_s: float = 0.3, hold_s: float = 0.25, taper_s: float = 1.0):
+        self.prior, self.max_s, self.hold_s, self.taper_s = prior, max_s, hold_s, taper_s
         self.reset()
 
     def reset(self) -> None:
@@ -71,11 +74,16 @@ class ContactTiming:
         self._tracks: dict[str, deque] = {}           # object -> (stamp, position) of each cycle
         self.stamp = -np.inf
 
-    def correction(self, kind: str) -> float:
+    def correction(self, kind: str, model_s: float | None = None) -> float:
+        """The shift (s) to take off a model time of ``kind``; with ``model_s`` (the model's time)
+        tapered to none at the contact below ``taper_s``."""
         misses = self.misses.get(kind, ())
         if self.max_s <= 0 or not misses:
             return 0.0
-        return float(np.clip(sum(misses) / (len(misses) + self.prior), -self.max_s, self.max_s))
+        shift = float(np.clip(sum(misses) / (len(misses) + self.prior), -self.max_s, self.max_s))
+        if model_s is not None and self.taper_s > 0:
+            shift *= min(1.0, max(float(model_s), 0.0) / self.taper_s)
+        return shift
 
     def record(self, stamp: float, kind: str, model_s: float, point: np.ndarray) -> None:
         """A cycle's model time to contact (before the correction) for its goal ``point``."""
