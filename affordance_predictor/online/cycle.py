@@ -530,8 +530,9 @@ class PredictorCycle:
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
             late = step_tau - self.optimizer.horizon * STEP_S
+            released = self.slack_release_share(late)
             on_the_way = stance is not None and late > 0 and self.config.slack_path_base > 0
-            if late > 0 and (on_the_way or self.slack_release_share(late) > 0):
+            if on_the_way or released > 0:
                 # A contact after the horizon: the unconditioned prediction says where the person
                 # is on the way there when the horizon ends (one pass for both of its uses).
                 free = self.free_world(window)
@@ -541,7 +542,7 @@ class PredictorCycle:
                 stance_from = "the stance at the contact"
         used = step is not None
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
-        if free is not None and (released := self.slack_release_share(step_tau - self.optimizer.horizon * STEP_S)) > 0:
+        if released > 0:
             pred.future = blend_states(pred.future, free, released)
         self._previous = (window.stamp, pred.future)
         self.budget_cuts += pred.cut
