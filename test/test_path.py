@@ -217,3 +217,52 @@ def test_the_shipped_plain_path_model_corrects_the_base_without_gaze(unseen):
     errors = path_errors(load_model(weights_dir() / PLAIN_FILE, "motion_path"), x)
     assert errors["corrected base m"] < 0.8 * errors["VRED base m"], errors
     assert errors["corrected heading rad"] < 0.9 * errors["VRED heading rad"], errors
+
+
+def test_path_models_averaged_into_one_checkpoint(unseen, tmp_path, capsys):
+    """`train path --average` writes one path model whose correction is the mean of its members'
+    (an average given counts as its members), which load_model rebuilds and the predictor cycle
+    loads as any path model; one path model alone is refused, and so is a flag that trains."""
+    from dataclasses import asdict
+
+    from affordance_predictor.cli.main import main
+    from affordance_predictor.models import save_checkpoint
+    from affordance_predictor.motion.path_model import PathConfig, PathEnsemble, PathNet
+
+    scene, _, samples = unseen
+    x = _tensors([samples], "train")
+    torch.manual_seed(0)
+    nets = [load_model(weights_dir() / "motion_path.pt", "motion_path"), PathNet(PathConfig(hidden=32)).eval()]
+    paths = [weights_dir() / "motion_path.pt", tmp_path / "small.pt"]
+    save_checkpoint(paths[1], "motion_path", asdict(nets[1].config), nets[1].state_dict())
+    assert main(["train", "path", "--average", *map(str, paths), "--out", str(tmp_path / "mean")]) == 0
+    mean = load_model(tmp_path / "mean" / "motion_path.pt", "motion_path")
+    assert isinstance(mean, PathEnsemble) and mean.config.hidden == 256 and not mean.training
+    with torch.no_grad():
+        want = torch.stack([run_path(n, x) for n in nets])
+        got = run_path(mean, x)
+    assert not torch.allclose(want[0], want[1], atol=1e-3)
+    assert torch.allclose(got, want.mean(0), atol=1e-6)
+    # The mean of two and a third model make a mean of three.
+    third = PathNet(PathConfig(hidden=16)).eval()
+    save_checkpoint(tmp_path / "third.pt", "motion_path", asdict(third.config), third.state_dict())
+    assert main(["train", "path", "--average", str(tmp_path / "mean" / "motion_path.pt"), str(tmp_path / "third.pt"),
+                 "--out", str(tmp_path / "three.pt")]) == 0
+    three = load_model(tmp_path / "three.pt", "motion_path")
+    with torch.no_grad():
+        assert torch.allclose(run_path(three, x), torch.cat([want, run_path(third, x)[None]]).mean(0), atol=1e-6)
+    # The predictor cycle takes it from a models folder like the model it replaces.
+    folder = tmp_path / "models"
+    folder.mkdir()
+    for f in weights_dir().glob("*.pt"):
+        (folder / f.name).symlink_to(f)
+    (folder / "motion_path.pt").unlink()
+    (folder / "motion_path.pt").symlink_to(tmp_path / "mean" / "motion_path.pt")
+    cycle = PredictorCycle(HumanBody.from_urdf(), folder, DEFAULTS, scene)
+    assert isinstance(cycle.path_model, PathEnsemble)
+    capsys.readouterr()
+    assert main(["train", "path", "--average", str(paths[0]), "--out", str(tmp_path / "one.pt")]) != 0
+    assert "average at least two path models, not 1" in capsys.readouterr().err
+    assert main(["train", "path", "--average", *map(str, paths), "--epochs", "3", "--out", str(tmp_path / "bad")]) != 0
+    assert "--average trains nothing, so --epochs would do nothing" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists() and not (tmp_path / "one.pt").exists()

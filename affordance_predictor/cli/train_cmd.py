@@ -53,7 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="heads: train nothing; write the mean of these trained surface heads (place_surface "
                         "checkpoints reading the same inputs, e.g. place_surface_gaze.pt of two variants) to "
                         "--out, a file or a folder that gets the first one's file name; an average among them counts as "
-                        "its members, e.g. the shipped place_surface_gaze.pt and one more head make a mean of three)")
+                        "its members, e.g. the shipped place_surface_gaze.pt and one more head make a mean of three); "
+                        "path: the same for path models (motion_path checkpoints), their corrections averaged")
 
 
 def _variants(chosen, allowed, default, family: str) -> list[str]:
@@ -79,8 +80,9 @@ def run(args: argparse.Namespace) -> int:
         timings = train_place(args.data, args.out, variants, args.epochs or PLACE_EPOCHS, seed, args.device,
                               args.resume, surface_epochs=args.epochs, rooms=args.extra_data,
                               surface=not args.no_surface)
-    elif args.what == "heads" and args.average:
+    elif args.what in ("heads", "path") and args.average:
         from ..affordance.pipeline import average_heads
+        from ..motion.path import average_paths
 
         ignored = [flag for flag, value in (("--variants", args.variants), ("--epochs", args.epochs),
                                             ("--seed", args.seed), ("--resume", args.resume),
@@ -88,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         if ignored:
             raise ValueError(f"--average trains nothing, so {' '.join(ignored)} would do nothing: leave "
                              f"{'it' if len(ignored) == 1 else 'them'} out, or train the members first")
-        average_heads(args.average, args.out)
+        (average_heads if args.what == "heads" else average_paths)(args.average, args.out)
         return 0
     elif args.what == "heads":
         from ..affordance.pipeline import train_heads

@@ -47,9 +47,9 @@ def _motion(kind: str) -> Callable[[dict], nn.Module]:
 
         return lambda c: ContactTimeNet(ContactConfig(**c))
     if kind == "motion_path":
-        from ..motion.path_model import PathConfig, PathNet
+        from ..motion.path_model import build_path_model
 
-        return lambda c: PathNet(PathConfig(**c))
+        return build_path_model
     from ..motion.stance_model import StanceConfig, StanceNet
 
     return lambda c: StanceNet(StanceConfig(**c))

@@ -63,12 +63,47 @@ class PathNet(nn.Module):
         return self.out(torch.cat([p, pooled], 1)).view(-1, len(PATH_STEPS), 3)
 
 
+class PathEnsemble(nn.Module):
+    """Path models with their corrections averaged (``average_paths``): trained on other people
+    or seeds, their errors differ in part, and the mean of their squared-error answers is nearer
+    the expected base than either. Called as a ``PathNet``, on the same tensors of
+    ``path_inputs`` for every member; its ``config`` is the first member's."""
+
+    #: What every member must have alike, since they are called on the same tensors.
+    SHARED = ("history", "gaze_steps")
+
+    def __init__(self, members: list[PathConfig]):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"a mean of path models needs at least two members, not {len(members)}")
+        for c in members[1:]:
+            differ = [k for k in self.SHARED if getattr(c, k) != getattr(members[0], k)]
+            if differ:
+                raise ValueError(f"path models that read different inputs cannot be averaged: {differ} differ")
+        self.members = nn.ModuleList(PathNet(c) for c in members)
+
+    @property
+    def config(self) -> PathConfig:
+        return self.members[0].config
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        return torch.stack([m(*inputs) for m in self.members]).mean(0)
+
+
+def build_path_model(config: dict) -> nn.Module:
+    """A ``PathNet`` from its config dict, or a ``PathEnsemble`` from ``{"members": [...]}``."""
+    if "members" in config:
+        return PathEnsemble([PathConfig(**c) for c in config["members"]])
+    return PathNet(PathConfig(**config))
+
+
 #: The tensors of ``path_inputs`` that ``PathNet`` reads, in the order of its arguments.
 INPUTS = ("hist", "vred", "gaze", "gaze_on", "surfaces", "mask")
 
 
-def run_path(model: PathNet, x: dict[str, torch.Tensor]) -> torch.Tensor:
-    """``model`` on the tensors of ``path_inputs`` (a batch of training tensors or one window)."""
+def run_path(model: nn.Module, x: dict[str, torch.Tensor]) -> torch.Tensor:
+    """``model`` (a ``PathNet`` or ``PathEnsemble``) on the tensors of ``path_inputs`` (a batch of
+    training tensors or one window)."""
     return model(*(x[k] for k in INPUTS))
 
 
@@ -98,7 +133,7 @@ def apply_path(future_local: np.ndarray, correction: np.ndarray, after: int = 0)
 
 
 @torch.no_grad()
-def predict_path(model: PathNet, scene: Scene, hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
+def predict_path(model: nn.Module, scene: Scene, hist_local: np.ndarray, vred_local: np.ndarray, ref: np.ndarray,
                  gaze: np.ndarray | None = None, gaze_eyes: np.ndarray | None = None) -> np.ndarray:
     """The correction (3, 3) for one window: local history (20, 66), VRED's local prediction
     (30, 66), the reference x, y, yaw (3,), and the window's eye gaze (40, 3) when there is a
