@@ -232,9 +232,10 @@ def test_path_models_averaged_into_one_checkpoint(unseen, tmp_path, capsys):
     scene, _, samples = unseen
     x = _tensors([samples], "train")
     torch.manual_seed(0)
-    nets = [load_model(weights_dir() / "motion_path.pt", "motion_path"), PathNet(PathConfig(hidden=32)).eval()]
-    paths = [weights_dir() / "motion_path.pt", tmp_path / "small.pt"]
-    save_checkpoint(paths[1], "motion_path", asdict(nets[1].config), nets[1].state_dict())
+    nets = [PathNet(PathConfig()).eval(), PathNet(PathConfig(hidden=32)).eval()]
+    paths = [tmp_path / "motion_path.pt", tmp_path / "small.pt"]
+    for net, path in zip(nets, paths):
+        save_checkpoint(path, "motion_path", asdict(net.config), net.state_dict())
     assert main(["train", "path", "--average", *map(str, paths), "--out", str(tmp_path / "mean")]) == 0
     mean = load_model(tmp_path / "mean" / "motion_path.pt", "motion_path")
     assert isinstance(mean, PathEnsemble) and mean.config.hidden == 256 and not mean.training
