@@ -96,9 +96,10 @@ data-rooms7: $(STAMP)
 # rooms in all (TRAIN_ROOMS_72) for the grasp heads and the object head without gaze. They came
 # after the time-to-contact models, which stay on the 64 rooms of MOTION_ROOMS.
 TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
-# The shipped path model (motion_path.pt) is the mean of two (`train path --average`): one of the
-# 215 people of MOTION_ROOMS (and data/default, data/extra), one of 263 with the 48 of room seeds 8
-# and 9 too (PATH_ROOMS); each reads the VRED that make weights trained (copied into its folder).
+# The shipped path models (motion_path.pt, and motion_path_plain.pt for streams without gaze) are
+# each the mean of two (`train path --average`): one of the 215 people of MOTION_ROOMS (and
+# data/default, data/extra), one of 263 with the 48 of room seeds 8 and 9 too (PATH_ROOMS); each
+# reads the VRED that make weights trained (copied into its folder).
 PATH_ROOMS = $(MOTION_ROOMS) data/rooms8/room_* data/rooms9/room_*
 data-rooms8: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms8 --rooms 8 --room-seed 8 --seed 8000 --participants 3 --minutes 10
@@ -112,12 +113,15 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
-	mkdir -p models/path_members/215 models/path_members/263
+	mkdir -p models/path_members/215 models/path_members/263 models/path_members/plain215 models/path_members/plain263
 	cp models/motion_vred.pt models/path_members/215/ && cp models/motion_vred.pt models/path_members/263/
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/215
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/263
 	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt --out models/motion_path.pt
-	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models
+	cp models/motion_vred.pt models/path_members/plain215/ && cp models/motion_vred.pt models/path_members/plain263/
+	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain215
+	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263
+	$(BIN)/affordance-predictor train path --average models/path_members/plain215/motion_path_plain.pt models/path_members/plain263/motion_path_plain.pt --out models/motion_path_plain.pt
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/cosine
 	$(BIN)/affordance-predictor train heads --variants surface_rank --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/rank
 	$(BIN)/affordance-predictor train heads --average models/surface_members/cosine/place_surface_gaze.pt models/surface_members/rank/place_surface_gaze.pt --out models/place_surface_gaze.pt
