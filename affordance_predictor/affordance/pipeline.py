@@ -267,35 +267,9 @@ def average_heads(paths: list[Path], out: Path, log=print) -> Path:
     config; the nodes and the evaluations load it as any surface head. An average among
     ``paths`` is taken apart: each of its members counts as one head (so a shipped mean of two
     and one more head make a mean of three)."""
-    from ..models.checkpoint import load_checkpoint
+    from ..models.averaging import average_checkpoints
 
-    members, states, sources, best = [], [], [], []
-    for p in paths:
-        c = load_checkpoint(p, "place_surface")
-        if "members" in c["config"]:
-            n = len(c["config"]["members"])
-            sources += c.get("averaged") or [f"{p} member {i}" for i in range(n)]
-            best += c.get("best_val") or [None] * n
-            average = build_place_model("place_surface", c["config"])
-            average.load_state_dict(c["state_dict"])
-            members += c["config"]["members"]
-            states += [m.state_dict() for m in average.members]
-        else:
-            members.append(c["config"])
-            states.append(c["state_dict"])
-            sources.append(str(p))
-            best.append(c.get("best_val"))
-    if len(members) < 2:
-        raise ValueError(f"average at least two surface heads, not {len(members)}")
-    model = build_place_model("place_surface", {"members": members})
-    for member, state in zip(model.members, states):
-        member.load_state_dict(state)
-    out = Path(out)
-    path = out / Path(paths[0]).name if out.is_dir() or not out.suffix else out
-    save_checkpoint(path, "place_surface", {"members": members}, model.state_dict(), averaged=sources,
-                    best_val=best)
-    log(f"{path}: the mean of {len(members)} surface heads ({', '.join(sources)})")
-    return path
+    return average_checkpoints(paths, out, "place_surface", "surface heads", log)
 
 
 def train_grasp(data: Path, out: Path, heads=("gaussian", "vmf"), epochs: int = GRASP_EPOCHS, seed: int = 0,

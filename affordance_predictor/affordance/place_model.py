@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from ..ensemble import Ensemble
 from .frames import (EYES, HEAD, gaze_dim, gaze_gate, gaze_in_head_dim, gaze_in_head_features, gaze_rank_dim,
                      gaze_rank_features, gaze_reach_dim, gaze_reach_features, history_dim,
                      history_features, newest_gaze, place_gaze_dim, place_gaze_features, surface_descriptor,
@@ -417,28 +418,16 @@ class SurfaceScorer(nn.Module):
         return logits if mask is None else logits.masked_fill(~mask, MASKED_LOGIT)
 
 
-class SurfaceEnsemble(nn.Module):
+class SurfaceEnsemble(Ensemble):
     """Surface heads that read the same inputs, with their probabilities averaged: the logits
     are the log of the members' mean softmax (a softmax of them is that mean; padded candidates
     keep ``MASKED_LOGIT``). Called as a ``SurfaceScorer``; its ``config`` is the first member's,
     which says what it reads (gaze, room left, task context)."""
 
+    MEMBER = SurfaceScorer
     #: What every member must read alike, since they are called on the same inputs.
     SHARED = ("n_types", "steps", "points", "gaze", "gaze_steps", "free", "context")
-
-    def __init__(self, members: list[SurfaceConfig]):
-        super().__init__()
-        if len(members) < 2:
-            raise ValueError(f"an ensemble of surface heads needs at least two members, not {len(members)}")
-        for c in members[1:]:
-            differ = [k for k in self.SHARED if getattr(c, k) != getattr(members[0], k)]
-            if differ:
-                raise ValueError(f"surface heads that read different inputs cannot be averaged: {differ} differ")
-        self.members = nn.ModuleList(SurfaceScorer(c) for c in members)
-
-    @property
-    def config(self) -> SurfaceConfig:
-        return self.members[0].config
+    WHAT = "surface heads"
 
     def forward(self, hist_world: torch.Tensor, otype_onehot: torch.Tensor, surfaces: torch.Tensor,
                 gaze: torch.Tensor | None = None, gaze_on: torch.Tensor | None = None,

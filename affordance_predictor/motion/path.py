@@ -174,32 +174,9 @@ def average_paths(paths: list[Path], out: Path, log=print) -> Path:
     """One path model from trained ones (``motion_path`` checkpoints): ``PathEnsemble``, whose
     correction is the mean of theirs, written to ``out`` (a file, or a folder that gets the first
     one's file name). A mean among ``paths`` is taken apart, each member counting as one model."""
-    from ..models.checkpoint import load_checkpoint
+    from ..models.averaging import average_checkpoints
 
-    members, states, sources = [], [], []
-    for p in paths:
-        c = load_checkpoint(p, "motion_path")
-        model = build_path_model(c["config"])
-        model.load_state_dict(c["state_dict"])
-        if isinstance(model, PathEnsemble):
-            members += c["config"]["members"]
-            states += [m.state_dict() for m in model.members]
-            sources += c.get("averaged") or [f"{p} member {i}" for i in range(len(model.members))]
-        else:
-            members.append(c["config"])
-            states.append(c["state_dict"])
-            sources.append(str(p))
-    if len(members) < 2:
-        raise ValueError(f"average at least two path models, not {len(members)}")
-    mean = PathEnsemble([PathConfig(**m) for m in members])
-    for member, state in zip(mean.members, states):
-        member.load_state_dict(state)
-    out = Path(out)
-    path = out / Path(paths[0]).name if out.is_dir() or not out.suffix else out
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(path, "motion_path", {"members": members}, mean.state_dict(), averaged=sources)
-    log(f"{path}: the mean of {len(members)} path models ({', '.join(sources)})")
-    return path
+    return average_checkpoints(paths, out, "motion_path", "path models", log)
 
 
 __all__ = ["PLAIN_FILE", "PathConfig", "PathEnsemble", "PathNet", "average_paths", "apply_path", "path_inputs", "path_samples", "predict_path",

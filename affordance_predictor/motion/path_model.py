@@ -18,6 +18,7 @@ from torch import nn
 
 from ..affordance.frames import gaze_gate
 from ..data.history import HISTORY, PATH_BASE, PATH_STEPS, path_inputs
+from ..ensemble import Ensemble
 from ..scene.model import Scene
 
 #: The path model trained without gaze (every gaze window dropped, ``train_path(plain=True)``),
@@ -63,28 +64,16 @@ class PathNet(nn.Module):
         return self.out(torch.cat([p, pooled], 1)).view(-1, len(PATH_STEPS), 3)
 
 
-class PathEnsemble(nn.Module):
+class PathEnsemble(Ensemble):
     """Path models with their corrections averaged (``average_paths``): trained on other people
     or seeds, their errors differ in part, and the mean of their squared-error answers is nearer
     the expected base than either. Called as a ``PathNet``, on the same tensors of
     ``path_inputs`` for every member; its ``config`` is the first member's."""
 
+    MEMBER = PathNet
     #: What every member must have alike, since they are called on the same tensors.
     SHARED = ("history", "gaze_steps")
-
-    def __init__(self, members: list[PathConfig]):
-        super().__init__()
-        if len(members) < 2:
-            raise ValueError(f"a mean of path models needs at least two members, not {len(members)}")
-        for c in members[1:]:
-            differ = [k for k in self.SHARED if getattr(c, k) != getattr(members[0], k)]
-            if differ:
-                raise ValueError(f"path models that read different inputs cannot be averaged: {differ} differ")
-        self.members = nn.ModuleList(PathNet(c) for c in members)
-
-    @property
-    def config(self) -> PathConfig:
-        return self.members[0].config
+    WHAT = "path models"
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         return torch.stack([m(*inputs) for m in self.members]).mean(0)
