@@ -267,3 +267,28 @@ def test_path_models_averaged_into_one_checkpoint(unseen, tmp_path, capsys):
     assert main(["train", "path", "--average", *map(str, paths), "--epochs", "3", "--out", str(tmp_path / "bad")]) != 0
     assert "--average trains nothing, so --epochs would do nothing" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists() and not (tmp_path / "one.pt").exists()
+
+
+def test_path_members_of_one_size_run_in_one_batched_pass(unseen):
+    """Members of one size are called in one stacked pass out of training: the same correction
+    as each member called and averaged, with rooms of any number of surfaces masked alike, and
+    weights loaded afterwards take effect (the stacked copy follows them)."""
+    from affordance_predictor.motion.path_model import PathConfig, PathEnsemble, PathNet
+
+    _, _, samples = unseen
+    x = _tensors([samples], "train")
+    x["mask"][::3, -1] = False                      # windows with one surface fewer
+    torch.manual_seed(1)
+    mean = PathEnsemble([PathConfig(), PathConfig(), PathConfig()]).eval()
+    with torch.no_grad():
+        want = torch.stack([run_path(m, x) for m in mean.members]).mean(0)
+        got = run_path(mean, x)
+        assert mean._stack is not None              # the batched pass ran
+        assert torch.allclose(got, want, atol=1e-5)
+        other = PathNet(PathConfig())
+        mean.members[1].load_state_dict(other.state_dict())
+        want = torch.stack([run_path(m, x) for m in mean.members]).mean(0)
+        assert not torch.allclose(got, want, atol=1e-4)
+        assert torch.allclose(run_path(mean, x), want, atol=1e-5)
+    # With gradients on (or while training) each member runs as itself.
+    assert torch.allclose(run_path(mean, x).detach(), want, atol=1e-5)

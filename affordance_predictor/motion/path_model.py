@@ -75,8 +75,51 @@ class PathEnsemble(Ensemble):
     SHARED = ("history", "gaze_steps")
     WHAT = "path models"
 
+    def __init__(self, members: list):
+        super().__init__(members)
+        #: The members' weights stacked for one batched pass (``_stacked``), built at the first
+        #: call out of training and rebuilt whenever a weight changed.
+        self._stack: tuple | None = None
+
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        return torch.stack([m(*inputs) for m in self.members]).mean(0)
+        if self.training or torch.is_grad_enabled() or not self._alike():
+            return torch.stack([m(*inputs) for m in self.members]).mean(0)
+        return self._stacked(*inputs)
+
+    def _alike(self) -> bool:
+        first = self.members[0].config
+        return all((m.config.hidden, m.config.surface_hidden) == (first.hidden, first.surface_hidden)
+                   for m in self.members)
+
+    def _weights(self) -> tuple:
+        """Per layer of ``PathNet``, the members' (M, in, out) weights and (M, 1, out) biases."""
+        key = tuple((p.data_ptr(), p._version) for p in self.parameters())
+        if self._stack is None or self._stack[0] != key:
+            layers = []
+            for pick in (lambda m: m.person[0], lambda m: m.person[2], lambda m: m.surface[0],
+                         lambda m: m.surface[2], lambda m: m.query, lambda m: m.out[0], lambda m: m.out[2]):
+                lin = [pick(m) for m in self.members]
+                layers.append((torch.stack([lay.weight.detach().t() for lay in lin]).contiguous(),
+                               torch.stack([lay.bias.detach() for lay in lin])[:, None]))
+            self._stack = (key, layers)
+        return self._stack[1]
+
+    def _stacked(self, hist, vred, gaze, gaze_on, surfaces, mask) -> torch.Tensor:
+        """``PathNet.forward`` of every member in one batched pass (out of training, members of
+        one size), averaged: the same numbers as calling each member, in about one member's time."""
+        (p1, p2, s1, s2, q, o1, o2) = self._weights()
+        n = len(self.members)
+        b, s = surfaces.shape[:2]
+        on = gaze_on[:, None]
+        x = torch.cat([hist.flatten(1), vred.flatten(1), gaze.flatten(1) * on, on], 1).expand(n, -1, -1)
+        p = torch.relu(torch.baddbmm(p2[1], torch.relu(torch.baddbmm(p1[1], x, p1[0])), p2[0]))   # (M, B, h)
+        f = surfaces.reshape(1, b * s, -1).expand(n, -1, -1)
+        e = torch.baddbmm(s2[1], torch.relu(torch.baddbmm(s1[1], f, s1[0])), s2[0]).view(n, b, s, -1)
+        score = (e * torch.baddbmm(q[1], p, q[0])[:, :, None]).sum(-1) / e.shape[-1] ** 0.5
+        attention = torch.softmax(score.masked_fill(~mask, MASKED), -1)
+        pooled = (attention[..., None] * e).sum(2)
+        out = torch.baddbmm(o2[1], torch.relu(torch.baddbmm(o1[1], torch.cat([p, pooled], 2), o1[0])), o2[0])
+        return out.mean(0).view(-1, len(PATH_STEPS), 3)
 
 
 def build_path_model(config: dict) -> nn.Module:
