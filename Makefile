@@ -97,10 +97,10 @@ data-rooms7: $(STAMP)
 # after the time-to-contact models, which stay on the 64 rooms of MOTION_ROOMS.
 TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
 # The shipped path models (motion_path.pt, and motion_path_plain.pt for streams without gaze) are
-# means (`train path --average`): with gaze of three, one of the 215 people of MOTION_ROOMS (and
+# each the mean of three (`train path --average`): one of the 215 people of MOTION_ROOMS (and
 # data/default, data/extra), one of 263 with the 48 of room seeds 8 and 9 too (PATH_ROOMS), one of
-# 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311); without gaze of the first two. Each
-# reads the VRED that make weights trained (copied into its folder).
+# 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311). Each reads the VRED that make weights
+# trained (copied into its folder).
 PATH_ROOMS = $(MOTION_ROOMS) data/rooms8/room_* data/rooms9/room_*
 data-rooms8: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms8 --rooms 8 --room-seed 8 --seed 8000 --participants 3 --minutes 10
@@ -109,7 +109,7 @@ data-rooms9: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms9 --rooms 8 --room-seed 9 --seed 9000 --participants 3 --minutes 10
 
 # Sixteen more rooms, eight each of room seeds 10 and 11 (people seeds 10000 and 11000), for the
-# third path model (PATH_ROOMS_311): 311 people.
+# third path models (PATH_ROOMS_311): 311 people.
 PATH_ROOMS_311 = $(PATH_ROOMS) data/rooms10/room_* data/rooms11/room_*
 data-rooms10: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms10 --rooms 8 --room-seed 10 --seed 10000 --participants 3 --minutes 10
@@ -123,16 +123,17 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
-	mkdir -p models/path_members/215 models/path_members/263 models/path_members/311 models/path_members/plain215 models/path_members/plain263
+	mkdir -p models/path_members/215 models/path_members/263 models/path_members/311 models/path_members/plain215 models/path_members/plain263 models/path_members/plain311
 	cp models/motion_vred.pt models/path_members/215/ && cp models/motion_vred.pt models/path_members/263/ && cp models/motion_vred.pt models/path_members/311/
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/215
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/263
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/311
 	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt --out models/motion_path.pt
-	cp models/motion_vred.pt models/path_members/plain215/ && cp models/motion_vred.pt models/path_members/plain263/
+	cp models/motion_vred.pt models/path_members/plain215/ && cp models/motion_vred.pt models/path_members/plain263/ && cp models/motion_vred.pt models/path_members/plain311/
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain215
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263
-	$(BIN)/affordance-predictor train path --average models/path_members/plain215/motion_path_plain.pt models/path_members/plain263/motion_path_plain.pt --out models/motion_path_plain.pt
+	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/plain311
+	$(BIN)/affordance-predictor train path --average models/path_members/plain215/motion_path_plain.pt models/path_members/plain263/motion_path_plain.pt models/path_members/plain311/motion_path_plain.pt --out models/motion_path_plain.pt
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/cosine
 	$(BIN)/affordance-predictor train heads --variants surface_rank --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/rank
 	$(BIN)/affordance-predictor train heads --average models/surface_members/cosine/place_surface_gaze.pt models/surface_members/rank/place_surface_gaze.pt --out models/place_surface_gaze.pt
