@@ -92,7 +92,9 @@ class PathEnsemble(Ensemble):
                    for m in self.members)
 
     def _weights(self) -> tuple:
-        """Per layer of ``PathNet``, the members' (M, in, out) weights and (M, 1, out) biases."""
+        """Per layer of ``PathNet``, the members' (M, in, out) weights and (M, 1, out) biases.
+        A weight loaded or changed in place moves its tensor's version counter, so the key
+        (storage and version of every parameter) tells when the stacked copy is stale."""
         key = tuple((p.data_ptr(), p._version) for p in self.parameters())
         if self._stack is None or self._stack[0] != key:
             layers = []
@@ -106,7 +108,8 @@ class PathEnsemble(Ensemble):
 
     def _stacked(self, hist, vred, gaze, gaze_on, surfaces, mask) -> torch.Tensor:
         """``PathNet.forward`` of every member in one batched pass (out of training, members of
-        one size), averaged: the same numbers as calling each member, in about one member's time."""
+        one size), averaged: the same numbers as calling each member, in about one member's time.
+        It repeats ``PathNet.forward``'s algebra layer by layer; a test holds the two equal."""
         (p1, p2, s1, s2, q, o1, o2) = self._weights()
         n = len(self.members)
         b, s = surfaces.shape[:2]
