@@ -290,5 +290,12 @@ def test_path_members_of_one_size_run_in_one_batched_pass(unseen):
         want = torch.stack([run_path(m, x) for m in mean.members]).mean(0)
         assert not torch.allclose(got, want, atol=1e-4)
         assert torch.allclose(run_path(mean, x), want, atol=1e-5)
-    # With gradients on (or while training) each member runs as itself.
-    assert torch.allclose(run_path(mean, x).detach(), want, atol=1e-5)
+    # With gradients on (or while training) each member runs as itself: the answer carries the
+    # members' gradients, which the stacked (detached) copy would not.
+    trained = run_path(mean, x)
+    assert trained.requires_grad and torch.allclose(trained.detach(), want, atol=1e-5)
+    # Members of other sizes cannot stack and run one by one.
+    mixed = PathEnsemble([PathConfig(), PathConfig(hidden=32)]).eval()
+    with torch.no_grad():
+        assert torch.allclose(run_path(mixed, x), torch.stack([run_path(m, x) for m in mixed.members]).mean(0))
+    assert mixed._stack is None

@@ -77,19 +77,16 @@ class PathEnsemble(Ensemble):
 
     def __init__(self, members: list):
         super().__init__(members)
+        #: Whether the members are of one size, so that their weights stack (fixed by the configs).
+        self._one_size = len({(c.hidden, c.surface_hidden) for c in members}) == 1
         #: The members' weights stacked for one batched pass (``_stacked``), built at the first
         #: call out of training and rebuilt whenever a weight changed.
         self._stack: tuple | None = None
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        if self.training or torch.is_grad_enabled() or not self._alike():
+        if self.training or torch.is_grad_enabled() or not self._one_size:
             return torch.stack([m(*inputs) for m in self.members]).mean(0)
         return self._stacked(*inputs)
-
-    def _alike(self) -> bool:
-        first = self.members[0].config
-        return all((m.config.hidden, m.config.surface_hidden) == (first.hidden, first.surface_hidden)
-                   for m in self.members)
 
     def _weights(self) -> tuple:
         """Per layer of ``PathNet``, the members' (M, in, out) weights and (M, 1, out) biases.
