@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # Keep DDS traffic on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9 data-rooms10 data-rooms11 weights evaluate
+.PHONY: demo test venv bench clean urdf data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9 data-rooms10 data-rooms11 data-rooms12 data-rooms13 weights evaluate
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -96,11 +96,12 @@ data-rooms7: $(STAMP)
 # rooms in all (TRAIN_ROOMS_72) for the grasp heads and the object head without gaze. They came
 # after the time-to-contact models, which stay on the 64 rooms of MOTION_ROOMS.
 TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
-# The shipped path models (motion_path.pt, and motion_path_plain.pt for streams without gaze) are
-# each the mean of three (`train path --average`): one of the 215 people of MOTION_ROOMS (and
-# data/default, data/extra), one of 263 with the 48 of room seeds 8 and 9 too (PATH_ROOMS), one of
-# 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311). Each reads the VRED that make weights
-# trained (copied into its folder).
+# The shipped path models are means (`train path --average`): motion_path.pt of four, one of the
+# 215 people of MOTION_ROOMS (and data/default, data/extra), one of 263 with the 48 of room seeds 8
+# and 9 too (PATH_ROOMS), one of 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311) and one
+# of 359 with the 48 of room seeds 12 and 13 (PATH_ROOMS_359); motion_path_plain.pt (for streams
+# without gaze) of the first three of the same recipe without gaze. Each reads the VRED that make
+# weights trained (copied into its folder).
 PATH_ROOMS = $(MOTION_ROOMS) data/rooms8/room_* data/rooms9/room_*
 data-rooms8: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms8 --rooms 8 --room-seed 8 --seed 8000 --participants 3 --minutes 10
@@ -117,18 +118,28 @@ data-rooms10: $(STAMP)
 data-rooms11: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms11 --rooms 8 --room-seed 11 --seed 11000 --participants 3 --minutes 10
 
-weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9 data-rooms10 data-rooms11
+# Sixteen more rooms, eight each of room seeds 12 and 13 (people seeds 12000 and 13000), for the
+# fourth member of the path model with gaze (PATH_ROOMS_359): 359 people.
+PATH_ROOMS_359 = $(PATH_ROOMS_311) data/rooms12/room_* data/rooms13/room_*
+data-rooms12: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms12 --rooms 8 --room-seed 12 --seed 12000 --participants 3 --minutes 10
+
+data-rooms13: $(STAMP)
+	$(BIN)/affordance-predictor simulate --out data/rooms13 --rooms 8 --room-seed 13 --seed 13000 --participants 3 --minutes 10
+
+weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-rooms5 data-rooms6 data-rooms7 data-rooms8 data-rooms9 data-rooms10 data-rooms11 data-rooms12 data-rooms13
 	$(BIN)/affordance-predictor train grasp --data data/default --extra-data $(TRAIN_ROOMS_72) --out models
 	$(BIN)/affordance-predictor train place --data data/default --extra-data $(TRAIN_ROOMS_24) --no-surface --out models
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
-	mkdir -p models/path_members/215 models/path_members/263 models/path_members/311 models/path_members/plain215 models/path_members/plain263 models/path_members/plain311
-	cp models/motion_vred.pt models/path_members/215/ && cp models/motion_vred.pt models/path_members/263/ && cp models/motion_vred.pt models/path_members/311/
+	mkdir -p models/path_members/215 models/path_members/263 models/path_members/311 models/path_members/359 models/path_members/plain215 models/path_members/plain263 models/path_members/plain311
+	cp models/motion_vred.pt models/path_members/215/ && cp models/motion_vred.pt models/path_members/263/ && cp models/motion_vred.pt models/path_members/311/ && cp models/motion_vred.pt models/path_members/359/
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/215
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/263
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/311
-	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt --out models/motion_path.pt
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --threads 1 --out models/path_members/359
+	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt models/path_members/359/motion_path.pt --out models/motion_path.pt
 	cp models/motion_vred.pt models/path_members/plain215/ && cp models/motion_vred.pt models/path_members/plain263/ && cp models/motion_vred.pt models/path_members/plain311/
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain215
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263

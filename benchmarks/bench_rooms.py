@@ -10,7 +10,7 @@ cycles on every tick with ``evaluate``, in the room's own scene file: the online
 (surface not given: MSE, valid rate, how often the most likely surface is the true one) by time
 to the placement, and the published grasp point and how often its most likely object is the
 one grasped next. Nobody trained on a room of a seed that is not in the Makefile
-(``data/rooms``, ``data/rooms2`` ... ``data/rooms11`` are room seeds 1 to 11), so these rows
+(``data/rooms``, ``data/rooms2`` ... ``data/rooms13`` are room seeds 1 to 13), so these rows
 are what a user in a new room gets. Without ``--motion`` the predictor runs unconditioned
 (``max_iterations=0``): the affordance cycles do not read its output, so their numbers are the
 same and the run is faster; with it, it also prints ours / VRED per room (every tick 1.5 s ahead,
@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 
 BIN = Path(sys.executable).parent
-#: The room seeds of the Makefile's training rooms (``make data-rooms``, ``data-rooms2`` ... ``data-rooms11``).
+#: The room seeds of the Makefile's training rooms (``make data-rooms``, ``data-rooms2`` ... ``data-rooms13``).
 TRAINING_ROOM_SEEDS = {1: "data/rooms", 2: "data/rooms2", 3: "data/rooms3", 4: "data/rooms4", 5: "data/rooms5",
                        6: "data/rooms6", 7: "data/rooms7", 8: "data/rooms8", 9: "data/rooms9",
-                       10: "data/rooms10", 11: "data/rooms11"}
+                       10: "data/rooms10", 11: "data/rooms11", 12: "data/rooms12", 13: "data/rooms13"}
 PLACE_MSE = "placeability MSE (m^2, expected point)"
 NEXT_OBJECT = "next object right (most likely)"
 
@@ -63,7 +63,7 @@ def motion_ratios(out: Path, name: str) -> tuple[float, float, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--rooms", type=int, default=6)
-    p.add_argument("--room-seed", type=int, default=9001, help="room seed (not 1-11: the training rooms)")
+    p.add_argument("--room-seed", type=int, default=9001, help="room seed (not 1-13: the training rooms)")
     p.add_argument("--seed", type=int, default=9100, help="seed of the people")
     p.add_argument("--minutes", type=float, default=3.0, help="minutes generated per room")
     p.add_argument("--start", type=float, default=60.0, help="bag start in the session (s)")
