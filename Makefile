@@ -121,6 +121,8 @@ data-rooms11: $(STAMP)
 # Sixteen more rooms, eight each of room seeds 12 and 13 (people seeds 12000 and 13000), for the
 # fourth member of the path model with gaze (PATH_ROOMS_359): 359 people.
 PATH_ROOMS_359 = $(PATH_ROOMS_311) data/rooms12/room_* data/rooms13/room_*
+# The folders of the path members (each with a copy of the VRED it reads), named by their people.
+PATH_MEMBERS = 215 263 311 359 plain215 plain263 plain311
 data-rooms12: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms12 --rooms 8 --room-seed 12 --seed 12000 --participants 3 --minutes 10
 
@@ -133,14 +135,12 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train vred --data data/default --out models
 	$(BIN)/affordance-predictor train contact --variants plain gate --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 8 --threads 1 --out models
 	$(BIN)/affordance-predictor train stance --data data/default --extra-data data/extra data/rooms/room_* --threads 1 --out models
-	mkdir -p models/path_members/215 models/path_members/263 models/path_members/311 models/path_members/359 models/path_members/plain215 models/path_members/plain263 models/path_members/plain311
-	cp models/motion_vred.pt models/path_members/215/ && cp models/motion_vred.pt models/path_members/263/ && cp models/motion_vred.pt models/path_members/311/ && cp models/motion_vred.pt models/path_members/359/
+	for m in $(PATH_MEMBERS); do mkdir -p models/path_members/$$m && cp models/motion_vred.pt models/path_members/$$m/; done
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/215
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/263
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/311
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --threads 1 --out models/path_members/359
 	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt models/path_members/359/motion_path.pt --out models/motion_path.pt
-	cp models/motion_vred.pt models/path_members/plain215/ && cp models/motion_vred.pt models/path_members/plain263/ && cp models/motion_vred.pt models/path_members/plain311/
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain215
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/plain311
