@@ -299,3 +299,52 @@ def test_path_members_of_one_size_run_in_one_batched_pass(unseen):
     with torch.no_grad():
         assert torch.allclose(run_path(mixed, x), torch.stack([run_path(m, x) for m in mixed.members]).mean(0))
     assert mixed._stack is None
+
+
+def test_the_windows_read_from_a_folder_are_kept_there_for_the_next_path_model(tmp_path, monkeypatch):
+    """``load_path_samples`` with the VRED's digest writes the windows into the folder's cache
+    and reads them back from it, to the bit, without touching the sessions; another VRED, or a
+    session written again, is another key (the sessions are read again)."""
+    import os
+
+    import affordance_predictor.motion.path as path_module
+    from affordance_predictor.motion.path import CACHE_FOLDER, file_digest, load_path_samples, samples_cache
+
+    scene = load_scene()
+    write_session(tmp_path, simulate_session(scene, sample_people(1, 29)[0], 1.0, seed=29))
+    vred_file = weights_dir() / "motion_vred.pt"
+    vred = load_model(vred_file, "motion_vred")
+    digest = file_digest(vred_file)
+    read = load_path_samples(tmp_path, [1], vred, digest)
+    cache = samples_cache(tmp_path, [1], digest)
+    assert cache.is_file() and cache.parent.name == CACHE_FOLDER
+    assert len(read) == 1 and len(read[0]["ref"]) > 10
+
+    def no_sessions(*_args, **_kw):
+        raise AssertionError("the sessions were read although the cache has the windows")
+
+    monkeypatch.setattr(path_module, "training_views", no_sessions)
+    again = load_path_samples(tmp_path, [1], vred, digest)
+    assert len(again) == 1 and again[0].keys() == read[0].keys()
+    for key, value in read[0].items():
+        assert again[0][key].dtype == value.dtype and np.array_equal(again[0][key], value), key
+    # Another VRED (its labels differ), other people, or a session file written again: other keys.
+    assert samples_cache(tmp_path, [1], "0" * 40) != cache
+    assert samples_cache(tmp_path, [1, 2], digest) != cache
+    human = next(tmp_path.glob("p1_1_human_data.hdf5"))
+    st = human.stat()
+    os.utime(human, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert samples_cache(tmp_path, [1], digest) != cache
+    with pytest.raises(AssertionError, match="sessions were read"):
+        load_path_samples(tmp_path, [1], vred, digest)
+    # Without a digest nothing is cached: the sessions are read.
+    with pytest.raises(AssertionError, match="sessions were read"):
+        load_path_samples(tmp_path, [1], vred)
+    # A cache file that cannot be read is read around (with a warning) and written again.
+    monkeypatch.undo()
+    fresh = samples_cache(tmp_path, [1], digest)
+    fresh.write_bytes(b"not an npz file")
+    mended = load_path_samples(tmp_path, [1], vred, digest)
+    np.testing.assert_array_equal(mended[0]["truth"], read[0]["truth"])
+    with np.load(fresh) as z:
+        assert int(z["sessions"]) == 1

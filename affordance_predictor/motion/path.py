@@ -22,7 +22,9 @@ retraining VRED (``train motion`` does both).
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 from dataclasses import asdict
 from pathlib import Path
 
@@ -30,6 +32,7 @@ import numpy as np
 import torch
 
 from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_BASE_COLUMNS, PATH_STEPS, STEP, path_inputs, surface_table
+from ..atomic import written
 from ..data.windows import SessionView
 from ..models import load_model
 from ..training import TrainConfig, fit, save_checkpoint
@@ -42,6 +45,14 @@ from .path_model import (PLAIN_FILE, PathConfig, PathEnsemble, PathNet, apply_pa
 PATH_EPOCHS = 30
 SAMPLE_STRIDE = 4            # 20 Hz steps between samples (0.2 s)
 VAL_FRACTION = 0.1           # the last 10 % of each session validates
+#: The windows ``load_path_samples`` read from a dataset folder are kept in this folder inside
+#: it, one file per VRED, people and stride (``samples_cache``): every path model trained on
+#: the folder after the first reads them from there, not from the sessions.
+CACHE_FOLDER = ".path_samples"
+#: Part of the cache's key: a change to what ``path_samples`` stores must raise it.
+CACHE_VERSION = 1
+
+_log = logging.getLogger(__name__)
 YAW_RADIUS_M = 0.4
 
 
@@ -70,13 +81,53 @@ def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[s
             "truth": loc[:, HISTORY:][:, :, list(PATH_BASE)]}
 
 
-def load_path_samples(data: Path, people, vred) -> list[dict[str, np.ndarray]]:
-    """``path_samples`` of every session of ``people``, each with its room's surface table."""
+def samples_cache(data: Path, people, vred_digest: str, stride: int = SAMPLE_STRIDE) -> Path:
+    """Where ``load_path_samples`` keeps the windows of ``people`` in the dataset folder ``data``:
+    a file named by what they depend on, the VRED that made the labels (``vred_digest``, of its
+    checkpoint's bytes), the people, the stride and every file of the folder (name, size and
+    time of change: a session generated again makes another key)."""
+    h = hashlib.sha1(f"v{CACHE_VERSION} stride {stride} people {sorted(int(p) for p in people)} "
+                     f"vred {vred_digest}".encode())
+    for f in sorted(Path(data).iterdir()):
+        if f.is_file() and not f.name.startswith("."):
+            st = f.stat()
+            h.update(f"{f.name} {st.st_size} {st.st_mtime_ns}".encode())
+    return Path(data) / CACHE_FOLDER / f"{h.hexdigest()[:20]}.npz"
+
+
+def file_digest(path: Path) -> str:
+    """The SHA-1 of a file's bytes (a checkpoint's, for ``samples_cache``)."""
+    return hashlib.sha1(Path(path).read_bytes()).hexdigest()
+
+
+def load_path_samples(data: Path, people, vred, vred_digest: str | None = None) -> list[dict[str, np.ndarray]]:
+    """``path_samples`` of every session of ``people``, each with its room's surface table.
+
+    With ``vred_digest`` (``file_digest`` of the checkpoint of ``vred``) they are read from the
+    folder's cache (``samples_cache``) where it has them, and written there after reading the
+    sessions otherwise (a folder that cannot be written to is read every time, with a warning)."""
+    cache = samples_cache(data, people, vred_digest) if vred_digest else None
+    if cache is not None and cache.is_file():
+        try:
+            with np.load(cache) as z:
+                count = int(z["sessions"])
+                return [{k.split("/", 1)[1]: z[k] for k in z.files if k.startswith(f"{i}/")} for i in range(count)]
+        except (OSError, ValueError, KeyError) as exc:
+            _log.warning("path samples cache %s unreadable (%s): reading the sessions", cache, exc)
     out = []
     for _, view, scene in training_views(data, people):
         arrays = path_samples(view, vred)
         if arrays:
             out.append({**arrays, "table": surface_table(scene)})
+    if cache is not None:
+        flat = {f"{i}/{k}": v for i, s in enumerate(out) for k, v in s.items()}
+        try:
+            with written(cache) as tmp:
+                with open(tmp, "wb") as f:
+                    np.savez(f, sessions=np.array(len(out)), **flat)
+        except OSError as exc:
+            _log.warning("cannot keep the path samples in %s (%s): the next training reads the sessions again",
+                         cache, exc)
     return out
 
 
@@ -138,13 +189,16 @@ def train_path(data: Path, out: Path, epochs: int = PATH_EPOCHS, seed: int = 0, 
     """The path model on the training people of ``data`` and on every person of the dataset
     folders ``rooms`` (other rooms, each window with its own room's furniture). ``plain``: the
     model for streams without gaze (``PLAIN_FILE``): it never sees the gaze in training, and its
-    epoch is chosen on the validation windows without gaze."""
+    epoch is chosen on the validation windows without gaze. The windows read from each folder
+    are kept in it for the next path model trained on it with the same VRED (``samples_cache``;
+    the members of ``make weights`` read each folder once)."""
     vred_path = path_vred(out)
     vred = load_model(vred_path, "motion_vred")
+    digest = file_digest(vred_path)
     train_people, _ = session_people(data)
-    sessions = load_path_samples(data, train_people, vred)
+    sessions = load_path_samples(data, train_people, vred, digest)
     for folder in rooms:
-        sessions += load_path_samples(Path(folder), dataset_people(Path(folder)), vred)
+        sessions += load_path_samples(Path(folder), dataset_people(Path(folder)), vred, digest)
     train, val = _tensors(sessions, "train"), _tensors(sessions, "val")
     log(f"path: {len(train['target'])} training / {len(val['target'])} validation windows "
         f"({len(sessions)} sessions, {1 + len(rooms)} rooms), correcting {vred_path}")
