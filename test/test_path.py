@@ -308,7 +308,8 @@ def test_the_windows_read_from_a_folder_are_kept_there_for_the_next_path_model(t
     import os
 
     import affordance_predictor.motion.path as path_module
-    from affordance_predictor.motion.path import CACHE_FOLDER, file_digest, load_path_samples, samples_cache
+    from affordance_predictor.data.cache import CACHE_FOLDER
+    from affordance_predictor.motion.path import file_digest, load_path_samples, samples_cache
 
     scene = load_scene()
     write_session(tmp_path, simulate_session(scene, sample_people(1, 29)[0], 1.0, seed=29))

@@ -8,14 +8,13 @@ scored from the same history.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..data import find_sessions, load_session
+from ..data.cache import cache_file, write_cache
 from ..data.history import HISTORY_LINKS, MAX_OTHERS, free_share, others_table, place_row, surface_table  # noqa: F401
 from ..data.windows import PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
@@ -99,13 +98,6 @@ def _grasp_arrays(view: SessionView) -> dict[str, list]:
     return out
 
 
-def _key(folder: Path, scene: Scene) -> str:
-    files = sorted((p.name, p.stat().st_size, int(p.stat().st_mtime)) for p in folder.glob("p*_*_*.hdf5"))
-    blob = json.dumps([CACHE_VERSION, files, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TRAIN_TIMES_S),
-                       list(GRASP_TIMES_S)])
-    return hashlib.sha1(blob.encode()).hexdigest()[:12]
-
-
 def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = True) -> Arrays:
     """Place or grasp arrays of every session in a folder (cached in FOLDER/cache/)."""
     from tqdm import tqdm
@@ -113,7 +105,8 @@ def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = Tr
     folder = Path(folder)
     if kind not in ("place", "grasp"):
         raise ValueError(f"kind must be 'place' or 'grasp', not {kind!r}")
-    cache = folder / "cache" / f"{kind}_{_key(folder, scene)}.npz"
+    cache = cache_file(folder, kind, CACHE_VERSION, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TRAIN_TIMES_S),
+                       list(GRASP_TIMES_S))
     if cache.is_file():
         with np.load(cache) as f:
             return Arrays({k: f[k] for k in f.files})
@@ -127,6 +120,5 @@ def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = Tr
                                                               "target_object", "object_surface", "came_from",
                                                               "last_placed") else np.int64)
               for k, v in merged.items()}
-    cache.parent.mkdir(exist_ok=True)
-    np.savez(cache, **arrays)
+    write_cache(cache, arrays)
     return Arrays(arrays)

@@ -22,7 +22,6 @@ retraining VRED (``train motion`` does both).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 from dataclasses import asdict
@@ -31,8 +30,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..data.cache import cache_file, file_digest, write_cache
 from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_BASE_COLUMNS, PATH_STEPS, STEP, path_inputs, surface_table
-from ..atomic import written
 from ..data.windows import SessionView
 from ..models import load_model
 from ..training import TrainConfig, fit, save_checkpoint
@@ -45,15 +44,12 @@ from .path_model import (PLAIN_FILE, PathConfig, PathEnsemble, PathNet, apply_pa
 PATH_EPOCHS = 30
 SAMPLE_STRIDE = 4            # 20 Hz steps between samples (0.2 s)
 VAL_FRACTION = 0.1           # the last 10 % of each session validates
-#: The windows ``load_path_samples`` read from a dataset folder are kept in this folder inside
-#: it, one file per VRED, people and stride (``samples_cache``): every path model trained on
-#: the folder after the first reads them from there, not from the sessions.
-CACHE_FOLDER = ".path_samples"
-#: Part of the cache's key: a change to what ``path_samples`` stores must raise it.
+YAW_RADIUS_M = 0.4
+#: Part of the key of the windows kept in a dataset folder (``samples_cache``): a change to
+#: what ``path_samples`` stores must raise it.
 CACHE_VERSION = 1
 
 _log = logging.getLogger(__name__)
-YAW_RADIUS_M = 0.4
 
 
 def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[str, np.ndarray]:
@@ -81,23 +77,14 @@ def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[s
             "truth": loc[:, HISTORY:][:, :, list(PATH_BASE)]}
 
 
-def samples_cache(data: Path, people, vred_digest: str, stride: int = SAMPLE_STRIDE) -> Path:
-    """Where ``load_path_samples`` keeps the windows of ``people`` in the dataset folder ``data``:
-    a file named by what they depend on, the VRED that made the labels (``vred_digest``, of its
-    checkpoint's bytes), the people, the stride and every file of the folder (name, size and
-    time of change: a session generated again makes another key)."""
-    h = hashlib.sha1(f"v{CACHE_VERSION} stride {stride} people {sorted(int(p) for p in people)} "
-                     f"vred {vred_digest}".encode())
-    for f in sorted(Path(data).iterdir()):
-        if f.is_file() and not f.name.startswith("."):
-            st = f.stat()
-            h.update(f"{f.name} {st.st_size} {st.st_mtime_ns}".encode())
-    return Path(data) / CACHE_FOLDER / f"{h.hexdigest()[:20]}.npz"
+def samples_cache(data: Path, people, vred_digest: str) -> Path:
+    """Where ``load_path_samples`` keeps the windows of ``people`` in the dataset folder ``data``
+    (``data.cache.cache_file``): named by the folder's sessions, its room, the people, the
+    stride and the VRED that made the labels (``vred_digest``, of its checkpoint's bytes)."""
+    from ..affordance.pipeline import dataset_scene
 
-
-def file_digest(path: Path) -> str:
-    """The SHA-1 of a file's bytes (a checkpoint's, for ``samples_cache``)."""
-    return hashlib.sha1(Path(path).read_bytes()).hexdigest()
+    return cache_file(data, "path", CACHE_VERSION, SAMPLE_STRIDE, sorted(int(p) for p in people),
+                      dataset_scene(data).to_dict(), vred_digest)
 
 
 def load_path_samples(data: Path, people, vred, vred_digest: str | None = None) -> list[dict[str, np.ndarray]]:
@@ -122,9 +109,7 @@ def load_path_samples(data: Path, people, vred, vred_digest: str | None = None) 
     if cache is not None:
         flat = {f"{i}/{k}": v for i, s in enumerate(out) for k, v in s.items()}
         try:
-            with written(cache) as tmp:
-                with open(tmp, "wb") as f:
-                    np.savez(f, sessions=np.array(len(out)), **flat)
+            write_cache(cache, {"sessions": np.array(len(out)), **flat})
         except OSError as exc:
             _log.warning("cannot keep the path samples in %s (%s): the next training reads the sessions again",
                          cache, exc)
