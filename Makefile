@@ -96,12 +96,12 @@ data-rooms7: $(STAMP)
 # rooms in all (TRAIN_ROOMS_72) for the grasp heads and the object head without gaze. They came
 # after the time-to-contact models, which stay on the 64 rooms of MOTION_ROOMS.
 TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
-# The shipped path models are means (`train path --average`): motion_path.pt of four, one of the
+# The shipped path models are means (`train path --average`): motion_path.pt of five, one of the
 # 215 people of MOTION_ROOMS (and data/default, data/extra), one of 263 with the 48 of room seeds 8
 # and 9 too (PATH_ROOMS), one of 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311) and one
-# of 359 with the 48 of room seeds 12 and 13 (PATH_ROOMS_359); motion_path_plain.pt (for streams
-# without gaze) of four too, the same recipe without gaze. Each reads the VRED that make
-# weights trained (copied into its folder).
+# of 359 with the 48 of room seeds 12 and 13 (PATH_ROOMS_359) and a second of the 359 with another
+# seed (359s1); motion_path_plain.pt (for streams without gaze) of four, the first four's recipe
+# without gaze. Each reads the VRED that make weights trained (copied into its folder).
 PATH_ROOMS = $(MOTION_ROOMS) data/rooms8/room_* data/rooms9/room_*
 data-rooms8: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms8 --rooms 8 --room-seed 8 --seed 8000 --participants 3 --minutes 10
@@ -122,7 +122,7 @@ data-rooms11: $(STAMP)
 # fourth members of the path models, with gaze and without (PATH_ROOMS_359): 359 people.
 PATH_ROOMS_359 = $(PATH_ROOMS_311) data/rooms12/room_* data/rooms13/room_*
 # The folders of the path members (each with a copy of the VRED it reads), named by their people.
-PATH_MEMBERS = 215 263 311 359 plain215 plain263 plain311 plain359
+PATH_MEMBERS = 215 263 311 359 359s1 plain215 plain263 plain311 plain359
 data-rooms12: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms12 --rooms 8 --room-seed 12 --seed 12000 --participants 3 --minutes 10
 
@@ -140,7 +140,8 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/263
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/311
 	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --threads 1 --out models/path_members/359
-	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt models/path_members/359/motion_path.pt --out models/motion_path.pt
+	$(BIN)/affordance-predictor train path --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --seed 1 --threads 1 --out models/path_members/359s1
+	$(BIN)/affordance-predictor train path --average models/path_members/215/motion_path.pt models/path_members/263/motion_path.pt models/path_members/311/motion_path.pt models/path_members/359/motion_path.pt models/path_members/359s1/motion_path.pt --out models/motion_path.pt
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(MOTION_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain215
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/plain311
