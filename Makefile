@@ -100,7 +100,7 @@ TRAIN_ROOMS_72 = $(TRAIN_ROOMS_56) data/rooms8/room_* data/rooms9/room_*
 # 215 people of MOTION_ROOMS (and data/default, data/extra), one of 263 with the 48 of room seeds 8
 # and 9 too (PATH_ROOMS), one of 311 with the 48 of room seeds 10 and 11 (PATH_ROOMS_311) and one
 # of 359 with the 48 of room seeds 12 and 13 (PATH_ROOMS_359) and a second of the 359 with another
-# seed (359s1); motion_path_plain.pt (for streams without gaze) of four, the first four's recipe
+# seed (359s1); motion_path_plain.pt (for streams without gaze) of five too, the same recipe
 # without gaze. Each reads the VRED that make weights trained (copied into its folder).
 PATH_ROOMS = $(MOTION_ROOMS) data/rooms8/room_* data/rooms9/room_*
 data-rooms8: $(STAMP)
@@ -122,7 +122,7 @@ data-rooms11: $(STAMP)
 # fourth members of the path models, with gaze and without (PATH_ROOMS_359): 359 people.
 PATH_ROOMS_359 = $(PATH_ROOMS_311) data/rooms12/room_* data/rooms13/room_*
 # The folders of the path members (each with a copy of the VRED it reads), named by their people.
-PATH_MEMBERS = 215 263 311 359 359s1 plain215 plain263 plain311 plain359
+PATH_MEMBERS = 215 263 311 359 359s1 plain215 plain263 plain311 plain359 plain359s1
 data-rooms12: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms12 --rooms 8 --room-seed 12 --seed 12000 --participants 3 --minutes 10
 
@@ -146,7 +146,8 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS) --epochs 24 --threads 1 --out models/path_members/plain263
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_311) --epochs 24 --threads 1 --out models/path_members/plain311
 	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --threads 1 --out models/path_members/plain359
-	$(BIN)/affordance-predictor train path --average models/path_members/plain215/motion_path_plain.pt models/path_members/plain263/motion_path_plain.pt models/path_members/plain311/motion_path_plain.pt models/path_members/plain359/motion_path_plain.pt --out models/motion_path_plain.pt
+	$(BIN)/affordance-predictor train path --variants plain --data data/default --extra-data data/extra $(PATH_ROOMS_359) --epochs 24 --seed 1 --threads 1 --out models/path_members/plain359s1
+	$(BIN)/affordance-predictor train path --average models/path_members/plain215/motion_path_plain.pt models/path_members/plain263/motion_path_plain.pt models/path_members/plain311/motion_path_plain.pt models/path_members/plain359/motion_path_plain.pt models/path_members/plain359s1/motion_path_plain.pt --out models/motion_path_plain.pt
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/cosine
 	$(BIN)/affordance-predictor train heads --variants surface_rank --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/rank
 	$(BIN)/affordance-predictor train heads --average models/surface_members/cosine/place_surface_gaze.pt models/surface_members/rank/place_surface_gaze.pt --out models/place_surface_gaze.pt
