@@ -349,3 +349,28 @@ def test_the_windows_read_from_a_folder_are_kept_there_for_the_next_path_model(t
     np.testing.assert_array_equal(mended[0]["truth"], read[0]["truth"])
     with np.load(fresh) as z:
         assert int(z["sessions"]) == 1
+
+
+def test_a_cache_file_that_cannot_be_read_or_written_is_read_around(tmp_path, caplog):
+    """``data.cache``: a missing, broken or cut-off cache file reads as none (with a warning
+    where it exists), and a cache that cannot be written says so and keeps nothing."""
+    from affordance_predictor.data.cache import read_cache, write_cache
+
+    arrays = {"a": np.arange(5.0), "b": np.ones((2, 3), np.int64)}
+    good = tmp_path / "cache" / "x_1.npz"
+    assert read_cache(good) is None
+    assert write_cache(good, arrays)
+    back = read_cache(good)
+    assert back.keys() == arrays.keys() and all(np.array_equal(back[k], arrays[k]) for k in arrays)
+    cut = tmp_path / "cache" / "x_2.npz"
+    cut.write_bytes(good.read_bytes()[:40])
+    junk = tmp_path / "cache" / "x_3.npz"
+    junk.write_bytes(b"not an npz file")
+    with caplog.at_level("WARNING"):
+        assert read_cache(cut) is None and read_cache(junk) is None
+    assert caplog.text.count("unreadable") == 2
+    blocked = tmp_path / "a_file"
+    blocked.write_text("")
+    with caplog.at_level("WARNING"):
+        assert not write_cache(blocked / "cache" / "x.npz", arrays)
+    assert "cannot keep" in caplog.text

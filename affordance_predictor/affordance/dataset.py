@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import find_sessions, load_session
-from ..data.cache import cache_file, write_cache
+from ..data.cache import cache_file, read_cache, write_cache
 from ..data.history import HISTORY_LINKS, MAX_OTHERS, free_share, others_table, place_row, surface_table  # noqa: F401
 from ..data.windows import PLACE_TRAIN_TIMES_S, SessionView, grasp_samples, place_samples
 from ..scene import Scene
@@ -107,9 +107,9 @@ def load_arrays(folder: str | Path, scene: Scene, kind: str, progress: bool = Tr
         raise ValueError(f"kind must be 'place' or 'grasp', not {kind!r}")
     cache = cache_file(folder, kind, CACHE_VERSION, scene.to_dict(), list(HISTORY_LINKS), list(PLACE_TRAIN_TIMES_S),
                        list(GRASP_TIMES_S))
-    if cache.is_file():
-        with np.load(cache) as f:
-            return Arrays({k: f[k] for k in f.files})
+    kept = read_cache(cache)
+    if kept is not None:
+        return Arrays(kept)
     merged: dict[str, list] = {}
     for person, take in tqdm(find_sessions(folder), desc=f"{kind} samples", unit="session", disable=not progress):
         view = SessionView.build(load_session(folder, person, take), scene)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +17,8 @@ import numpy as np
 from ..atomic import written
 
 CACHE_FOLDER = "cache"
+
+_log = logging.getLogger(__name__)
 
 
 def cache_file(folder: str | Path, name: str, *parts) -> Path:
@@ -26,11 +30,31 @@ def cache_file(folder: str | Path, name: str, *parts) -> Path:
     return folder / CACHE_FOLDER / f"{name}_{key}.npz"
 
 
-def write_cache(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """``arrays`` into the cache file ``path``, whole or not at all (``atomic.written``)."""
-    with written(path) as tmp:
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
+def read_cache(path: Path) -> dict[str, np.ndarray] | None:
+    """The arrays of the cache file ``path``; None where there is none, or where it cannot be
+    read (with a warning: the caller reads the sessions and writes it again)."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        _log.warning("cache %s unreadable (%s): reading the sessions", path, exc)
+        return None
+
+
+def write_cache(path: Path, arrays: dict[str, np.ndarray]) -> bool:
+    """``arrays`` into the cache file ``path``, whole or not at all (``atomic.written``). A folder
+    that cannot be written to keeps nothing (a warning; the next training reads the sessions
+    again): False."""
+    try:
+        with written(path) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)
+    except OSError as exc:
+        _log.warning("cannot keep the samples in %s (%s): the next training reads the sessions again", path, exc)
+        return False
+    return True
 
 
 def file_digest(path: str | Path) -> str:

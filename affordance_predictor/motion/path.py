@@ -23,14 +23,13 @@ retraining VRED (``train motion`` does both).
 from __future__ import annotations
 
 import json
-import logging
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ..data.cache import cache_file, file_digest, write_cache
+from ..data.cache import cache_file, file_digest, read_cache, write_cache
 from ..data.history import HISTORY, HORIZON, PATH_BASE, PATH_BASE_COLUMNS, PATH_STEPS, STEP, path_inputs, surface_table
 from ..data.windows import SessionView
 from ..models import load_model
@@ -48,8 +47,6 @@ YAW_RADIUS_M = 0.4
 #: Part of the key of the windows kept in a dataset folder (``samples_cache``): a change to
 #: what ``path_samples`` stores must raise it.
 CACHE_VERSION = 1
-
-_log = logging.getLogger(__name__)
 
 
 def path_samples(view: SessionView, vred, stride: int = SAMPLE_STRIDE) -> dict[str, np.ndarray]:
@@ -94,13 +91,13 @@ def load_path_samples(data: Path, people, vred, vred_digest: str | None = None) 
     folder's cache (``samples_cache``) where it has them, and written there after reading the
     sessions otherwise (a folder that cannot be written to is read every time, with a warning)."""
     cache = samples_cache(data, people, vred_digest) if vred_digest else None
-    if cache is not None and cache.is_file():
-        try:
-            with np.load(cache) as z:
-                count = int(z["sessions"])
-                return [{k.split("/", 1)[1]: z[k] for k in z.files if k.startswith(f"{i}/")} for i in range(count)]
-        except (OSError, ValueError, KeyError) as exc:
-            _log.warning("path samples cache %s unreadable (%s): reading the sessions", cache, exc)
+    kept = read_cache(cache) if cache is not None else None
+    if kept is not None and "sessions" in kept:
+        out = [{} for _ in range(int(kept.pop("sessions")))]
+        for key, value in kept.items():
+            index, name = key.split("/", 1)
+            out[int(index)][name] = value
+        return out
     out = []
     for _, view, scene in training_views(data, people):
         arrays = path_samples(view, vred)
@@ -108,11 +105,7 @@ def load_path_samples(data: Path, people, vred, vred_digest: str | None = None) 
             out.append({**arrays, "table": surface_table(scene)})
     if cache is not None:
         flat = {f"{i}/{k}": v for i, s in enumerate(out) for k, v in s.items()}
-        try:
-            write_cache(cache, {"sessions": np.array(len(out)), **flat})
-        except OSError as exc:
-            _log.warning("cannot keep the path samples in %s (%s): the next training reads the sessions again",
-                         cache, exc)
+        write_cache(cache, {"sessions": np.array(len(out)), **flat})
     return out
 
 
