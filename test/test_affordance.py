@@ -283,6 +283,60 @@ def test_free_space_model_needs_the_objects_on_the_surface():
     assert (torch.linalg.norm(mu, dim=-1) >= 0.2 + 0.04 - 1e-6).all()
 
 
+def test_the_objects_on_the_surface_are_read_as_a_set():
+    from affordance_predictor.affordance.place_model import others_features
+
+    surface = torch.tensor([[0.0, 0.0, 0.0, 0.7, 1.2, 0.8, 1.0]])
+    others = torch.zeros(1, 4, 3)
+    others[0, 0] = torch.tensor([0.3, 0.2, 0.13])                # a plate
+    others[0, 1] = torch.tensor([0.3, 0.5, 0.04])                # a cup beside it, 0.3 m away
+    others[0, 3] = torch.tensor([-0.4, 0.0, 0.05])               # alone; row 2 pads
+    feats, real = others_features(others, surface)
+    assert real[0].tolist() == [True, True, False, True]
+    assert feats[0, 0].tolist() == pytest.approx([0.3, 0.2, 0.5, 0.5, 0.13, 0.3, 0.04], abs=1e-6)
+    assert feats[0, 3, 5].item() == pytest.approx(float(np.hypot(0.7, 0.2)), abs=1e-6)
+    assert (feats[0, 2] == 0).all()
+    # The model's answer does not depend on the order of the objects nor on padding rows.
+    torch.manual_seed(2)
+    model = PlaceMDN(PlaceConfig(plane="none", free_space=True, others_set=True)).eval()
+    batch = _place_batch(1)
+    batch["surface"] = surface
+    shuffled = others[:, [3, 2, 0, 1]]
+    outs = [model(batch["hist"], batch["otype"], surface, None, batch["radius"], o) for o in (others, shuffled)]
+    for a, b in zip(*outs):
+        assert torch.allclose(a, b, atol=1e-6)
+    empty = model(batch["hist"], batch["otype"], surface, None, batch["radius"], torch.zeros(1, 4, 3))
+    assert not torch.allclose(empty[0], outs[0][0]), "the objects there must change the mixture"
+    with pytest.raises(ValueError, match="others"):
+        model(batch["hist"], batch["otype"], surface, None, batch["radius"])
+
+
+def test_kernel_means_from_the_surface_stay_on_its_scale():
+    # Head outputs fixed: every kernel's mean is 0.3 m towards -u from its anchor.
+    torch.manual_seed(4)
+    batch = _place_batch(2)
+    batch["hist"][:, :, :, :2] = torch.tensor([2.0, 2.2])       # surface centre (2.0, 2.2), yaw 0
+    batch["hist"][:, :, -1, 0] = torch.tensor([[5.0], [2.1]])   # the carried object 3 m out, and over it
+    means = {}
+    for anchor in ("carried", "on_surface"):
+        model = PlaceMDN(PlaceConfig(plane="none", anchor=anchor)).eval()
+        last = model.head[-1]
+        torch.nn.init.zeros_(last.weight)
+        with torch.no_grad():
+            last.bias.zero_()
+            last.bias.view(-1, 5)[:, 1] = -0.6                  # out * 0.5 = -0.3 m in u
+        means[anchor] = model(batch["hist"], batch["otype"], batch["surface"], None, batch["radius"])[1][..., 0]
+    half = 1.4 / 2 - 0.04
+    # From the object itself the offset is lost beyond the edge; from the surface's nearest point not.
+    assert means["carried"][0].tolist() == pytest.approx([half] * 7)
+    assert means["on_surface"][0].tolist() == pytest.approx([half - 0.3] * 7)
+    # Over the surface both anchors are the object's own point.
+    assert torch.allclose(means["carried"][1], means["on_surface"][1])
+    assert means["on_surface"][1].tolist() == pytest.approx([0.1 - 0.3] * 7)
+    with pytest.raises(ValueError, match="anchor"):
+        PlaceConfig(anchor="wrist")
+
+
 def test_tiny_training_lowers_the_loss():
     from affordance_predictor.affordance.place import mdn_loss
 

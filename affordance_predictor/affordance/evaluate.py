@@ -24,7 +24,10 @@ LABELS = {"mlp": "MDN, no plane features", "conv": "MDN + conv", "conv_penalty":
           "transfer": "MDN + transfer", "transfer_penalty": "MDN + transfer + penalty",
           "transfer_penalty_free": "MDN + transfer + penalty + free-space means",
           "mlp_penalty_free": "MDN, no plane features + penalty + free-space means",
-          "mlp_penalty_free_gaze": "MDN, no plane features + penalty + free-space means + gaze"}
+          "mlp_penalty_free_gaze": "MDN, no plane features + penalty + free-space means + gaze",
+          "mlp_objects": "MDN, no plane features + penalty + free-space means + objects there, from the surface",
+          "mlp_objects_gaze": "MDN, no plane features + penalty + free-space means + objects there, from the surface "
+                              "+ gaze"}
 
 
 def furniture_of(scene) -> list[int]:

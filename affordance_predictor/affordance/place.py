@@ -29,6 +29,14 @@ VARIANTS = {
     "mlp_penalty_free": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True),
     # Beyond the paper: also where the eye gaze meets the surface (``frames.place_gaze_features``).
     "mlp_penalty_free_gaze": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, gaze=True),
+    # Beyond the paper: also the objects already on the surface, read as a set
+    # (``PlaceConfig.others_set``), and the kernel means as offsets from the point of the surface
+    # nearest to the carried object (``PlaceConfig.anchor``); with and without the gaze. Better in
+    # Table I in every room and for the published point on most bags, not shipped: docs/rooms.md.
+    "mlp_objects": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, others_set=True,
+                               anchor="on_surface"),
+    "mlp_objects_gaze": PlaceConfig(plane="none", penalty=PENALTY_WEIGHT, free_space=True, others_set=True,
+                                    anchor="on_surface", gaze=True),
 }
 
 

@@ -39,6 +39,7 @@ SURFACE_GAZE_FILE = "place_surface_gaze.pt"
 
 
 PLACE_FRAMES = ("surface", "turned")
+PLACE_ANCHORS = ("carried", "on_surface")
 
 
 @dataclass
@@ -65,8 +66,18 @@ class PlaceConfig:
     gaze_dropout: float = 0.2
     #: Steps of gaze history it reads (``data.history.GAZE_HISTORY`` // ``STRIDE``).
     gaze_steps: int = 20
+    #: Read the objects already on the surface as a set (``others_features``, pooled): where each
+    #: stands, its size and how near its nearest neighbour is (a plate with a cup beside it is
+    #: laid; one without is where a cup goes). Checkpoints without the key read none.
+    others_set: bool = False
+    #: Where the kernel means are offsets from: ``carried``, the carried object's point (u, v) in the
+    #: surface frame; ``on_surface``, the point of the surface nearest to it. Checkpoints without
+    #: the key are ``carried``.
+    anchor: str = "carried"
 
     def __post_init__(self):
+        if self.anchor not in PLACE_ANCHORS:
+            raise ValueError(f"anchor must be one of {PLACE_ANCHORS}, not {self.anchor!r}")
         if self.plane not in PLANE_KINDS:
             raise ValueError(f"plane must be one of {PLANE_KINDS}, not {self.plane!r}")
         if self.frame not in PLACE_FRAMES:
@@ -135,6 +146,27 @@ def _mlp(sizes, dropout: float) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+N_OTHER_FEATURES = 7
+OTHERS_WIDTH = 64
+
+
+def others_features(others: torch.Tensor, surface: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The objects on a surface (B, M, 3: u, v, footprint radius; radius 0 pads) and the
+    surfaces (B, 7) -> per object (B, M, 7): u, v, u and v over the half sizes, radius, the distance
+    to the nearest other object on the surface (1 m where there is none) and that one's radius;
+    and which are real (B, M)."""
+    real = others[..., 2] > 0
+    uv, r = others[..., :2], others[..., 2]
+    half = (surface[:, None, 4:6] / 2.0).clamp_min(1e-3)
+    d = torch.linalg.norm(uv[:, :, None] - uv[:, None], dim=-1)                   # (B, M, M)
+    apart = real[:, :, None] & real[:, None, :] & ~torch.eye(uv.shape[1], dtype=torch.bool)[None]
+    d = torch.where(apart, d, torch.full_like(d, 1.0))
+    nearest, k = d.min(-1)
+    nearest_r = torch.where(nearest < 1.0, r.gather(1, k), torch.zeros_like(r))
+    feats = torch.cat([uv, uv / half, r[..., None], nearest[..., None], nearest_r[..., None]], -1)
+    return feats * real[..., None], real
+
+
 class PlaceMDN(nn.Module):
     def __init__(self, config: PlaceConfig):
         super().__init__()
@@ -155,7 +187,13 @@ class PlaceMDN(nn.Module):
         if config.gaze:
             gaze_width = 64
             self.gaze_net = nn.Sequential(nn.Linear(place_gaze_dim(config.gaze_steps), gaze_width), nn.ReLU())
-        self.head = _mlp([h + config.n_types + 4 + plane_dim + gaze_width, h, config.kernels * 5], config.dropout)
+        others_width = 0
+        if config.others_set:
+            others_width = OTHERS_WIDTH
+            self.others_net = nn.Sequential(nn.Linear(N_OTHER_FEATURES, others_width), nn.ReLU(),
+                                            nn.Linear(others_width, others_width), nn.ReLU())
+        self.head = _mlp([h + config.n_types + 4 + plane_dim + gaze_width + others_width, h, config.kernels * 5],
+                         config.dropout)
 
     def load_encoder(self, autoencoder: MapAutoencoder) -> None:
         """Take the autoencoder's encoder and freeze it (transfer learning)."""
@@ -210,6 +248,12 @@ class PlaceMDN(nn.Module):
         parts = [self.history(history_features(local)), otype_onehot, surface_descriptor(surface)]
         if gaze_feats is not None:
             parts.append(self.gaze_net(gaze_feats))
+        if self.config.others_set:
+            if others is None:
+                raise ValueError("this placeability model reads the objects on the surface: pass others (B, M, 3)")
+            feats, real = others_features(others, surface)
+            # Summed over the objects there (a quarter of the sum: a laid table holds a dozen).
+            parts.append((self.others_net(feats) * real[..., None]).sum(1) * 0.25)
         if self.config.plane == "conv":
             parts.append(self.map_proj(self.maps(plane)))
         elif self.config.plane == "transfer":
@@ -222,6 +266,10 @@ class PlaceMDN(nn.Module):
         # Kernel means as offsets from where the carried object is now (the last history point),
         # kept on the surface.
         carried_uv = local[:, -1, -1, None, :2]                  # (B, 1, 2)
+        if self.config.anchor == "on_surface":
+            # From the point of the surface nearest to the object: seconds before the placement the
+            # object is metres away, and the offsets stay on the surface's own scale.
+            carried_uv = torch.maximum(torch.minimum(carried_uv, half), -half)
         mu = torch.maximum(torch.minimum(carried_uv + out[..., 1:3] * 0.5, half), -half)
         if self.config.free_space:
             if others is None or radius is None:

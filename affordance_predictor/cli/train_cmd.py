@@ -18,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("models"), help="folder for the checkpoints")
     p.add_argument("--variants", nargs="+", default=None,
                    help="place: mlp conv conv_penalty transfer transfer_penalty transfer_penalty_free "
-                        "mlp_penalty_free (default all); "
+                        "mlp_penalty_free mlp_penalty_free_gaze mlp_objects mlp_objects_gaze (default all); "
                         "grasp: gaussian vmf (default both); "
                         "heads: surface surface_plain surface_rank surface_reach object (default surface object; "
                         "surface_plain: the surface head without gaze, place_surface.pt; surface_rank: instead of "
