@@ -125,6 +125,21 @@ predictor_node:
     # wrist's offset from the carried object in the placement's wrist goal (the object turns with
     # the body; 0 = the offset as it is now) [live]
     place_turn: 1.0
+    # the heading at a placement that turns the wrist's offset from the carried object in its wrist
+    # goal: prediction (the previous prediction's, by place_turn), stance (facing the place point
+    # from the stance model's stance, the point place_lateral_m to the right of the heading line)
+    # or both (the mean of the two turns; the stance's alone without a previous prediction) [live]
+    place_heading: both
+    # with place_heading stance or both, how far to the right of the heading line the place
+    # point lies at the placement (0.12 m, the median on the generated training people) [live]
+    place_lateral_m: 0.12
+    # with place_heading stance or both, a placement expected this soon or sooner keeps the
+    # offset as it is now (the turn is over by then); the turn is taken in full from
+    # place_face_after_s + place_face_ramp_s, linearly in the time to contact between [live]
+    place_face_after_s: 0.5
+    # with place_heading stance or both, the time over which the share of the turn grows from
+    # none to all (0 = at once) [live]
+    place_face_ramp_s: 0.75
     # a contact expected up to this long after the horizon still puts the goal on the last step;
     # later contacts leave the prediction unconditioned [live]
     contact_slack_s: 0.5

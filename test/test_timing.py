@@ -207,3 +207,74 @@ def test_place_turn_turns_the_wrist_offset_by_the_expected_heading_change():
     predictor.reset()
     assert predictor._previous is None
     np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, tau), goal)
+
+
+def test_place_heading_stance_turns_the_wrist_offset_to_face_the_place_point():
+    """``place_heading`` stance: the heading at a placement faces the place point from the
+    stance with the point ``place_lateral_m`` to the right of the heading line, the offset of
+    the wrist from the object turns by the share of that heading change which the time to the
+    contact leaves (none from ``place_face_after_s`` on, all from ``place_face_ramp_s`` before
+    it), and the place point itself stays; no object at the hand leaves the goal alone."""
+    from affordance_predictor.body import HumanBody
+    from affordance_predictor.motion.goal import GoalConfig
+    from affordance_predictor.motion.stance_model import facing_offset
+    from affordance_predictor.online.cycle import PredictorCycle
+    from affordance_predictor.online.estimators import warm_up_window
+    from affordance_predictor.resources import weights_dir
+    from affordance_predictor.scene import load_scene
+
+    def turned(v, a):
+        c, s = np.cos(a), np.sin(a)
+        return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+    stance, point, offset = np.array([1.0, 2.0]), np.array([1.6, 2.3, 0.8]), np.array([0.1, 0.04, 0.06])
+    heading = np.arctan2(0.3, 0.6) + np.arcsin(0.12 / np.hypot(0.6, 0.3))
+    local = turned(np.r_[point[:2] - stance, 0.0], -heading)
+    assert local[1] == pytest.approx(-0.12) and local[0] > 0      # ahead, 12 cm to the right
+    yaw = heading - 0.8
+    np.testing.assert_allclose(facing_offset(offset, yaw, point, stance, 0.12), turned(offset, 0.8), atol=1e-12)
+    np.testing.assert_allclose(facing_offset(offset, yaw, point, stance, 0.12, 0.5), turned(offset, 0.4), atol=1e-12)
+    np.testing.assert_array_equal(facing_offset(offset, yaw, point, stance, 0.12, 0.0), offset)
+    np.testing.assert_array_equal(facing_offset(offset, yaw, point, point[:2], 0.12), offset)
+    # The turn goes the short way round.
+    np.testing.assert_allclose(facing_offset(offset, heading + 2 * np.pi - 0.3, point, stance, 0.12),
+                               turned(offset, 0.3), atol=1e-12)
+
+    config = GoalConfig(place_face_after_s=0.5, place_face_ramp_s=0.75)
+    assert [config.place_face_share(t) for t in (0.2, 0.5, 0.875, 1.25, 3.0)] == pytest.approx([0, 0, 0.5, 1, 1])
+    assert GoalConfig(place_face_ramp_s=0.0).place_face_share(0.51) == 1.0
+
+    q, links, _ = warm_up_window(load_scene(), HumanBody.from_urdf())
+    wrist = links[-1, WRIST]
+    poses = {"cup": np.r_[wrist - offset, 0.0, 0.0, 0.0, 1.0], "far": np.r_[wrist + 2.0, 0.0, 0.0, 0.0, 1.0]}
+    w = Window(10.0, 200, q, links, window_times(10.0), poses)
+    goal = point + offset
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(place_heading="stance"), load_scene())
+    cfg = predictor.config
+    full = point + facing_offset(offset, q[-1, 5], point, stance, cfg.place_lateral_m)
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, 2.0, stance), full, atol=1e-9)
+    assert np.linalg.norm(full - goal) > 0.01                  # the warm-up body does not face the point
+    tau = cfg.place_face_after_s + cfg.place_face_ramp_s / 2
+    half = point + facing_offset(offset, q[-1, 5], point, stance, cfg.place_lateral_m, 0.5)
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, tau, stance), half, atol=1e-9)
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, cfg.place_face_after_s, stance), goal)
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, w, 2.0), goal)         # no stance
+    away = Window(10.0, 200, q, links, window_times(10.0), {"far": poses["far"]})
+    np.testing.assert_array_equal(predictor.turned_place_goal(goal, away, 2.0, stance), goal)
+
+    # both (the default): the stance's turn alone without a previous prediction, the mean of the
+    # two turns with one; prediction: the stance is not read.
+    predictor.configure(GoalConfig())
+    assert predictor.config.place_heading == "both"
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, 2.0, stance), full, atol=1e-9)
+    future = np.repeat(q[-1:], 30, 0).astype(float)
+    future[:, 5] = q[-1, 5] + 0.6
+    predictor._previous = (10.0 - STEP_S, future)
+    face = float(np.angle(np.exp(1j * (np.arctan2(*(point[:2] - stance)[::-1]) + np.arcsin(0.12 / np.hypot(0.6, 0.3))
+                                       - q[-1, 5]))))
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, 2.0, stance),
+                               point + turned(offset, (face + 0.6) / 2), atol=1e-9)
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, 2.0), point + turned(offset, 0.6), atol=1e-9)
+    predictor.configure(GoalConfig(place_heading="prediction"))
+    np.testing.assert_allclose(predictor.turned_place_goal(goal, w, 2.0, stance), point + turned(offset, 0.6),
+                               atol=1e-9)

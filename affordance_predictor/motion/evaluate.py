@@ -13,7 +13,10 @@ contact after the horizon (plus the slack), where the path model sets the base.
 Beyond the paper, the "ours" rows also pull the base towards the stance model's prediction of
 where the person stands at contact (``stance.py``, from the predicted goal); "ours (wrist goal
 only)" is the paper's method with the same goal, and "oracle goal and stance" adds the true
-base at the end of the horizon to the oracle wrist goal.
+base at the end of the horizon to the oracle wrist goal. A placement's wrist goal is the place
+point plus the wrist's offset from the carried object turned to the heading at the placement
+(``place_heading``, facing the place point from the stance), as the node's cycle turns it where
+it has no earlier prediction (these windows have none).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from ..online.window import Window  # noqa: E402
 from .data import dataset_people, session_people  # noqa: E402
 from .frames import point_to_local, reference, to_local, to_world  # noqa: E402
 from .goal import DEFAULTS, GoalConfig, GoalOptimizer  # noqa: E402
-from .stance_model import predict_stance  # noqa: E402
+from .stance_model import facing_offset, predict_stance  # noqa: E402
 
 HORIZONS_MS = (250, 500, 750, 1000, 1250, 1500)
 ONLINE_ROW = "ours (online cycle)"
@@ -164,6 +167,22 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
             else:
                 g = goals.grasp_goal(view, f0, e.obj)
                 goal_world = {"ours (expected)": g, "ours (most likely kernel)": g}
+            stances = {}
+            if e.kind == "place" and config.place_heading != "prediction" and stance_model is not None:
+                # The offset of the wrist from the object turned to the heading at the placement, as
+                # the node's cycle turns it without a previous prediction (``PredictorCycle.
+                # turned_place_goal``), from the stance for the goal with today's offset; that
+                # stance is the solve's too.
+                offset = view.links[f0, WRIST] - session.objects[e.obj][f0, :3]
+                share = config.place_face_share(HORIZON * STEP / MOCAP_HZ)
+                for row in ("ours (expected)", "ours (most likely kernel)"):
+                    gw = goal_world[row]
+                    b = predict_stance(stance_model, scene, view.links[hist_frames], gw, hist_world[-1, 5], True)
+                    place = gw - offset
+                    gw = place + facing_offset(offset, hist_world[-1, 5], place, b, config.place_lateral_m, share)
+                    goal_world[row] = gw
+                    stances[np.asarray(gw).tobytes()] = point_to_local(
+                        torch.tensor([[b[0], b[1], 0.0]], dtype=torch.float32), torch.from_numpy(ref).float())[0, :2]
             goal_world["ours (wrist goal only)"] = goal_world["ours (expected)"]
             goal_world["oracle goal"] = view.links[fut_frames[-1], WRIST]
             goal_world["oracle goal and stance"] = goal_world["oracle goal"]
@@ -178,7 +197,6 @@ def evaluate_motion(data: Path, models: Path, out: Path, log=print, max_events: 
             preds[ONLINE_ROW] = cycle.prediction.future
             steps_used.append(cycle.step or 0)
             ref_t = torch.from_numpy(ref).float()
-            stances = {}
             for row, gw in goal_world.items():
                 gw, k = gw if isinstance(gw, tuple) else (gw, None)
                 goal_local = point_to_local(torch.from_numpy(np.asarray(gw)[None]).float(), ref_t)[0]

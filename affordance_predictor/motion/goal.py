@@ -56,6 +56,8 @@ from ..body import TorchFK
 from .model import VRED
 
 CONTROL_PROFILES = ("uniform", "ramp")
+#: Where a placement's heading at the arrival comes from (``place_heading``).
+PLACE_HEADINGS = ("stance", "prediction", "both")
 CHORD_STEPS = 2              # accepted updates per linearisation
 RTOL = 0.5                   # stop when a fresh linearisation predicts < RTOL x objective left
 MU_START = 0.1               # the fast path's first Levenberg-Marquardt damping (x alpha1)
@@ -131,6 +133,21 @@ class GoalConfig:
                                       "placement turning the wrist's offset from the carried object in the "
                                       "placement's wrist goal (the object turns with the body; 0 = the offset as "
                                       "it is now)", low=0.0, high=1.0)
+    place_heading: str = _setting("both", "the heading at a placement that turns the wrist's offset from the carried "
+                                          "object in its wrist goal: prediction (the previous prediction's, by "
+                                          "place_turn), stance (facing the place point from the stance model's "
+                                          "stance, the point place_lateral_m to the right of the heading line) or "
+                                          "both (the mean of the two turns; the stance's alone without a previous "
+                                          "prediction)", choices=PLACE_HEADINGS)
+    place_lateral_m: float = _setting(0.12, "with place_heading stance or both, how far to the right of the heading line the "
+                                            "place point lies at the placement (0.12 m, the median on the generated "
+                                            "training people)", low=-0.5, high=0.5)
+    place_face_after_s: float = _setting(0.5, "with place_heading stance or both, a placement expected this soon or sooner "
+                                              "keeps the offset as it is now (the turn is over by then); the turn is "
+                                              "taken in full from place_face_after_s + place_face_ramp_s, linearly "
+                                              "in the time to contact between", low=0.0, high=5.0)
+    place_face_ramp_s: float = _setting(0.75, "with place_heading stance or both, the time over which the share of the turn "
+                                              "grows from none to all (0 = at once)", low=0.0, high=5.0)
     contact_slack_s: float = _setting(0.5, "a contact expected up to this long after the horizon still puts the "
                                            "goal on the last step; later contacts leave the prediction "
                                            "unconditioned", low=0.0, high=5.0)
@@ -162,6 +179,14 @@ class GoalConfig:
     timing_prior: float = _setting(2.0, "the person's timing correction is shrunk towards none as if this many "
                                         "more contacts had shown no miss (how little one contact is trusted)",
                                    low=0.0, high=100.0)
+
+    def place_face_share(self, tau_s: float) -> float:
+        """The share of the turn to the placement's heading taken ``tau_s`` before it
+        (``place_face_after_s``, ``place_face_ramp_s``)."""
+        late = tau_s - self.place_face_after_s
+        if late <= 0.0:
+            return 0.0
+        return 1.0 if self.place_face_ramp_s <= 0.0 else min(1.0, late / self.place_face_ramp_s)
 
     def __post_init__(self):
         for f in fields(self):

@@ -52,3 +52,30 @@ def predict_stance(model: StanceNet, scene: Scene, links: np.ndarray, goal: np.n
     out = model(x["hist"], x["goal"], x["yaw"], x["carrying"], x["footprint"])
     return out[0].numpy().astype(float)
 
+
+
+
+def placement_heading(point: np.ndarray, stance: np.ndarray, lateral_m: float) -> float | None:
+    """The heading (yaw, world) of a person who puts something down at ``point`` with the right
+    hand standing at ``stance`` (base x, y): turned so that the point lies ``lateral_m`` to the
+    right of the heading line. None for a stance at the point."""
+    d = np.asarray(point, dtype=float)[:2] - np.asarray(stance, dtype=float)[:2]
+    dist = float(np.hypot(d[0], d[1]))
+    if dist < 1e-3:
+        return None
+    return float(np.arctan2(d[1], d[0]) + np.arcsin(np.clip(lateral_m / dist, -0.9, 0.9)))
+
+
+def facing_offset(offset: np.ndarray, yaw: float, point: np.ndarray, stance: np.ndarray, lateral_m: float,
+                  share: float = 1.0) -> np.ndarray:
+    """The wrist's offset from a carried object when it is put down at ``point`` (world), from
+    the offset now (``offset``, world) and the heading now (``yaw``): the object is rigid in
+    the hand and turns with the body, so the offset turns about the vertical by ``share`` of the
+    change to the ``placement_heading`` from ``stance``. A stance at the point leaves it as it is."""
+    offset = np.asarray(offset, dtype=float)
+    heading = placement_heading(point, stance, lateral_m)
+    if heading is None or share <= 0.0:
+        return offset
+    turn = share * float(np.angle(np.exp(1j * (heading - yaw))))
+    c, s = np.cos(turn), np.sin(turn)
+    return np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])

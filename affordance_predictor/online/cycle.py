@@ -34,7 +34,7 @@ from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, 
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import PLAIN_FILE as PATH_PLAIN_FILE, apply_path, predict_path
-from ..motion.stance_model import predict_stance
+from ..motion.stance_model import placement_heading, predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
                          optional_model)
@@ -457,28 +457,65 @@ class PredictorCycle:
         share = 1.0 - max(tau_s, 0.0) / blend_s
         return (1.0 - share) * np.asarray(goal.point) + share * np.asarray(wrist), share
 
-    def turned_place_goal(self, point: np.ndarray, window: Window, tau_s: float) -> np.ndarray:
-        """A placement's wrist goal (the place point plus the wrist's offset from the carried object
-        now) with that offset turned about the vertical by ``place_turn`` of the heading change
-        that the previous cycle's prediction has at the expected arrival, ``tau_s`` ahead: the
-        object is rigid in the hand and turns with the body, so where the person still turns
-        before putting it down the offset at the arrival is not today's. The carried object is
-        found in the window as the place cycle finds it (``carried_object``; over topics the goal
-        is a point only); without one (or a scene), or without a prediction of the last
-        ``TURN_PREVIOUS_S``, or with ``place_turn`` 0, the goal stays as it is."""
-        if (self.config.place_turn <= 0 or self.scene is None or self._previous is None
-                or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S):
-            return point
+    def _held_offset(self, window: Window) -> np.ndarray | None:
+        """The wrist's offset from the carried object now (world), the object found in the window
+        as the place cycle finds it (``carried_object``; over topics the goal is a point only);
+        None without one or without a scene."""
+        if self.scene is None:
+            return None
         wrist = np.asarray(window.links[-1, WRIST], dtype=float)
         held = carried_object(self.scene, window.poses, wrist, window.track)
-        if held is None:
-            return point
+        return None if held is None else wrist - np.asarray(window.poses[held][:3], dtype=float)
+
+    def prediction_turn(self, window: Window, tau_s: float) -> float | None:
+        """``place_turn`` of the heading change that the previous cycle's prediction has at the
+        expected arrival, ``tau_s`` ahead; None without a prediction of the last
+        ``TURN_PREVIOUS_S`` or with ``place_turn`` 0."""
+        if (self.config.place_turn <= 0 or self._previous is None
+                or not 0.0 < window.stamp - self._previous[0] <= TURN_PREVIOUS_S):
+            return None
         stamp, future = self._previous
         k = int(np.clip(round((window.stamp + tau_s - stamp) / STEP_S) - 1, 0, len(future) - 1))
-        turn = self.config.place_turn * float(np.angle(np.exp(1j * (future[k, 5] - window.q[-1, 5]))))
-        offset = wrist - np.asarray(window.poses[held][:3], dtype=float)
-        turned = point_to_world(offset[None], np.array([[0.0, 0.0, turn]]))[0]
-        return np.asarray(point, dtype=float) - offset + turned
+        return self.config.place_turn * float(np.angle(np.exp(1j * (future[k, 5] - window.q[-1, 5]))))
+
+    def facing_turn(self, window: Window, place: np.ndarray, stance: np.ndarray, tau_s: float) -> float | None:
+        """The heading change to facing the place point ``place`` from ``stance`` with the point
+        ``place_lateral_m`` to the right (``placement_heading``), by the share of it that
+        ``tau_s`` before the contact still lies ahead (``GoalConfig.place_face_share``); None
+        where that share is none."""
+        share = self.config.place_face_share(tau_s)
+        if share <= 0.0:
+            return None
+        heading = placement_heading(place, stance, self.config.place_lateral_m)
+        if heading is None:
+            return None
+        return share * float(np.angle(np.exp(1j * (heading - window.q[-1, 5]))))
+
+    def turned_place_goal(self, point: np.ndarray, window: Window, tau_s: float,
+                          stance: np.ndarray | None = None) -> np.ndarray:
+        """A placement's wrist goal (the place point plus the wrist's offset from the carried object
+        now) with that offset turned about the vertical to the heading at the arrival, ``tau_s``
+        ahead: the object is rigid in the hand and turns with the body, so where the person still
+        turns before putting it down the offset at the arrival is not today's. ``place_heading``
+        says where that heading comes from: the previous prediction (``prediction_turn``), facing
+        the place point from ``stance`` (``facing_turn``), or the mean of the two turns (both; one
+        of them where the other has none). Without a carried object, or without either turn, the
+        goal stays as it is."""
+        offset = self._held_offset(window)
+        if offset is None:
+            return point
+        heading = self.config.place_heading
+        place = np.asarray(point, dtype=float) - offset
+        turns = []
+        if heading in ("prediction", "both"):
+            turns.append(self.prediction_turn(window, tau_s))
+        if heading in ("stance", "both") and stance is not None:
+            turns.append(self.facing_turn(window, place, stance, tau_s))
+        turns = [t for t in turns if t is not None]
+        if not turns:
+            return point
+        turn = float(np.mean(turns))
+        return place + point_to_world(offset[None], np.array([[0.0, 0.0, turn]]))[0]
 
     def run(self, window: Window, goal: Goal | None, contact_s: float | None = None,
             exact_goal: bool = False) -> PredictorOutput:
@@ -493,7 +530,7 @@ class PredictorCycle:
             goal = None
         tau, step_tau, step, stance, gated, gate_name, plain_name = None, None, None, None, None, "none", "none"
         stance_from = "none"
-        correction, free, released = 0.0, None, 0.0
+        correction, free, released, turned_m = 0.0, None, 0.0, 0.0
         if goal is not None and contact_s is not None:
             tau = step_tau = float(contact_s)
             step = self.goal_step(tau, goal.kind)
@@ -523,12 +560,17 @@ class PredictorCycle:
         point, arrival = (None, 0.0)
         if step is not None:
             point, arrival = self.arrival_point(goal, links[-1, WRIST], step_tau, exact_goal)
-            if goal.kind == PLACE and not exact_goal:
-                point = self.turned_place_goal(point, window, step_tau)
+            place_goal = goal.kind == PLACE and not exact_goal
+            unturned = point
+            if place_goal and self.config.place_heading != "stance":
+                point = self.turned_place_goal(point, window, step_tau)    # the previous prediction's turn
             # And where will the person stand then? (A grasp happening now, in its hold: where
             # they stand now; the stance model's answer would add only its error.)
             if step_tau >= STEP_S / 2:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
+            if place_goal and self.config.place_heading != "prediction" and stance is not None:
+                point = self.turned_place_goal(unturned, window, step_tau, stance)
+            turned_m = float(np.linalg.norm(np.asarray(point) - np.asarray(unturned)))
             late = step_tau - self.optimizer.horizon * STEP_S
             released = self.slack_release_share(late)
             on_the_way = stance is not None and late > 0 and self.config.slack_path_base > 0
@@ -565,6 +607,8 @@ class PredictorCycle:
                   "path model": ("on, trained without gaze" if pred.path_plain else "on") if pred.path else "off",
                   "time to contact s": "none" if tau is None else round(tau, 3), "goal step": step or 0,
                   "goal moved to the arriving wrist": round(arrival, 3),
+                  "placement heading from": self.config.place_heading,
+                  "wrist goal moved by the turn of the offset m": round(turned_m, 3),
                   "time to contact model": plain_name,
                   "timing correction s": round(correction, 3),
                   "contacts learnt from": sum(len(m) for m in self.timing.misses.values()),
