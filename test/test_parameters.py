@@ -63,6 +63,9 @@ def test_the_parameter_file_lists_every_parameter_with_its_default():
     ("rate_hz", 500.0, 20.0, False),
     ("alpha3", 2e4, 30.0, False),
     ("solve_budget_ms", 1000, 20.0, True),
+    ("place_heading", "stance", "both", True),
+    ("place_heading", "left", "both", False),
+    ("place_lateral_m", 0.6, 0.12, False),
 ])
 def test_parameter_checks(name, value, default, ok):
     reason = check_parameter(name, value, default)
