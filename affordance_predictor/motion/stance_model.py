@@ -13,6 +13,7 @@ from ..affordance.frames import history_dim, history_features
 from ..data.history import FOOTPRINT_DIM, cue_inputs
 from ..scene.model import Scene
 from .contact_model import goal_frame
+from .frames import point_to_world
 
 @dataclass
 class StanceConfig:
@@ -54,7 +55,6 @@ def predict_stance(model: StanceNet, scene: Scene, links: np.ndarray, goal: np.n
 
 
 
-
 def placement_heading(point: np.ndarray, stance: np.ndarray, lateral_m: float) -> float | None:
     """The heading (yaw, world) of a person who puts something down at ``point`` with the right
     hand standing at ``stance`` (base x, y): turned so that the point lies ``lateral_m`` to the
@@ -66,16 +66,24 @@ def placement_heading(point: np.ndarray, stance: np.ndarray, lateral_m: float) -
     return float(np.arctan2(d[1], d[0]) + np.arcsin(np.clip(lateral_m / dist, -0.9, 0.9)))
 
 
+def facing_turn(yaw: float, point: np.ndarray, stance: np.ndarray, lateral_m: float,
+                share: float = 1.0) -> float | None:
+    """``share`` of the heading change (the short way round) from ``yaw`` to the
+    ``placement_heading`` at ``stance`` for ``point``; None with no share or a stance at the point."""
+    heading = placement_heading(point, stance, lateral_m)
+    if heading is None or share <= 0.0:
+        return None
+    return share * float(np.angle(np.exp(1j * (heading - yaw))))
+
+
 def facing_offset(offset: np.ndarray, yaw: float, point: np.ndarray, stance: np.ndarray, lateral_m: float,
                   share: float = 1.0) -> np.ndarray:
     """The wrist's offset from a carried object when it is put down at ``point`` (world), from
     the offset now (``offset``, world) and the heading now (``yaw``): the object is rigid in
-    the hand and turns with the body, so the offset turns about the vertical by ``share`` of the
-    change to the ``placement_heading`` from ``stance``. A stance at the point leaves it as it is."""
+    the hand and turns with the body, so the offset turns about the vertical by the
+    ``facing_turn``. A stance at the point leaves it as it is."""
     offset = np.asarray(offset, dtype=float)
-    heading = placement_heading(point, stance, lateral_m)
-    if heading is None or share <= 0.0:
+    turn = facing_turn(yaw, point, stance, lateral_m, share)
+    if turn is None:
         return offset
-    turn = share * float(np.angle(np.exp(1j * (heading - yaw))))
-    c, s = np.cos(turn), np.sin(turn)
-    return np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1], offset[2]])
+    return point_to_world(offset[None], np.array([[0.0, 0.0, turn]]))[0]

@@ -34,7 +34,7 @@ from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, 
 from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import PLAIN_FILE as PATH_PLAIN_FILE, apply_path, predict_path
-from ..motion.stance_model import placement_heading, predict_stance
+from ..motion.stance_model import facing_turn, predict_stance
 from ..scene import Scene
 from .estimators import (GraspEstimate, GraspEstimator, PlaceEstimate, PlaceEstimator, carried_object,
                          optional_model)
@@ -480,16 +480,11 @@ class PredictorCycle:
 
     def facing_turn(self, window: Window, place: np.ndarray, stance: np.ndarray, tau_s: float) -> float | None:
         """The heading change to facing the place point ``place`` from ``stance`` with the point
-        ``place_lateral_m`` to the right (``placement_heading``), by the share of it that
+        ``place_lateral_m`` to the right (``stance_model.facing_turn``), by the share of it that
         ``tau_s`` before the contact still lies ahead (``GoalConfig.place_face_share``); None
         where that share is none."""
-        share = self.config.place_face_share(tau_s)
-        if share <= 0.0:
-            return None
-        heading = placement_heading(place, stance, self.config.place_lateral_m)
-        if heading is None:
-            return None
-        return share * float(np.angle(np.exp(1j * (heading - window.q[-1, 5]))))
+        return facing_turn(float(window.q[-1, 5]), place, stance, self.config.place_lateral_m,
+                           self.config.place_face_share(tau_s))
 
     def turned_place_goal(self, point: np.ndarray, window: Window, tau_s: float,
                           stance: np.ndarray | None = None) -> np.ndarray:
