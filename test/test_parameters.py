@@ -66,6 +66,9 @@ def test_the_parameter_file_lists_every_parameter_with_its_default():
     ("place_heading", "stance", "both", True),
     ("place_heading", "left", "both", False),
     ("place_lateral_m", 0.6, 0.12, False),
+    ("grasp_dwell_s", 0.0, 0.25, True),
+    ("place_dwell_s", -0.1, 0.1, False),
+    ("place_dwell_after_s", 1.5, 0.0, False),
 ])
 def test_parameter_checks(name, value, default, ok):
     reason = check_parameter(name, value, default)

@@ -129,6 +129,22 @@ class GoalConfig:
                                             "contact: the hand arriving at the object says where it grasps better "
                                             "than the model's centimetres (0 = the model's point to the end)",
                                       low=0.0, high=2.0)
+    grasp_dwell_s: float = _setting(0.25, "a grasp's prediction has the wrist arrive at its goal this long before the "
+                                          "goal step and wait there, the whole body with it (at most grasp_hold_s: "
+                                          "the goal step lies that long after the expected contact, and through the "
+                                          "hold the hand is at the object); the last steps of the way there are "
+                                          "re-timed to arrive sooner, so a contact that comes sooner than expected "
+                                          "finds the wrist there (0 = the solved path as it is, the wrist passing "
+                                          "the goal at the goal step)", low=0.0, high=1.0)
+    place_dwell_s: float = _setting(0.1, "a placement's prediction has the wrist arrive at its goal this long before "
+                                         "the goal step and hold it there, the whole body with it, the last steps of "
+                                         "the way re-timed to arrive sooner: the hand slows into the contact (on the "
+                                         "generated training people the wrist is within 1 cm of its place at the "
+                                         "contact from 0.1 s before it, median; 0 = as solved)", low=0.0, high=1.0)
+    place_dwell_after_s: float = _setting(0.0, "a placement's prediction also holds the wrist (and the whole body) at the "
+                                               "goal this long after the goal step, the path after it delayed by as "
+                                               "much: the hand rests while it lets go (0 = no hold after)",
+                                          low=0.0, high=1.0)
     place_turn: float = _setting(1.0, "share of the heading change that the previous prediction expects by a "
                                       "placement turning the wrist's offset from the carried object in the "
                                       "placement's wrist goal (the object turns with the body; 0 = the offset as "

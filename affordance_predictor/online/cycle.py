@@ -290,6 +290,48 @@ def release_goal(solved: np.ndarray, free: np.ndarray, step: int, steps: int) ->
     return blend_states(solved, free, share)
 
 
+#: ``dwell_at_goal`` re-times only the last DWELL_SPAN x (steps it arrives early) steps before the
+#: goal step: the steps before them stay as solved.
+DWELL_SPAN = 4
+
+
+def dwell_cut(step: int, before: int) -> int:
+    """The steps a prediction with its goal on ``step`` arrives early when ``before`` are asked
+    for: at most half the ``DWELL_SPAN * before`` steps re-timed, and those within the goal step."""
+    before = max(before, 0)
+    return min(before, min(step, DWELL_SPAN * before) // 2)
+
+
+def dwell_at_goal(future: np.ndarray, now: np.ndarray, step: int, before: int, after: int) -> np.ndarray:
+    """A conditioned local prediction (T, 66) re-timed to dwell at its goal: the last
+    ``DWELL_SPAN * before`` steps up to the goal step ``step`` (1..T) are run through
+    ``before`` steps sooner, the goal step's state is held from there to ``after`` steps past
+    the goal step, and the states after it follow, delayed by ``after``. ``now`` is the newest
+    state (step 0); between steps the states are interpolated (``blend_states``). ``before`` is
+    cut so that the re-timed steps keep at least half their length."""
+    before, after = dwell_cut(step, before), max(after, 0)
+    span = min(step, DWELL_SPAN * before)
+    if before == 0 and after == 0:
+        return future
+    states = np.concatenate([np.asarray(now, dtype=future.dtype)[None], future])   # row i = step i
+    last = len(future)
+    first, arrive = step - span, step - before
+    out = np.empty_like(future)
+    for i in range(1, last + 1):
+        if i <= first:
+            s = float(i)
+        elif i <= arrive:
+            s = first + (i - first) * span / (span - before)
+        elif i <= step + after:
+            s = float(step)
+        else:
+            s = float(min(i - after, last))
+        lo = min(int(np.floor(s)), last)
+        hi = min(lo + 1, last)
+        out[i - 1] = blend_states(states[lo][None], states[hi][None], s - lo)[0]
+    return out
+
+
 def local_window(q_window: np.ndarray) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
     """A (20, 66) window of joint values in the frame of its newest sample: the reference
     (x, y, yaw), the local window and the same as the network's float tensor."""
@@ -431,6 +473,15 @@ class PredictorCycle:
         if gaze is not None and self.contact_gaze is not None:
             return time_to_contact(self.contact_gaze, links, goal_world, q_window[-1, 5], carrying, gaze, gaze_eyes)
         return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
+
+    def dwell_steps(self, kind: str) -> tuple[int, int]:
+        """How many steps the prediction dwells at a goal of ``kind`` before and after its goal
+        step (``dwell_at_goal``): a grasp ``grasp_dwell_s`` (at most ``grasp_hold_s``) before,
+        a placement ``place_dwell_s`` before and ``place_dwell_after_s`` after."""
+        c = self.config
+        if kind == GRASP:
+            return int(round(min(c.grasp_dwell_s, c.grasp_hold_s) / STEP_S)), 0
+        return int(round(c.place_dwell_s / STEP_S)), int(round(c.place_dwell_after_s / STEP_S))
 
     def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
         """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see
@@ -578,7 +629,9 @@ class PredictorCycle:
             elif stance is not None:
                 stance_from = "the stance at the contact"
         used = step is not None
-        pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes)
+        dwell = self.dwell_steps(goal.kind) if used else (0, 0)
+        dwell = (dwell_cut(step, dwell[0]) if used else 0, dwell[1])
+        pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes, dwell)
         if released > 0:
             pred.future = blend_states(pred.future, free, released)
         self._previous = (window.stamp, pred.future)
@@ -604,6 +657,7 @@ class PredictorCycle:
                   "goal moved to the arriving wrist": round(arrival, 3),
                   "placement heading from": self.config.place_heading,
                   "wrist goal moved by the turn of the offset m": round(turned_m, 3),
+                  "wrist held at the goal, steps before and after the goal step": f"{dwell[0]}, {dwell[1]}",
                   "time to contact model": plain_name,
                   "timing correction s": round(correction, 3),
                   "contacts learnt from": sum(len(m) for m in self.timing.misses.values()),
@@ -670,9 +724,11 @@ class PredictorCycle:
 
     def step(self, q_window: np.ndarray, goal_world: np.ndarray | None, goal_step: int | None = None,
              stance_world: np.ndarray | None = None, gaze: np.ndarray | None = None,
-             gaze_eyes: np.ndarray | None = None) -> Prediction:
+             gaze_eyes: np.ndarray | None = None, dwell: tuple[int, int] = (0, 0)) -> Prediction:
         """One solve; ``goal_step`` (1..T, default T) is the step the goal applies to, and
-        ``stance_world`` (base x, y at that step, from ``stance``) the base's target there.
+        ``stance_world`` (base x, y at that step, from ``stance``) the base's target there;
+        ``dwell`` (steps before, after the goal step) re-times the solved path to hold the goal
+        (``dwell_at_goal``).
         Without a goal: the network's prediction, its base path corrected by the path model
         where there is one (``gaze``, ``gaze_eyes`` (40, 3): the window's eye gaze, when there
         is a stream), and the warm start is cleared."""
@@ -701,7 +757,7 @@ class PredictorCycle:
         self._delta = res.delta
         # The last linearisation, for the next cycle's first update (no adjoint pass where it fits).
         self._jacobian = None if res.jacobian is None else (res.index, res.jacobian)
-        future = res.future.numpy()
+        future = dwell_at_goal(res.future.numpy(), local[-1], step, *dwell)
         path = path_model is not None and self.config.path_after_goal > 0 and step < len(future)
         if path:
             # After the goal step nothing holds the body: the path model corrects the base from
