@@ -82,6 +82,13 @@ def test_the_predictor_holds_the_wrist_at_a_grasp_goal_through_the_hold():
     # grasp never longer than its hold.
     predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(), load_scene())
     assert predictor.dwell_steps(PLACE) == (2, 0) and predictor.dwell_steps(GRASP) == (5, 0)
+    # A goal step the horizon cut short (the contact expected after it): the wrist arrives no
+    # sooner than before the uncut step. A grasp 1.4 s ahead has its uncut step at 33 of 30: it
+    # arrives at step 28; 1.6 s ahead (step 37) and a placement 1.6 s ahead (32) it does not wait.
+    assert predictor.dwell_steps(GRASP, 20, 0.75) == (5, 0)
+    assert predictor.dwell_steps(GRASP, 30, 1.4) == (2, 0) and predictor.dwell_steps(GRASP, 30, 1.6) == (0, 0)
+    assert predictor.dwell_steps(PLACE, 30, 1.6) == (0, 0) and predictor.dwell_steps(PLACE, 30, 1.5) == (2, 0)
+    assert predictor.dwell_steps(GRASP, 5, 0.0) == (2, 0)          # a grasp now: cut to half its steps
     predictor.configure(GoalConfig(grasp_dwell_s=0.6))
     assert predictor.dwell_steps(GRASP) == (5, 0)
     predictor.configure(GoalConfig(place_dwell_after_s=0.15, place_dwell_s=0.0, grasp_dwell_s=0.0))

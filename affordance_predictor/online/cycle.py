@@ -474,14 +474,22 @@ class PredictorCycle:
             return time_to_contact(self.contact_gaze, links, goal_world, q_window[-1, 5], carrying, gaze, gaze_eyes)
         return time_to_contact(self.contact, links, goal_world, q_window[-1, 5], carrying)
 
-    def dwell_steps(self, kind: str) -> tuple[int, int]:
+    def dwell_steps(self, kind: str, step: int | None = None, tau_s: float | None = None) -> tuple[int, int]:
         """How many steps the prediction dwells at a goal of ``kind`` before and after its goal
         step (``dwell_at_goal``): a grasp ``grasp_dwell_s`` (at most ``grasp_hold_s``) before,
-        a placement ``place_dwell_s`` before and ``place_dwell_after_s`` after."""
+        a placement ``place_dwell_s`` before and ``place_dwell_after_s`` after. With the goal
+        ``step`` and the time to contact ``tau_s`` it set: where the horizon cut that step short
+        (the contact expected after it, in the slack), the wrist arrives no sooner than it would
+        have before the uncut step, and the re-timing is cut to what fits (``dwell_cut``)."""
         c = self.config
         if kind == GRASP:
-            return int(round(min(c.grasp_dwell_s, c.grasp_hold_s) / STEP_S)), 0
-        return int(round(c.place_dwell_s / STEP_S)), int(round(c.place_dwell_after_s / STEP_S))
+            before, after, lead = int(round(min(c.grasp_dwell_s, c.grasp_hold_s) / STEP_S)), 0, c.grasp_hold_s
+        else:
+            before, after, lead = int(round(c.place_dwell_s / STEP_S)), int(round(c.place_dwell_after_s / STEP_S)), 0.0
+        if step is not None and tau_s is not None:
+            uncut = int(round((tau_s + lead) / STEP_S))
+            before = dwell_cut(step, min(before, max(0, step - (uncut - before))))
+        return before, after
 
     def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
         """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see
@@ -629,8 +637,7 @@ class PredictorCycle:
             elif stance is not None:
                 stance_from = "the stance at the contact"
         used = step is not None
-        dwell = self.dwell_steps(goal.kind) if used else (0, 0)
-        dwell = (dwell_cut(step, dwell[0]) if used else 0, dwell[1])
+        dwell = self.dwell_steps(goal.kind, step, step_tau) if used else (0, 0)
         pred = self.step(q, point, step, stance, window.gaze, window.gaze_eyes, dwell)
         if released > 0:
             pred.future = blend_states(pred.future, free, released)
