@@ -316,20 +316,15 @@ def dwell_at_goal(future: np.ndarray, now: np.ndarray, step: int, before: int, a
     states = np.concatenate([np.asarray(now, dtype=future.dtype)[None], future])   # row i = step i
     last = len(future)
     first, arrive = step - span, step - before
-    out = np.empty_like(future)
-    for i in range(1, last + 1):
-        if i <= first:
-            s = float(i)
-        elif i <= arrive:
-            s = first + (i - first) * span / (span - before)
-        elif i <= step + after:
-            s = float(step)
-        else:
-            s = float(min(i - after, last))
-        lo = min(int(np.floor(s)), last)
-        hi = min(lo + 1, last)
-        out[i - 1] = blend_states(states[lo][None], states[hi][None], s - lo)[0]
-    return out
+    # Which (fractional) step of the solved path each output step shows: as solved up to the
+    # span, run through faster in it, the goal step held, then the rest delayed.
+    i = np.arange(1, last + 1, dtype=float)
+    s = np.where(i <= first, i,
+                 np.where(i <= arrive, first + (i - first) * span / max(span - before, 1),
+                          np.where(i <= step + after, float(step), np.minimum(i - after, last))))
+    lo = np.minimum(np.floor(s).astype(int), last)
+    hi = np.minimum(lo + 1, last)
+    return blend_states(states[lo], states[hi], (s - lo)[:, None])
 
 
 def local_window(q_window: np.ndarray) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
