@@ -1,5 +1,6 @@
-"""The prediction dwells at its goal (``grasp_dwell_s``, ``place_dwell_s``): the hand slows into a contact and waits
-there, so the solved path is re-timed to arrive a little before the goal step and hold it."""
+"""The prediction dwells at its goal (``grasp_dwell_s``, ``place_dwell_s``): the hand slows into
+a contact and waits there, so the solved path is re-timed to arrive a little before the goal
+step and hold it."""
 
 from __future__ import annotations
 
