@@ -478,13 +478,17 @@ class PredictorCycle:
         have before the uncut step, and the re-timing is cut to what fits (``dwell_cut``)."""
         c = self.config
         if kind == GRASP:
-            before, after, lead = int(round(min(c.grasp_dwell_s, c.grasp_hold_s) / STEP_S)), 0, c.grasp_hold_s
+            before, after = int(round(min(c.grasp_dwell_s, c.grasp_hold_s) / STEP_S)), 0
         else:
-            before, after, lead = int(round(c.place_dwell_s / STEP_S)), int(round(c.place_dwell_after_s / STEP_S)), 0.0
+            before, after = int(round(c.place_dwell_s / STEP_S)), int(round(c.place_dwell_after_s / STEP_S))
         if step is not None and tau_s is not None:
-            uncut = int(round((tau_s + lead) / STEP_S))
-            before = dwell_cut(step, min(before, max(0, step - (uncut - before))))
+            before = dwell_cut(step, min(before, max(0, step - (self.uncut_step(tau_s, kind) - before))))
         return before, after
+
+    def uncut_step(self, tau_s: float, kind: str = PLACE) -> int:
+        """The step a contact of ``kind`` ``tau_s`` ahead has its goal on, before the horizon
+        cuts it (``goal_step``): a grasp's ``grasp_hold_s`` later."""
+        return int(round((tau_s + (self.config.grasp_hold_s if kind == GRASP else 0.0)) / STEP_S))
 
     def goal_step(self, tau_s: float, kind: str = PLACE) -> int | None:
         """The horizon step (1..T) for a contact ``tau_s`` ahead, or None (see
@@ -496,7 +500,7 @@ class PredictorCycle:
             return goal_step(tau_s, self.optimizer.horizon, self.config.contact_slack_s)
         if goal_step(max(tau_s, STEP_S), self.optimizer.horizon, self.config.contact_slack_s) is None:
             return None                                     # beyond the horizon and its slack
-        step = int(round((tau_s + self.config.grasp_hold_s) / STEP_S))
+        step = self.uncut_step(tau_s, GRASP)
         return min(self.optimizer.horizon, step) if step >= 1 else None
 
     def arrival_point(self, goal: Goal, wrist: np.ndarray, tau_s: float, exact_goal: bool = False
