@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from affordance_predictor.body import HumanBody
-from affordance_predictor.motion.frames import point_to_local, point_to_world, reference, to_local, to_world
+from affordance_predictor.motion.frames import point_to_local, point_to_world, reference, to_local, to_world, wrap_angle
 from affordance_predictor.motion.goal import GoalOptimizer
 from affordance_predictor.motion.model import VRED, VREDConfig
 from affordance_predictor.motion.pipeline import load_vred, motion_loss
@@ -162,6 +162,17 @@ def test_local_frames_round_trip():
     assert np.allclose(local[:, 19, [0, 1, 5]], 0.0)
     p = rng.normal(size=(2, 3))
     assert np.allclose(point_to_world(point_to_local(p, ref), ref), p)
+
+
+def test_wrap_angle_takes_the_short_way_round():
+    a = np.array([0.0, 0.3, np.pi - 1e-9, np.pi, -np.pi, 3 * np.pi / 2, -7.0, 20.0])
+    w = wrap_angle(a)
+    assert np.all((w >= -np.pi) & (w < np.pi))
+    # Same direction, and the nearest such angle to zero: cos and sin unchanged.
+    np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
+    np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
+    np.testing.assert_allclose(w[[0, 1, 5]], [0.0, 0.3, -np.pi / 2], atol=1e-12)
+    assert isinstance(wrap_angle(7.0), float) or np.ndim(wrap_angle(7.0)) == 0
 
 
 def test_training_lowers_the_loss():

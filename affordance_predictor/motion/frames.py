@@ -15,6 +15,11 @@ import torch
 BASE_X, BASE_Y, BASE_YAW = 0, 1, 5
 
 
+def wrap_angle(a):
+    """Angles (a number or an array, rad) wrapped into [-pi, pi): the short way round."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+
+
 def reference(q_last: np.ndarray) -> np.ndarray:
     """(..., 66) -> (..., 3): x, y, yaw of the reference pose."""
     return np.stack([q_last[..., BASE_X], q_last[..., BASE_Y], q_last[..., BASE_YAW]], -1)

@@ -13,7 +13,7 @@ from ..affordance.frames import history_dim, history_features
 from ..data.history import FOOTPRINT_DIM, cue_inputs
 from ..scene.model import Scene
 from .contact_model import goal_frame
-from .frames import point_to_world
+from .frames import point_to_world, wrap_angle
 
 @dataclass
 class StanceConfig:
@@ -73,7 +73,7 @@ def facing_turn(yaw: float, point: np.ndarray, stance: np.ndarray, lateral_m: fl
     heading = placement_heading(point, stance, lateral_m)
     if heading is None or share <= 0.0:
         return None
-    return share * float(np.angle(np.exp(1j * (heading - yaw))))
+    return share * float(wrap_angle(heading - yaw))
 
 
 def facing_offset(offset: np.ndarray, yaw: float, point: np.ndarray, stance: np.ndarray, lateral_m: float,

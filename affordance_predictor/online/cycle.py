@@ -31,7 +31,7 @@ from ..data.history import GAZE_HISTORY, HISTORY_LINKS, STEP_S, WRIST
 from ..models import load_model, require
 from ..motion.contact_model import (GATE_FILE, GATE_GAZE_FILE, PLAIN_GAZE_FILE, gated_time_to_contact, goal_step,
                                     time_to_contact)
-from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world
+from ..motion.frames import point_to_local, point_to_world, reference, to_local, to_world, wrap_angle
 from ..motion.goal import DEFAULTS, GoalConfig, GoalOptimizer
 from ..motion.path_model import PLAIN_FILE as PATH_PLAIN_FILE, apply_path, predict_path
 from ..motion.stance_model import facing_turn, predict_stance
@@ -278,7 +278,7 @@ def blend_states(solved: np.ndarray, free: np.ndarray, share) -> np.ndarray:
     to ``free`` (same frame, local or world): the heading (and every angle) by its wrapped
     difference."""
     d = np.asarray(free, dtype=float) - solved
-    d[:, 3:6] = np.angle(np.exp(1j * d[:, 3:6]))
+    d[:, 3:6] = wrap_angle(d[:, 3:6])
     return (solved + share * d).astype(solved.dtype)
 
 
@@ -534,7 +534,7 @@ class PredictorCycle:
             return None
         stamp, future = self._previous
         k = int(np.clip(round((window.stamp + tau_s - stamp) / STEP_S) - 1, 0, len(future) - 1))
-        return self.config.place_turn * float(np.angle(np.exp(1j * (future[k, 5] - window.q[-1, 5]))))
+        return self.config.place_turn * float(wrap_angle(future[k, 5] - window.q[-1, 5]))
 
     def facing_turn(self, window: Window, place: np.ndarray, stance: np.ndarray, tau_s: float) -> float | None:
         """The heading change to facing the place point ``place`` from ``stance`` with the point

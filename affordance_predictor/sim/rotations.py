@@ -42,7 +42,3 @@ def yaw_quaternion(yaw: np.ndarray) -> np.ndarray:
     yaw = np.asarray(yaw, dtype=float)
     z = np.zeros_like(yaw)
     return np.stack([z, z, np.sin(yaw / 2), np.cos(yaw / 2)], -1)
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

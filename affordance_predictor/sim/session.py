@@ -24,7 +24,8 @@ from .paths import FPS, WalkPlanner, smooth_polyline, time_walk
 from .person import PersonParams
 from .profiles import minimum_jerk, skewed_minimum_jerk
 from .reach import ReachSolver
-from .rotations import wrap_angle, yaw_quaternion
+from ..motion.frames import wrap_angle
+from .rotations import yaw_quaternion
 from .tasks import initial_layout, next_move, stand_spot
 
 if TYPE_CHECKING:
