@@ -62,7 +62,7 @@ data-rooms: $(STAMP)
 	$(BIN)/affordance-predictor simulate --out data/rooms --rooms 16 --room-seed 1 --seed 100 --participants 3 --minutes 10
 
 # Sixteen more training rooms, eight each of room seeds 2 and 3: with data/rooms room_00-07 the
-# twenty-four rooms (TRAIN_ROOMS_24) of the MDNs and the surface head without gaze, which
+# twenty-four rooms (TRAIN_ROOMS_24) of the MDNs and of the first surface head without gaze, which
 # `train heads --variants surface_plain` trains (so `train place` leaves it out: --no-surface).
 TRAIN_ROOMS_24 = data/rooms/room_0[0-7] data/rooms2/room_* data/rooms3/room_*
 data-rooms2: $(STAMP)
@@ -151,7 +151,9 @@ weights: data data-extra data-rooms data-rooms2 data-rooms3 data-rooms4 data-roo
 	$(BIN)/affordance-predictor train heads --variants surface --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/cosine
 	$(BIN)/affordance-predictor train heads --variants surface_rank --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/rank
 	$(BIN)/affordance-predictor train heads --average models/surface_members/cosine/place_surface_gaze.pt models/surface_members/rank/place_surface_gaze.pt --out models/place_surface_gaze.pt
-	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_24) --out models
+	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_24) --out models/surface_members/plain24
+	$(BIN)/affordance-predictor train heads --variants surface_plain --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models/surface_members/plain56
+	$(BIN)/affordance-predictor train heads --average models/surface_members/plain24/place_surface.pt models/surface_members/plain56/place_surface.pt --out models/place_surface.pt
 	$(BIN)/affordance-predictor train heads --variants object --data data/default --extra-data data/extra --rooms $(TRAIN_ROOMS_56) --out models
 	mkdir -p affordance_predictor/resources/weights
 	for m in $(SHIPPED); do cp models/$$m.pt affordance_predictor/resources/weights/; done
