@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from affordance_predictor.body import HumanBody
-from affordance_predictor.motion.frames import point_to_local, point_to_world, reference, to_local, to_world, wrap_angle
+from affordance_predictor.motion.frames import (lerp_angle, point_to_local, point_to_world, reference, to_local,
+                                                to_world, wrap_angle)
 from affordance_predictor.motion.goal import GoalOptimizer
 from affordance_predictor.motion.model import VRED, VREDConfig
 from affordance_predictor.motion.pipeline import load_vred, motion_loss
@@ -172,7 +173,10 @@ def test_wrap_angle_takes_the_short_way_round():
     np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
     np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
     np.testing.assert_allclose(w[[0, 1, 5]], [0.0, 0.3, -np.pi / 2], atol=1e-12)
-    assert isinstance(wrap_angle(7.0), float) or np.ndim(wrap_angle(7.0)) == 0
+    assert np.ndim(wrap_angle(7.0)) == 0 and np.isclose(wrap_angle(7.0), 7.0 - 2 * np.pi)
+    # Interpolation the short way: from 170 deg to -170 deg through 180, not through 0.
+    np.testing.assert_allclose(lerp_angle(np.radians(170), np.radians(-170), 0.5), np.pi, atol=1e-12)
+    np.testing.assert_allclose(lerp_angle(0.2, 0.6, np.array([0.0, 0.25, 1.0])), [0.2, 0.3, 0.6], atol=1e-12)
 
 
 def test_training_lowers_the_loss():

@@ -20,6 +20,11 @@ def wrap_angle(a):
     return (np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi
 
 
+def lerp_angle(a, b, t):
+    """``t`` (a number or an array) of the way from angle ``a`` to angle ``b``, the short way round."""
+    return a + wrap_angle(b - a) * t
+
+
 def reference(q_last: np.ndarray) -> np.ndarray:
     """(..., 66) -> (..., 3): x, y, yaw of the reference pose."""
     return np.stack([q_last[..., BASE_X], q_last[..., BASE_Y], q_last[..., BASE_YAW]], -1)

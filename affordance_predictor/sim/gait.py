@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..motion.frames import lerp_angle, wrap_angle
 from .paths import FPS, Walk
 from .profiles import minimum_jerk
 from .rotations import matrix_to_xyz, ry as _ry, rz, xyz_to_matrix
@@ -45,11 +46,6 @@ class GaitTrack:
 def standing_feet(xy: np.ndarray, yaw: float, stance_width: float) -> FootState:
     lat = np.array([-math.sin(yaw), math.cos(yaw)])
     return FootState(np.stack([xy + lat * stance_width / 2, xy - lat * stance_width / 2]), np.array([yaw, yaw]))
-
-
-def _angle_lerp(a, b, t):
-    d = (b - a + math.pi) % (2 * math.pi) - math.pi
-    return a + d * t
 
 
 def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: float,
@@ -93,20 +89,20 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
             if land + 0.5 * step_time_s >= t_end:
                 target_xy, target_yaw = final.xy[foot], final.yaw[foot]
         # A foot turns at most 50 deg away from the other (it catches up at the next step).
-        spread = _angle_lerp(0.0, target_yaw - cur_yaw[1 - foot], 1.0)
+        spread = wrap_angle(target_yaw - cur_yaw[1 - foot])
         if abs(spread) > MAX_FEET_SPREAD:
             target_yaw = cur_yaw[1 - foot] + math.copysign(MAX_FEET_SPREAD, spread)
             if done_walking:
                 extra = min(extra, 1)        # more steps are needed to finish the turn
         moved = (np.linalg.norm(target_xy - cur_xy[foot]) > 0.03
-                 or abs(_angle_lerp(0.0, target_yaw - cur_yaw[foot], 1.0)) > math.radians(6))
+                 or abs(wrap_angle(target_yaw - cur_yaw[foot])) > math.radians(6))
         if moved:
             steps.append((t, land, foot, cur_xy[foot].copy(), target_xy, cur_yaw[foot], target_yaw))
             cur_xy[foot], cur_yaw[foot] = target_xy, target_yaw
         if done_walking:
             extra += 1
             other_ok = (np.linalg.norm(cur_xy[1 - foot] - final.xy[1 - foot]) <= 0.03
-                        and abs(_angle_lerp(0.0, cur_yaw[1 - foot] - final.yaw[1 - foot], 1.0)) <= math.radians(6))
+                        and abs(wrap_angle(cur_yaw[1 - foot] - final.yaw[1 - foot])) <= math.radians(6))
             if (other_ok and not moved) or extra > 8:
                 break
             if other_ok:
@@ -137,7 +133,7 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
         tau = (ti[a:b + 1] - start) / max(land - start, 1e-6)
         s = minimum_jerk(tau)
         feet_xy[a:b + 1, f] = p0 + (p1 - p0) * s[:, None]
-        feet_yaw[a:b + 1, f] = _angle_lerp(y0, y1, s)
+        feet_yaw[a:b + 1, f] = lerp_angle(y0, y1, s)
         feet_xy[b + 1:, f] = p1
         feet_yaw[b + 1:, f] = y1
         pitch[a:b + 1, f] = p_max * (1 - s)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..motion.frames import lerp_angle, wrap_angle
 from ..scene import Scene
 from .profiles import minimum_jerk
 
@@ -142,11 +143,6 @@ class Walk:
         return len(self.yaw)
 
 
-def _interp_angle(a: float, b: float, t: np.ndarray) -> np.ndarray:
-    d = (b - a + math.pi) % (2 * math.pi) - math.pi
-    return a + d * t
-
-
 def time_walk(path: np.ndarray, yaw_start: float, yaw_end: float, speed_mps: float,
               accel_mps2: float = 1.3, lateral_accel_mps2: float = 1.0, turn_rate_rps: float = 1.9) -> Walk:
     """Time-parametrise a dense path: accelerate, slow in bends, stop; turn towards yaw_end."""
@@ -155,17 +151,17 @@ def time_walk(path: np.ndarray, yaw_start: float, yaw_end: float, speed_mps: flo
     total = float(s[-1])
     if total < 0.05:
         # Turn on the spot.
-        turn = abs((yaw_end - yaw_start + math.pi) % (2 * math.pi) - math.pi)
+        turn = abs(wrap_angle(yaw_end - yaw_start))
         n = max(2, int(FPS * max(0.3, turn / turn_rate_rps)))
         tau = np.linspace(0.0, 1.0, n)
-        return Walk(np.repeat(path[-1:], n, 0), _interp_angle(yaw_start, yaw_end, minimum_jerk(tau)),
+        return Walk(np.repeat(path[-1:], n, 0), lerp_angle(yaw_start, yaw_end, minimum_jerk(tau)),
                     np.zeros(n))
     if total < SHORT_WALK_M:
         return _short_walk(path, s, total, yaw_start, yaw_end, speed_mps, turn_rate_rps)
     tangent = np.arctan2(np.gradient(path[:, 1]), np.gradient(path[:, 0]))
     # Large turns happen mostly on the spot before and after walking (<= 60 deg while moving).
-    start_turn = _wrap(tangent[0] - yaw_start)
-    end_turn = _wrap(yaw_end - tangent[-1])
+    start_turn = wrap_angle(tangent[0] - yaw_start)
+    end_turn = wrap_angle(yaw_end - tangent[-1])
     limit = math.radians(75)
     pre = post = None
     if abs(start_turn) > limit:
@@ -185,18 +181,15 @@ def time_walk(path: np.ndarray, yaw_start: float, yaw_end: float, speed_mps: flo
 
 def _short_walk(path, s, total, yaw_start, yaw_end, speed_mps, turn_rate_rps) -> Walk:
     """A step or two to the side: turn from yaw_start to yaw_end while shifting along the path."""
-    turn = abs(_wrap(yaw_end - yaw_start))
+    turn = abs(wrap_angle(yaw_end - yaw_start))
     duration = max(2.0 * total / (0.6 * speed_mps), turn / turn_rate_rps, 0.5)
     n = max(2, int(duration * FPS) + 1)
     tau = minimum_jerk(np.linspace(0.0, 1.0, n))
     si = tau * total
     xy = np.stack([np.interp(si, s, path[:, 0]), np.interp(si, s, path[:, 1])], -1)
     speed = np.gradient(si) * FPS
-    return Walk(xy, _interp_angle(yaw_start, yaw_end, tau), speed)
+    return Walk(xy, lerp_angle(yaw_start, yaw_end, tau), speed)
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 def _time_path(path, s, seg, total, tangent, yaw_start, yaw_end, speed_mps, accel_mps2,
@@ -226,6 +219,6 @@ def _time_path(path, s, seg, total, tangent, yaw_start, yaw_end, speed_mps, acce
     a = minimum_jerk(blend_in)
     b = minimum_jerk(blend_out)
     # heading is continuous (unwrapped), and so are the two constant corrections.
-    yaw = heading + _wrap(yaw_start - heading[0]) * (1.0 - a) + _wrap(yaw_end - heading[-1]) * (1.0 - b)
+    yaw = heading + wrap_angle(yaw_start - heading[0]) * (1.0 - a) + wrap_angle(yaw_end - heading[-1]) * (1.0 - b)
     speed = np.interp(ti, t, v)
     return Walk(xy, yaw, speed)

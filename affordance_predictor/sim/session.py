@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from ..body import HumanBody, TorchFK
+from ..motion.frames import wrap_angle
 from ..scene import Scene, fits
 from ..scene.layout import pose_at
 from .gait import LEFT, FootState, LegGeometry, leg_ik, max_pelvis_height, pelvis_rotation, standing_feet, walk_gait
@@ -24,7 +25,6 @@ from .paths import FPS, WalkPlanner, smooth_polyline, time_walk
 from .person import PersonParams
 from .profiles import minimum_jerk, skewed_minimum_jerk
 from .reach import ReachSolver
-from ..motion.frames import wrap_angle
 from .rotations import yaw_quaternion
 from .tasks import initial_layout, next_move, stand_spot
 
