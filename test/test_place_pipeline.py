@@ -44,6 +44,35 @@ def test_train_and_evaluate_place(tiny_data):
                and float(r["mean confidence"]) >= 1 / 7 - 1e-6 for r in surface)
     for png in ("valid_rate_over_time.png", "surface_accuracy.png", "mdn_densities.png"):
         assert (place / png).stat().st_size > 1000, png
+    # Every held-out window falls in one task-context class.
+    by_context = list(csv.DictReader(open(place / "surface_by_context.csv")))
+    assert by_context and abs(sum(float(r["share of windows"]) for r in by_context) - 1.0) < 1e-6
+    rates = [float(v) for r in by_context for k, v in r.items() if ": surface right" in k]
+    assert rates and all(0.0 <= x <= 1.0 for x in rates if x == x)
+
+
+def test_surface_heads_by_task_context():
+    """Classes of (picked up from, last placement, goes to), how often the training windows of a
+    context go there, and each head's accuracy and probability of the true surface per band."""
+    import torch
+
+    from affordance_predictor.affordance.evaluate import context_classes, context_rows
+
+    is_table = [True, False, False]
+    train = context_classes(torch.tensor([[1, 0], [1, 0], [1, 0], [2, 0]]), torch.tensor([0, 0, 0, 1]), is_table)
+    assert train == [("storage", "table", "table")] * 3 + [("storage", "table", "storage")]
+    test = context_classes(torch.tensor([[1, 0], [2, 0], [-1, -1]]), torch.tensor([0, 2, 0]), is_table)
+    assert test == [("storage", "table", "table"), ("storage", "table", "storage"), ("unknown", "none yet", "table")]
+    probs = torch.tensor([[0.9, 0.1, 0.0], [0.6, 0.1, 0.3], [0.2, 0.8, 0.0]])
+    rows = {r["picked up from / last placement / goes to"]: r
+            for r in context_rows(train, test, torch.tensor([1.0, 1.0, 3.0]), {"h": probs}, torch.tensor([0, 2, 0]))}
+    misled = rows["storage / table / storage"]
+    assert misled["windows"] == 1 and misled["training windows of that context going there"] == 0.25
+    assert misled["h: surface right 0.5-1.5 s"] == 0.0 and abs(misled["h: p of the true surface 0.5-1.5 s"] - 0.3) < 1e-6
+    assert rows["storage / table / table"]["h: surface right 0.5-1.5 s"] == 1.0
+    unseen = rows["unknown / none yet / table"]
+    assert unseen["training windows of that context going there"] != unseen["training windows of that context going there"]
+    assert unseen["h: surface right 1.5-4 s"] == 0.0 and abs(unseen["h: p of the true surface 1.5-4 s"] - 0.2) < 1e-6
 
 
 def test_train_place_can_leave_the_surface_head_to_train_heads(tiny_data):

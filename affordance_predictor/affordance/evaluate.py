@@ -56,6 +56,59 @@ def _by_tte(values: torch.Tensor, tte: torch.Tensor):
     return np.array(times), np.array([float(values[tte == t].float().mean()) for t in times])
 
 
+#: Where the carried object was picked up and where the last object was put down, as the surface
+#: heads read them (``place_model.context_features``): table, storage (any other surface) or not
+#: known.
+CONTEXT_KINDS = ("table", "storage")
+
+
+def context_classes(context: torch.Tensor, surface_idx: torch.Tensor, is_table) -> list[tuple[str, str, str]]:
+    """Per window, (picked up from, last placement, goes to), each "table", "storage" or "unknown"
+    (the last placement: "none yet"), from ``context`` (N, 2) surface indices (-1: not known),
+    the true surfaces (N,) and which surfaces are tables (S,)."""
+    is_table = np.asarray(is_table, dtype=bool)
+
+    def kind(i: int, unknown: str) -> str:
+        return unknown if i < 0 else CONTEXT_KINDS[0 if is_table[i] else 1]
+
+    c = context.numpy()
+    return [(kind(int(a), "unknown"), kind(int(b), "none yet"), kind(int(s), "unknown"))
+            for a, b, s in zip(c[:, 0], c[:, 1], surface_idx.numpy())]
+
+
+def context_rows(train_classes: list, test_classes: list, tte: torch.Tensor, probs: dict[str, torch.Tensor],
+                 truth: torch.Tensor, bands=((0.5, 1.5), (1.5, 4.0))) -> list[dict]:
+    """The surface heads by task context: a row per (picked up from, last placement, goes to)
+    class of ``test_classes`` with its share of the windows, whether the training windows of the
+    same (picked up from, last placement) mostly go elsewhere (where the context misleads), and
+    per head in ``probs`` (name: (N, S) probabilities) the surface accuracy and the mean
+    probability of the true surface within each band of times before the placement."""
+    usual: dict = {}
+    for a, b, dest in train_classes:
+        usual.setdefault((a, b), {}).setdefault(dest, 0)
+        usual[(a, b)][dest] += 1
+    t = tte.numpy()
+    right = {name: (p.argmax(-1) == truth).numpy() for name, p in probs.items()}
+    p_true = {name: p.gather(1, truth[:, None])[:, 0].numpy() for name, p in probs.items()}
+    labels = np.array([" / ".join(c) for c in test_classes])
+    rows = []
+    for label in sorted(set(labels.tolist()), key=lambda x: -int((labels == x).sum())):
+        a, b, dest = label.split(" / ")
+        seen = usual.get((a, b), {})
+        row = {"picked up from / last placement / goes to": label, "windows": int((labels == label).sum()),
+               "share of windows": float((labels == label).mean()),
+               "training windows of that context going there": (float(seen.get(dest, 0) / sum(seen.values()))
+                                                                  if seen else float("nan"))}
+        for name in probs:
+            for lo, hi in bands:
+                sel = (labels == label) & (t >= lo - 1e-6) & (t < hi + 1e-6)
+                row[f"{name}: surface right {lo:g}-{hi:g} s"] = float(right[name][sel].mean()) if sel.any() else float("nan")
+                row[f"{name}: p of the true surface {lo:g}-{hi:g} s"] = (float(p_true[name][sel].mean()) if sel.any()
+                                                                          else float("nan"))
+        rows.append(row)
+    return rows
+
+
 def _require_checkpoints(models: Path, names: list[str], what: str) -> None:
     """A clear error when ``models`` holds none of the checkpoints an evaluation would use."""
     if not Path(models).is_dir():
@@ -148,7 +201,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
                   for i, t in enumerate(next(iter(curves.values()))[0])] if curves else []
     write_table(valid_rows, ["time before placement (s)"] + [LABELS[n] for n in curves], out / "valid_rate_over_time")
     # Which surface.
-    surface_rows = []
+    surface_rows, by_context = [], []
     if (models / "place_surface.pt").is_file():
         scorer = load_model(models / "place_surface.pt")
         surfaces = torch.from_numpy(surface_table(scene))
@@ -183,6 +236,18 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
                     f"Which surface: accuracy and confidence of the surface head on {_who(people)}, without "
                     f"eye gaze (and of {SURFACE_GAZE_FILE} with it, where the data has gaze; expected calibration "
                     f"error without gaze over all times: {ece:.3f})")
+        # By task context: where the context points elsewhere than the carry goes, the heads must
+        # follow the walk and the eyes against it.
+        is_table = [sf.kind == "table" for sf in scene.surfaces]
+        heads = {"without gaze": prob, **({"with gaze": with_gaze} if with_gaze is not None else {})}
+        by_context = context_rows(context_classes(sets["train"]["context"], sets["train"]["surface_idx"], is_table),
+                                  context_classes(test["context"], test["surface_idx"], is_table), test["tte"],
+                                  heads, test["surface_idx"])
+        write_table(by_context, list(by_context[0]), out / "surface_by_context",
+                    f"Which surface, by task context, on {_who(people)}: where the carried object was picked up, "
+                    "where the last object was put down and where this one goes (table or storage), how often "
+                    "the training windows of that context go there, and the surface heads' accuracy and "
+                    "probability of the true surface 0.5-1.5 s and 1.5-4 s before the placement")
         i1 = int(np.argmin(np.abs(t - 1.0)))
         log(f"surface accuracy at 1.0 s before placement: {acc[i1]:.3f} (overall {float(correct.float().mean()):.3f}); "
             f"piece of furniture: {acc_piece[i1]:.3f}; expected calibration error {ece:.3f}")
@@ -205,7 +270,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
         # The figure shows the model the nodes use by default, else the first one there is.
         shown = DEFAULT_VARIANT if DEFAULT_VARIANT in results else next(iter(results))
         density_figure(scene, sets["test"], load_model(models / f"place_{shown}.pt"), out / "mdn_densities.png")
-    return {"rows": rows, "surface": surface_rows}
+    return {"rows": rows, "surface": surface_rows, "by_context": by_context}
 
 
 def density_figure(scene, test: dict, model, path: Path, times=(4.0, 1.0, 0.5)) -> None:
