@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 
 import pytest
 
@@ -64,14 +65,19 @@ def test_surface_heads_by_task_context():
     test = context_classes(torch.tensor([[1, 0], [2, 0], [-1, -1]]), torch.tensor([0, 2, 0]), is_table)
     assert test == [("storage", "table", "table"), ("storage", "table", "storage"), ("unknown", "none yet", "table")]
     probs = torch.tensor([[0.9, 0.1, 0.0], [0.6, 0.1, 0.3], [0.2, 0.8, 0.0]])
+    tte = torch.tensor([1.5, 1.0, 3.0])
     rows = {r["picked up from / last placement / goes to"]: r
-            for r in context_rows(train, test, torch.tensor([1.0, 1.0, 3.0]), {"h": probs}, torch.tensor([0, 2, 0]))}
+            for r in context_rows(train, test, tte, {"h": probs}, torch.tensor([0, 2, 0]))}
     misled = rows["storage / table / storage"]
     assert misled["windows"] == 1 and misled["training windows of that context going there"] == 0.25
-    assert misled["h: surface right 0.5-1.5 s"] == 0.0 and abs(misled["h: p of the true surface 0.5-1.5 s"] - 0.3) < 1e-6
+    assert misled["h: surface right 0.5-1.5 s"] == 0.0
+    assert abs(misled["h: p of the true surface 0.5-1.5 s"] - 0.3) < 1e-6
+    # A window 1.5 s before its placement is in the first band only.
     assert rows["storage / table / table"]["h: surface right 0.5-1.5 s"] == 1.0
+    assert math.isnan(rows["storage / table / table"]["h: surface right 1.5-4 s"])
+    # A context no training window had.
     unseen = rows["unknown / none yet / table"]
-    assert unseen["training windows of that context going there"] != unseen["training windows of that context going there"]
+    assert math.isnan(unseen["training windows of that context going there"])
     assert unseen["h: surface right 1.5-4 s"] == 0.0 and abs(unseen["h: p of the true surface 1.5-4 s"] - 0.2) < 1e-6
 
 

@@ -79,10 +79,11 @@ def context_classes(context: torch.Tensor, surface_idx: torch.Tensor, is_table) 
 def context_rows(train_classes: list, test_classes: list, tte: torch.Tensor, probs: dict[str, torch.Tensor],
                  truth: torch.Tensor, bands=((0.5, 1.5), (1.5, 4.0))) -> list[dict]:
     """The surface heads by task context: a row per (picked up from, last placement, goes to)
-    class of ``test_classes`` with its share of the windows, whether the training windows of the
-    same (picked up from, last placement) mostly go elsewhere (where the context misleads), and
-    per head in ``probs`` (name: (N, S) probabilities) the surface accuracy and the mean
-    probability of the true surface within each band of times before the placement."""
+    class of ``test_classes`` with its share of the windows, the share of the training windows of
+    the same (picked up from, last placement) that go where it goes (small: the context misleads
+    there), and per head in ``probs`` (name: (N, S) probabilities) the surface accuracy and the
+    mean probability of the true surface within each band of times before the placement (s; the
+    first band holds both its ends, each later one its upper end only)."""
     usual: dict = {}
     for a, b, dest in train_classes:
         usual.setdefault((a, b), {}).setdefault(dest, 0)
@@ -100,11 +101,13 @@ def context_rows(train_classes: list, test_classes: list, tte: torch.Tensor, pro
                "training windows of that context going there": (float(seen.get(dest, 0) / sum(seen.values()))
                                                                   if seen else float("nan"))}
         for name in probs:
-            for lo, hi in bands:
-                sel = (labels == label) & (t >= lo - 1e-6) & (t < hi + 1e-6)
-                row[f"{name}: surface right {lo:g}-{hi:g} s"] = float(right[name][sel].mean()) if sel.any() else float("nan")
-                row[f"{name}: p of the true surface {lo:g}-{hi:g} s"] = (float(p_true[name][sel].mean()) if sel.any()
-                                                                          else float("nan"))
+            for i, (lo, hi) in enumerate(bands):
+                above = t >= lo - 1e-6 if i == 0 else t > lo + 1e-6
+                sel = (labels == label) & above & (t <= hi + 1e-6)
+                band = f"{lo:g}-{hi:g} s"
+                row[f"{name}: surface right {band}"] = float(right[name][sel].mean()) if sel.any() else float("nan")
+                row[f"{name}: p of the true surface {band}"] = (float(p_true[name][sel].mean()) if sel.any()
+                                                                 else float("nan"))
         rows.append(row)
     return rows
 
