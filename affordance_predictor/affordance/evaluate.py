@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from pathlib import Path
 
 import matplotlib
@@ -84,27 +85,24 @@ def context_rows(train_classes: list, test_classes: list, tte: torch.Tensor, pro
     there), and per head in ``probs`` (name: (N, S) probabilities) the surface accuracy and the
     mean probability of the true surface within each band of times before the placement (s; the
     first band holds both its ends, each later one its upper end only)."""
-    usual: dict = {}
-    for a, b, dest in train_classes:
-        usual.setdefault((a, b), {}).setdefault(dest, 0)
-        usual[(a, b)][dest] += 1
+    going = Counter(train_classes)
+    context = Counter(c[:2] for c in train_classes)
     t = tte.numpy()
     right = {name: (p.argmax(-1) == truth).numpy() for name, p in probs.items()}
     p_true = {name: p.gather(1, truth[:, None])[:, 0].numpy() for name, p in probs.items()}
-    labels = np.array([" / ".join(c) for c in test_classes])
+    in_band = [(f"{lo:g}-{hi:g} s", (t >= lo - 1e-6 if i == 0 else t > lo + 1e-6) & (t <= hi + 1e-6))
+               for i, (lo, hi) in enumerate(bands)]
+    counts = Counter(test_classes)
     rows = []
-    for label in sorted(set(labels.tolist()), key=lambda x: -int((labels == x).sum())):
-        a, b, dest = label.split(" / ")
-        seen = usual.get((a, b), {})
-        row = {"picked up from / last placement / goes to": label, "windows": int((labels == label).sum()),
-               "share of windows": float((labels == label).mean()),
-               "training windows of that context going there": (float(seen.get(dest, 0) / sum(seen.values()))
-                                                                  if seen else float("nan"))}
+    for cls in sorted(counts, key=lambda c: (-counts[c], c)):
+        mine = np.array([c == cls for c in test_classes])
+        row = {"picked up from / last placement / goes to": " / ".join(cls), "windows": counts[cls],
+               "share of windows": counts[cls] / len(test_classes),
+               "training windows of that context going there": (going[cls] / context[cls[:2]] if context[cls[:2]]
+                                                                  else float("nan"))}
         for name in probs:
-            for i, (lo, hi) in enumerate(bands):
-                above = t >= lo - 1e-6 if i == 0 else t > lo + 1e-6
-                sel = (labels == label) & above & (t <= hi + 1e-6)
-                band = f"{lo:g}-{hi:g} s"
+            for band, when in in_band:
+                sel = mine & when
                 row[f"{name}: surface right {band}"] = float(right[name][sel].mean()) if sel.any() else float("nan")
                 row[f"{name}: p of the true surface {band}"] = (float(p_true[name][sel].mean()) if sel.any()
                                                                  else float("nan"))
@@ -241,7 +239,7 @@ def evaluate_place(data: Path, models: Path, out: Path, log=print, people: str =
                     f"error without gaze over all times: {ece:.3f})")
         # By task context: where the context points elsewhere than the carry goes, the heads must
         # follow the walk and the eyes against it.
-        is_table = [sf.kind == "table" for sf in scene.surfaces]
+        is_table = surfaces[:, 6].numpy() > 0          # as the heads read it (``context_features``)
         heads = {"without gaze": prob, **({"with gaze": with_gaze} if with_gaze is not None else {})}
         by_context = context_rows(context_classes(sets["train"]["context"], sets["train"]["surface_idx"], is_table),
                                   context_classes(test["context"], test["surface_idx"], is_table), test["tte"],

@@ -193,7 +193,7 @@ def walk_gait(walk: Walk, feet: FootState, step_time_s: float, stance_width: flo
 def follow_feet(yaw: np.ndarray, feet_yaw: np.ndarray, max_twist: float = math.radians(35)) -> np.ndarray:
     """Keep the pelvis heading within ``max_twist`` of both feet (the hips cannot twist further):
     in quick turns the body waits for the steps."""
-    rel = (feet_yaw - yaw[:, None] + math.pi) % (2 * math.pi) - math.pi       # (T, 2)
+    rel = wrap_angle(feet_yaw - yaw[:, None])                                  # (T, 2)
     lo = rel.max(axis=1) - max_twist
     hi = rel.min(axis=1) + max_twist
     shift = np.where(lo <= hi, np.clip(0.0, lo, hi), 0.5 * (lo + hi))

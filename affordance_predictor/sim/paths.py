@@ -191,7 +191,6 @@ def _short_walk(path, s, total, yaw_start, yaw_end, speed_mps, turn_rate_rps) ->
     return Walk(xy, lerp_angle(yaw_start, yaw_end, tau), speed)
 
 
-
 def _time_path(path, s, seg, total, tangent, yaw_start, yaw_end, speed_mps, accel_mps2,
                lateral_accel_mps2) -> Walk:
     tangent = np.unwrap(tangent)
