@@ -121,6 +121,13 @@ predictor_node:
     # the wrist is now, linearly in the time to contact: the hand arriving at the object says where
     # it grasps better than the model's centimetres (0 = the model's point to the end) [live]
     arrival_blend_s: 0.25
+    # within this time of a placement the wrist goal (the place point plus the wrist's offset from
+    # the carried object, turned) moves to where the wrist is now, linearly in the time to contact:
+    # the hand slowing into its place says where it puts the object down better than the place
+    # model's centimetres (on the generated training people the wrist is 0.8 cm from its place 0.1
+    # s before the contact and 13 cm 0.3 s before, median; the place point is off by 4-5 cm there;
+    # 0 = the model's point to the end) [live]
+    place_arrival_s: 0.4
     # a grasp's prediction has the wrist arrive at its goal this long before the goal step and
     # wait there, the whole body with it (at most grasp_hold_s: the goal step lies that long after
     # the expected contact, and through the hold the hand is at the object); the last steps of the

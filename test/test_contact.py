@@ -134,6 +134,19 @@ def test_a_grasp_goal_moves_to_the_arriving_wrist():
     assert np.allclose(predictor.arrival_point(grasp, wrist, 0.0)[0], model)
 
 
+def test_a_placement_goal_moves_to_the_wrist_slowing_into_its_place():
+    predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(place_arrival_s=0.2))
+    model, wrist = np.array([1.0, 0.0, 0.8]), np.array([0.96, 0.04, 0.84])
+    assert np.allclose(predictor.place_arrival_point(model, wrist, 0.3)[0], model)     # still carrying it there
+    point, share = predictor.place_arrival_point(model, wrist, 0.1)
+    assert share == pytest.approx(0.5) and np.allclose(point, [0.98, 0.02, 0.82])
+    assert np.allclose(predictor.place_arrival_point(model, wrist, 0.0)[0], wrist)
+    assert np.allclose(predictor.place_arrival_point(model, wrist, -0.05)[0], wrist)
+    predictor.configure(GoalConfig(place_arrival_s=0.0))
+    point, share = predictor.place_arrival_point(model, wrist, 0.0)
+    assert share == 0.0 and np.allclose(point, model)
+
+
 def test_a_gated_model_tells_true_goals_from_decoys_and_times_only_true_ones(samples):
     torch.manual_seed(0)
     model = ContactTimeNet(ContactConfig(hidden=32, gate=True))

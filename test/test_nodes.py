@@ -187,9 +187,11 @@ def test_outputs_have_the_documented_types_and_shapes(graph):
     conditioned = [v for v in pred if v.get("goal", "none") != "none"]
     # A stance on every conditioned cycle but a grasp happening now, whose goal is the wrist
     # itself (arrival share above 0.9: less than 0.025 s to the contact) and the base stays.
-    moving = [v for v in conditioned if float(v["goal moved to the arriving wrist"]) <= 0.9]
+    # (A placement's goal moves to the wrist over ``place_arrival_s``, its stance kept.)
+    at_object = [float(v["goal moved to the arriving wrist"]) > 0.9 and v["goal"] == "grasp" for v in conditioned]
+    moving = [v for v, now in zip(conditioned, at_object) if not now]
     assert all(len(v["stance"].split(",")) == 2 for v in moving), pred[-3:]
-    assert all(v["stance"] == "none" for v in conditioned if float(v["goal moved to the arriving wrist"]) > 0.9)
+    assert all(v["stance"] == "none" for v, now in zip(conditioned, at_object) if now)
     # The stream's stamps (T0 = 1000 s) are far from this wall clock: the input is stale, and says so.
     levels = [st.level for d in got["/diagnostics"] for st in d.status if st.name == "predictor_node"]
     assert bytes([1]) in levels or bytes([2]) in levels

@@ -129,6 +129,14 @@ class GoalConfig:
                                             "contact: the hand arriving at the object says where it grasps better "
                                             "than the model's centimetres (0 = the model's point to the end)",
                                       low=0.0, high=2.0)
+    place_arrival_s: float = _setting(0.4, "within this time of a placement the wrist goal (the place point plus the "
+                                           "wrist's offset from the carried object, turned) moves to where the wrist "
+                                           "is now, linearly in the time to contact: the hand slowing into its place "
+                                           "says where it puts the object down better than the place model's "
+                                           "centimetres (on the generated training people the wrist is 0.8 cm from "
+                                           "its place 0.1 s before the contact and 13 cm 0.3 s before, median; the "
+                                           "place point is off by 4-5 cm there; 0 = the model's point to the end)",
+                                      low=0.0, high=2.0)
     grasp_dwell_s: float = _setting(0.25, "a grasp's prediction has the wrist arrive at its goal this long before the "
                                           "goal step and wait there, the whole body with it (at most grasp_hold_s: "
                                           "the goal step lies that long after the expected contact, and through the "

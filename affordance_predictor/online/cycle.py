@@ -509,11 +509,25 @@ class PredictorCycle:
         goal less than ``arrival_blend_s`` from its contact moves towards the wrist, all the way
         at the contact (the hand is at the object and holds it there). ``exact_goal``: the point
         is the truth (the bag evaluation's attribution), used as it is."""
-        blend_s = self.config.arrival_blend_s
-        if exact_goal or goal.kind != GRASP or blend_s <= 0 or tau_s >= blend_s:
+        if exact_goal or goal.kind != GRASP:
             return goal.point, 0.0
+        return self.towards_wrist(goal.point, wrist, tau_s, self.config.arrival_blend_s)
+
+    @staticmethod
+    def towards_wrist(point: np.ndarray, wrist: np.ndarray, tau_s: float, blend_s: float) -> tuple[np.ndarray, float]:
+        """``point`` moved towards ``wrist`` for a contact ``tau_s`` ahead: none of the way from
+        ``blend_s`` on, all of it at the contact (linear in between); and the share moved."""
+        if blend_s <= 0 or tau_s >= blend_s:
+            return point, 0.0
         share = 1.0 - max(tau_s, 0.0) / blend_s
-        return (1.0 - share) * np.asarray(goal.point) + share * np.asarray(wrist), share
+        return (1.0 - share) * np.asarray(point) + share * np.asarray(wrist), share
+
+    def place_arrival_point(self, point: np.ndarray, wrist: np.ndarray, tau_s: float) -> tuple[np.ndarray, float]:
+        """A placement's wrist goal (after its turn) within ``place_arrival_s`` of the contact,
+        moved towards where the wrist is now (``towards_wrist``): the hand slows into its place
+        (``place_dwell_s``), so that close to the contact the wrist says where the object goes
+        down better than the place model's point."""
+        return self.towards_wrist(point, wrist, tau_s, self.config.place_arrival_s)
 
     def _held_offset(self, window: Window) -> np.ndarray | None:
         """The wrist's offset from the carried object now (world), the object found in the window
@@ -623,7 +637,10 @@ class PredictorCycle:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
             if place_goal and self.config.place_heading != "prediction" and stance is not None:
                 point = self.turned_place_goal(unturned, window, step_tau, stance)
-            turned_m = float(np.linalg.norm(np.asarray(point) - np.asarray(unturned)))
+            if place_goal:
+                turned = point
+                point, arrival = self.place_arrival_point(point, links[-1, WRIST], step_tau)
+            turned_m = float(np.linalg.norm(np.asarray(turned if place_goal else point) - np.asarray(unturned)))
             late = step_tau - self.optimizer.horizon * STEP_S
             released = self.slack_release_share(late)
             on_the_way = stance is not None and late > 0 and self.config.slack_path_base > 0
