@@ -222,6 +222,14 @@ def test_the_gated_model_sets_the_step_and_the_plain_one_decides(tmp_path, monke
     assert out.values["goal moved to the arriving wrist"] == 1.0
     out = run(0.5, 0.5, 0.9)
     assert out.used and out.stance is not None and out.values["goal moved to the arriving wrist"] == 0.0
+    # A placement 0.2 s ahead: its goal part of the way to the wrist (half with the shipped
+    # place_arrival_s, 0.4 s), with a stance; 0.5 s ahead not moved.
+    goal = Goal("place", links[-1, WRIST] + np.array([0.3, 0.0, -0.1]), window.stamp)
+    out = run(0.2, 0.2, 0.9)
+    assert out.used and out.step == 4 and out.stance is not None
+    assert out.values["goal moved to the arriving wrist"] == pytest.approx(1 - 0.2 / predictor.config.place_arrival_s)
+    out = run(0.5, 0.5, 0.9)
+    assert out.used and out.values["goal moved to the arriving wrist"] == 0.0
 
 
 def test_the_shipped_gated_model_times_true_goals_better_on_unseen_people(unseen_people):

@@ -637,10 +637,9 @@ class PredictorCycle:
                 stance = self.stance(links, q, point, carrying=goal.kind == PLACE)
             if place_goal and self.config.place_heading != "prediction" and stance is not None:
                 point = self.turned_place_goal(unturned, window, step_tau, stance)
+            turned_m = float(np.linalg.norm(np.asarray(point) - np.asarray(unturned)))
             if place_goal:
-                turned = point
                 point, arrival = self.place_arrival_point(point, links[-1, WRIST], step_tau)
-            turned_m = float(np.linalg.norm(np.asarray(turned if place_goal else point) - np.asarray(unturned)))
             late = step_tau - self.optimizer.horizon * STEP_S
             released = self.slack_release_share(late)
             on_the_way = stance is not None and late > 0 and self.config.slack_path_base > 0
