@@ -144,11 +144,13 @@ class GoalConfig:
                                           "re-timed to arrive sooner, so a contact that comes sooner than expected "
                                           "finds the wrist there (0 = the solved path as it is, the wrist passing "
                                           "the goal at the goal step)", low=0.0, high=1.0)
-    place_dwell_s: float = _setting(0.1, "a placement's prediction has the wrist arrive at its goal this long before "
-                                         "the goal step and hold it there, the whole body with it, the last steps of "
-                                         "the way re-timed to arrive sooner: the hand slows into the contact (on the "
-                                         "generated training people the wrist is within 1 cm of its place at the "
-                                         "contact from 0.1 s before it, median; 0 = as solved)", low=0.0, high=1.0)
+    place_dwell_s: float = _setting(0.15, "a placement's prediction has the wrist arrive at its goal this long before "
+                                          "the goal step and hold it there, the whole body with it, the last steps of "
+                                          "the way re-timed to arrive sooner: the hand slows into the contact (on the "
+                                          "generated training people the wrist is within 1 cm of its place at the "
+                                          "contact from 0.1 s before it and 2.3 cm 0.15 s before, median), and the "
+                                          "expected time runs late before placements, so a contact that comes sooner "
+                                          "finds the wrist there (0 = as solved)", low=0.0, high=1.0)
     place_dwell_after_s: float = _setting(0.0, "a placement's prediction also holds the wrist (and the whole body) at the "
                                                "goal this long after the goal step, the path after it delayed by as "
                                                "much: the hand rests while it lets go (0 = no hold after)",
