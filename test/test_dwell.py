@@ -79,16 +79,17 @@ def test_the_predictor_holds_the_wrist_at_a_grasp_goal_through_the_hold():
     # The same goal-step wrist as without the dwell (the solve is the same), reached sooner.
     np.testing.assert_allclose(wrists[0.25][k], wrists[0.0][k], atol=1e-6)
     assert np.linalg.norm(wrists[0.0][k - 5] - wrists[0.0][k]) > 0.02
-    # The defaults: a grasp through its hold, a placement 0.1 s before its goal step only; a
+    # The defaults: a grasp through its hold, a placement 0.15 s before its goal step only; a
     # grasp never longer than its hold.
     predictor = PredictorCycle(HumanBody.from_urdf(), weights_dir(), GoalConfig(), load_scene())
-    assert predictor.dwell_steps(PLACE) == (2, 0) and predictor.dwell_steps(GRASP) == (5, 0)
+    assert predictor.dwell_steps(PLACE) == (3, 0) and predictor.dwell_steps(GRASP) == (5, 0)
     # A goal step the horizon cut short (the contact expected after it): the wrist arrives no
     # sooner than before the uncut step. A grasp 1.4 s ahead has its uncut step at 33 of 30: it
-    # arrives at step 28; 1.6 s ahead (step 37) and a placement 1.6 s ahead (32) it does not wait.
+    # arrives at step 28; 1.6 s ahead (step 37) it does not wait, and a placement 1.6 s ahead (32)
+    # waits one step (it arrives at 29, three before its uncut step).
     assert predictor.dwell_steps(GRASP, 20, 0.75) == (5, 0)
     assert predictor.dwell_steps(GRASP, 30, 1.4) == (2, 0) and predictor.dwell_steps(GRASP, 30, 1.6) == (0, 0)
-    assert predictor.dwell_steps(PLACE, 30, 1.6) == (0, 0) and predictor.dwell_steps(PLACE, 30, 1.5) == (2, 0)
+    assert predictor.dwell_steps(PLACE, 30, 1.6) == (1, 0) and predictor.dwell_steps(PLACE, 30, 1.5) == (3, 0)
     assert predictor.dwell_steps(GRASP, 5, 0.0) == (2, 0)          # a grasp now: cut to half its steps
     predictor.configure(GoalConfig(grasp_dwell_s=0.6))
     assert predictor.dwell_steps(GRASP) == (5, 0)
