@@ -52,6 +52,9 @@ def run_node(node_cls, args=None) -> int:
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if not _shut_down():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
@@ -107,6 +110,9 @@ def run_nodes(node_classes, args=None) -> int:
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if not _shut_down():
+            raise
     finally:
         if inputs_thread is not None:
             # Stop the input executor's thread first: while the C++ executor spins, destroying
@@ -118,6 +124,13 @@ def run_nodes(node_classes, args=None) -> int:
             n.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _shut_down() -> bool:
+    """Whether the default context has been shut down (SIGINT or SIGTERM): a signal that lands
+    while an executor builds its next wait set makes rclpy raise ``RCLError`` ("the given context
+    is not valid") instead of ``ExternalShutdownException``; that too is a clean stop."""
+    return not rclpy.ok()
 
 
 def _inputs_executor():

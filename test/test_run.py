@@ -1,0 +1,47 @@
+"""The node entry points stop cleanly on a signal, whichever way rclpy reports it, and do not
+hide a real failure."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 80)
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
+
+from affordance_predictor.ros import run  # noqa: E402
+
+
+class _Node:
+    """Stands in for a node class: run_node makes it, spins it and destroys it."""
+    destroyed = 0
+
+    def destroy_node(self):
+        type(self).destroyed += 1
+
+
+def test_a_signal_while_the_executor_builds_its_wait_set_is_a_clean_stop(monkeypatch):
+    """SIGINT shuts the context down; landing between two waits, rclpy then raises RCLError
+    ("the given context is not valid") instead of ExternalShutdownException."""
+    def spin(node):
+        rclpy.shutdown()                     # what rclpy's signal handler does
+        raise RCLError("failed to initialize wait set: the given context is not valid")
+
+    monkeypatch.setattr(run.rclpy, "spin", spin)
+    before = _Node.destroyed
+    assert run.run_node(_Node, args=[]) == 0
+    assert _Node.destroyed == before + 1 and not rclpy.ok()
+
+
+def test_a_runtime_error_while_running_is_not_swallowed(monkeypatch):
+    def spin(node):
+        raise RuntimeError("a real failure")
+
+    monkeypatch.setattr(run.rclpy, "spin", spin)
+    before = _Node.destroyed
+    with pytest.raises(RuntimeError, match="a real failure"):
+        run.run_node(_Node, args=[])
+    assert _Node.destroyed == before + 1 and not rclpy.ok()     # destroyed and shut down on the way out
