@@ -5,14 +5,19 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ["ROS_DOMAIN_ID"] = str(20 + os.getpid() % 80)
+import pytest
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 
-import pytest  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy._rclpy_pybind11 import RCLError  # noqa: E402
+from affordance_predictor.ros import run
 
-from affordance_predictor.ros import run  # noqa: E402
+
+@pytest.fixture(autouse=True)
+def _own_domain(monkeypatch):
+    """run_node starts rclpy's default context, which reads these: on this host, on this
+    process's domain, and the variables as they were afterwards."""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(20 + os.getpid() % 80))
 
 
 class _Node:
